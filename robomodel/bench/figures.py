@@ -1,0 +1,114 @@
+"""PNG figures of a study: convergence, horizons and timing (Figs. 4-7 of the study)."""
+
+from __future__ import annotations
+
+from pathlib import Path
+from typing import Any
+
+import matplotlib
+
+matplotlib.use("Agg")
+import matplotlib.pyplot as plt
+import numpy as np
+
+from robomodel.bench.forward_dynamics import LEARNER_TITLES
+
+__all__ = ["write_figures"]
+
+
+def _series(records, dataset, protocol, metric, target, x_field):
+    """{learner: (x, mean over folds, std over folds)} of joint-averaged records."""
+    acc: dict[str, dict[float, list[float]]] = {}
+    for r in records:
+        if (r["dataset"], r["protocol"], r["metric"], r["target"]) != (
+            dataset,
+            protocol,
+            metric,
+            target,
+        ) or r.get("joint") is not None:
+            continue
+        value = np.inf if r["value"] is None else r["value"]
+        acc.setdefault(r["learner"], {}).setdefault(r[x_field], []).append(value)
+    out = {}
+    for learner, by_x in acc.items():
+        xs = sorted(by_x)
+        vals = [np.asarray(by_x[x], dtype=float) for x in xs]
+        out[learner] = (
+            np.array(xs),
+            np.array([v.mean() for v in vals]),
+            np.array([v.std() for v in vals]),
+        )
+    return out
+
+
+def _plot(ax, series, scale=1.0):
+    for learner, (x, mean, std) in series.items():
+        finite = np.isfinite(mean)
+        label = LEARNER_TITLES.get(learner, learner)
+        ax.plot(x[finite], mean[finite] * scale, marker="o", ms=3, label=label)
+        ax.fill_between(
+            x[finite], (mean - std)[finite] * scale, (mean + std)[finite] * scale, alpha=0.15
+        )
+
+
+def write_figures(records: list[dict[str, Any]], out: Path) -> list[Path]:
+    """Write every figure the records allow into ``out``; return their paths."""
+    written = []
+    datasets = sorted({r["dataset"] for r in records})
+    for dataset in datasets:
+        conv = {
+            (kind, target): _series(
+                records, dataset, "convergence", f"nmse_{kind}", target, "n_train"
+            )
+            for kind in ("one-step", "rollout")
+            for target in ("position", "velocity")
+        }
+        if any(conv.values()):
+            fig, axes = plt.subplots(2, 2, figsize=(10, 7), sharex=True)
+            for ax, ((kind, target), series) in zip(axes.flat, conv.items(), strict=True):
+                _plot(ax, series)
+                ax.set_yscale("log")
+                ax.set_title(f"{kind}, {target}")
+                ax.set_ylabel("nMSE")
+                ax.grid(True, which="both", alpha=0.3)
+            for ax in axes[1]:
+                ax.set_xlabel("training trajectories")
+            axes[0, 0].legend(fontsize=8)
+            fig.suptitle(f"{dataset}: convergence (mean and spread over test folds)")
+            fig.tight_layout()
+            path = out / f"{dataset}_convergence.png"
+            fig.savefig(path, dpi=120)
+            plt.close(fig)
+            written.append(path)
+        hor = _series(records, dataset, "horizons", "error_m", "operational", "horizon")
+        if hor:
+            fig, ax = plt.subplots(figsize=(6, 4))
+            _plot(ax, hor, scale=1e3)
+            ax.set_xlabel("prediction horizon (steps)")
+            ax.set_ylabel("end-effector position error (mm)")
+            ax.set_yscale("log")
+            ax.grid(True, which="both", alpha=0.3)
+            ax.legend(fontsize=8)
+            ax.set_title(f"{dataset}: operational-space error against horizon")
+            fig.tight_layout()
+            path = out / f"{dataset}_horizons.png"
+            fig.savefig(path, dpi=120)
+            plt.close(fig)
+            written.append(path)
+        tim = _series(records, dataset, "timing", "seconds_per_update", "model", "n_train")
+        if tim:
+            fig, ax = plt.subplots(figsize=(6, 4))
+            _plot(ax, tim)
+            ax.set_xscale("log")
+            ax.set_yscale("log")
+            ax.set_xlabel("training samples seen")
+            ax.set_ylabel("seconds per model update")
+            ax.grid(True, which="both", alpha=0.3)
+            ax.legend(fontsize=8)
+            ax.set_title(f"{dataset}: cost of one update")
+            fig.tight_layout()
+            path = out / f"{dataset}_timing.png"
+            fig.savefig(path, dpi=120)
+            plt.close(fig)
+            written.append(path)
+    return written

@@ -1,0 +1,362 @@
+"""The forward-dynamics study: PC-ESN++ against GP, LWBR and the trivial baselines.
+
+A study is a grid of independent cells (dataset, learner, protocol, fold);
+each cell fits its own model (a per-process cache shares one fit between the
+protocols of a fold) and returns its own records, so cells can run in any
+order, in parallel, or on other machines.
+
+A record is a flat dict: dataset, learner, protocol, fold, target
+("position" | "velocity" | "operational"), metric ("nmse" | "error_m" |
+"seconds_per_update"), value, and where they apply horizon, n_train and
+joint (records without a joint are the mean over joints).
+"""
+
+from __future__ import annotations
+
+import hashlib
+import json
+import math
+import time
+from collections.abc import Callable, Iterable, Iterator
+from dataclasses import asdict, dataclass, field, replace
+from functools import lru_cache
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+from sklearn.linear_model import LinearRegression
+
+from robomodel import datasets
+from robomodel.data import Trajectory, TrajectorySet, read
+from robomodel.errors import ConfigError
+from robomodel.eval import protocols
+from robomodel.learners.reservoir import PCESN
+from robomodel.models import ForwardDynamics, Persistence
+
+__all__ = [
+    "LEARNERS",
+    "PROTOCOLS",
+    "Cell",
+    "StudySpec",
+    "cells",
+    "make_model",
+    "run_cell",
+]
+
+PROTOCOLS = ("one-step", "rollout", "convergence", "horizons", "timing")
+
+# Hyperparameters behind our tables. PC-ESN++'s were chosen on validation folds
+# drawn from the training trajectories only (benchmarks/tune_pcesn.py).
+PCESN_DEFAULTS: dict[str, Any] = {
+    "n_reservoir": 200,
+    "density": 0.1,
+    "spectral_radius": 0.5,
+    "leak_rate": 0.3,
+    "input_scaling": 0.05,
+    "bias_scaling": 0.2,
+    "prior_scale": 1.0,
+    "washout": 0,
+}
+
+
+def _pcesn(seed: int, **params: Any) -> ForwardDynamics:
+    return ForwardDynamics(PCESN(**{**PCESN_DEFAULTS, **params, "random_state": seed}))
+
+
+def _linear(seed: int, **params: Any) -> ForwardDynamics:
+    return ForwardDynamics(LinearRegression(**params))
+
+
+def _persistence(seed: int, **params: Any) -> ForwardDynamics:
+    return Persistence()
+
+
+def _gp(seed: int, **params: Any) -> ForwardDynamics:
+    from robomodel.learners.gp import GaussianProcess
+
+    return ForwardDynamics(GaussianProcess(**{**params, "random_state": seed}))
+
+
+def _lwbr(seed: int, **params: Any) -> ForwardDynamics:
+    from robomodel.learners.local import LWBR
+
+    return ForwardDynamics(LWBR(**params))
+
+
+def _reservoirpy(seed: int, **params: Any) -> ForwardDynamics:
+    from robomodel.learners.peers import ReservoirPyESN
+
+    defaults = {k: PCESN_DEFAULTS[k] for k in ("n_reservoir", "spectral_radius", "leak_rate")}
+    return ForwardDynamics(ReservoirPyESN(**{**defaults, **params, "random_state": seed}))
+
+
+LEARNERS: dict[str, Callable[..., ForwardDynamics]] = {
+    "pcesn": _pcesn,
+    "gp": _gp,
+    "lwbr": _lwbr,
+    "persistence": _persistence,
+    "linear": _linear,
+    "reservoirpy": _reservoirpy,
+}
+
+LEARNER_TITLES = {
+    "pcesn": "PC-ESN++",
+    "gp": "GP",
+    "lwbr": "LWBR",
+    "persistence": "persistence",
+    "linear": "linear LS",
+    "reservoirpy": "ReservoirPy ESN",
+}
+
+
+def make_model(name: str, seed: int = 0, params: dict[str, Any] | None = None) -> ForwardDynamics:
+    """A fresh, unfitted model for the learner called ``name``."""
+    if name not in LEARNERS:
+        raise ConfigError(f"unknown learner {name!r}; choose from {', '.join(LEARNERS)}")
+    return LEARNERS[name](seed, **(params or {}))
+
+
+# ---------------------------------------------------------------------- the grid
+@dataclass(frozen=True)
+class StudySpec:
+    """Everything a study run depends on; written beside its results."""
+
+    datasets: tuple[str, ...] = ("baxter", "kuka")
+    learners: tuple[str, ...] = ("pcesn", "gp", "lwbr", "persistence", "linear")
+    protocols: tuple[str, ...] = ("one-step", "rollout", "convergence", "horizons", "timing")
+    folds: tuple[int, ...] | None = None  # None: every trajectory is a test fold once
+    seed: int = 0
+    horizons: tuple[int, ...] = (100, 200, 300, 400, 500, 600, 700, 800, 900, 1000)
+    horizon_warmup: int = 100
+    convergence_sizes: tuple[int, ...] = (1, 2, 3, 4, 5, 6, 7, 8, 9)
+    timing_checkpoints: tuple[int, ...] = (1_000, 3_000, 10_000, 30_000, 100_000)
+    timing_refit_sizes: tuple[int, ...] = (250, 500, 1_000, 2_000, 4_000, 8_000, 16_000)
+    learner_params: dict[str, dict[str, Any]] = field(default_factory=dict)
+
+    def __post_init__(self) -> None:
+        for p in self.protocols:
+            if p not in PROTOCOLS:
+                raise ConfigError(f"unknown protocol {p!r}; choose from {', '.join(PROTOCOLS)}")
+        for name in self.learners:
+            if name not in LEARNERS:
+                raise ConfigError(f"unknown learner {name!r}; choose from {', '.join(LEARNERS)}")
+
+    def to_dict(self) -> dict[str, Any]:
+        return asdict(self)
+
+
+@dataclass(frozen=True)
+class Cell:
+    """One independent task of a study."""
+
+    dataset: str
+    learner: str
+    protocol: str
+    fold: int
+
+    @property
+    def key(self) -> str:
+        return f"{self.dataset}/{self.learner}/{self.protocol}/fold{self.fold}"
+
+
+@lru_cache(maxsize=8)
+def load_dataset(name: str) -> TrajectorySet:
+    """A bundled data set by name, or any file :func:`robomodel.data.read` reads."""
+    if name in datasets.available():
+        return datasets.load(name)
+    path = Path(name)
+    if path.exists():
+        return read(path)
+    raise ConfigError(
+        f"dataset {name!r} is neither bundled ({', '.join(datasets.available())}) nor a file"
+    )
+
+
+def _fk_for(data: TrajectorySet) -> Callable[[np.ndarray], np.ndarray] | None:
+    """Forward kinematics of the data set's robot in its joint order, if we have the robot."""
+    from robomodel import robots
+
+    if data.robot not in robots.available():
+        return None
+    return robots.load(data.robot, tuple(data.joint_names)).fk
+
+
+def cells(spec: StudySpec) -> list[Cell]:
+    """The cells of a study, in a stable order."""
+    out = []
+    for name in spec.datasets:
+        data = load_dataset(name)
+        folds = range(len(data)) if spec.folds is None else spec.folds
+        for fold in folds:
+            if not 0 <= fold < len(data):
+                raise ConfigError(f"fold {fold} out of range: {name} has {len(data)} trajectories")
+        for learner in spec.learners:
+            for protocol in spec.protocols:
+                if protocol == "horizons" and _fk_for(data) is None:
+                    continue  # no kinematic model of this robot: no operational-space error
+                if protocol == "timing":
+                    # The cost of an update does not depend on which trajectory is held out.
+                    out.append(Cell(name, learner, protocol, next(iter(folds))))
+                    continue
+                out.extend(Cell(name, learner, protocol, f) for f in folds)
+    return out
+
+
+# ------------------------------------------------------------------------ cells
+_FIT_CACHE: dict[tuple, ForwardDynamics] = {}
+
+
+def _fitted(spec: StudySpec, dataset: str, learner: str, train: tuple[int, ...]) -> ForwardDynamics:
+    """A model fitted on the given training trajectories, shared by a fold's protocols."""
+    params = spec.learner_params.get(learner, {})
+    key = (dataset, learner, train, spec.seed, json.dumps(params, sort_keys=True))
+    if key not in _FIT_CACHE:
+        if len(_FIT_CACHE) >= 4:
+            _FIT_CACHE.pop(next(iter(_FIT_CACHE)))
+        data = load_dataset(dataset)
+        model = make_model(learner, spec.seed, params)
+        _FIT_CACHE[key] = model.fit([data[i] for i in train])
+    return _FIT_CACHE[key]
+
+
+def _nmse_records(base: dict[str, Any], per_target: dict[str, np.ndarray], joints) -> list[dict]:
+    records = []
+    for target, values in per_target.items():
+        records.append(
+            {**base, "target": target, "metric": "nmse", "value": float(np.mean(values))}
+        )
+        records.extend(
+            {**base, "target": target, "metric": "nmse", "joint": j, "value": float(v)}
+            for j, v in zip(joints, values, strict=True)
+        )
+    return records
+
+
+def run_cell(cell: Cell, spec: StudySpec) -> list[dict[str, Any]]:
+    """Run one cell and return its records."""
+    data = load_dataset(cell.dataset)
+    test = data[cell.fold]
+    train_all = tuple(i for i in range(len(data)) if i != cell.fold)
+    base = {
+        "dataset": cell.dataset,
+        "learner": cell.learner,
+        "protocol": cell.protocol,
+        "fold": cell.fold,
+    }
+    joints = data.joint_names
+    if cell.protocol in ("one-step", "rollout"):
+        model = _fitted(spec, cell.dataset, cell.learner, train_all)
+        measure = protocols.one_step if cell.protocol == "one-step" else protocols.rollout
+        return _nmse_records(base, measure(model, test), joints)
+    if cell.protocol == "convergence":
+        records = []
+        # The first n of the other trajectories in a fixed rotation after the test one.
+        order = [(cell.fold + k) % len(data) for k in range(1, len(data))]
+        for n in spec.convergence_sizes:
+            if n > len(order):
+                continue
+            model = _fitted(spec, cell.dataset, cell.learner, tuple(sorted(order[:n])))
+            for kind, measure in (("one-step", protocols.one_step), ("rollout", protocols.rollout)):
+                per_target = measure(model, test)
+                for target, values in per_target.items():
+                    records.append(
+                        {
+                            **base,
+                            "target": target,
+                            "metric": f"nmse_{kind}",
+                            "n_train": n,
+                            "value": float(np.mean(values)),
+                        }
+                    )
+        return records
+    if cell.protocol == "horizons":
+        model = _fitted(spec, cell.dataset, cell.learner, train_all)
+        fk = _fk_for(data)
+        steps = [h for h in spec.horizons if h <= test.n_samples - 1]
+        errors = protocols.horizons(model, test, fk, steps, warmup=spec.horizon_warmup)
+        return [
+            {**base, "target": "operational", "metric": "error_m", "horizon": h, "value": v}
+            for h, v in errors.items()
+        ]
+    if cell.protocol == "timing":
+        return _timing_records(base, spec, data, train_all)
+    raise ConfigError(f"unknown protocol {cell.protocol!r}")
+
+
+def _timing_records(base, spec: StudySpec, data: TrajectorySet, train) -> list[dict[str, Any]]:
+    """Seconds per model update against the samples seen (Fig. 7 of the study).
+
+    An incremental learner (``partial_fit``) absorbs one sample per update,
+    cycling through the training transitions; a memory-based one must refit
+    on everything it has seen, so its update is a fit on n samples.
+    """
+    trajs = [data[i] for i in train]
+    model = make_model(base["learner"], spec.seed, spec.learner_params.get(base["learner"]))
+    records = []
+    if base["learner"] == "persistence":
+        return records
+    learner = model.learner
+    if hasattr(learner, "partial_fit"):
+        X = np.vstack([np.hstack([t.q, t.dq, t.tau])[:-1] for t in trajs])
+        S = np.vstack([t.state for t in trajs])
+        Y = np.vstack([t.state[1:] - t.state[:-1] for t in trajs])
+        learner.partial_fit(X[:1], Y[:1])
+        n = len(X)
+
+        def update(i: int) -> None:
+            j = i % n
+            learner.partial_fit(X[j : j + 1], Y[j : j + 1])
+
+        seconds = protocols.update_timing(update, spec.timing_checkpoints)
+        del S
+        mode = "online"
+    else:
+        X = np.vstack([np.hstack([t.q, t.dq, t.tau])[:-1] for t in trajs])
+        Y = np.vstack([t.state[1:] - t.state[:-1] for t in trajs])
+        seconds = {}
+        for n in spec.timing_refit_sizes:
+            if n > len(X):
+                continue
+            start = time.perf_counter()
+            model.learner.__class__(**model.learner.get_params()).fit(X[:n], Y[:n])
+            seconds[n] = time.perf_counter() - start
+        mode = "refit"
+    for n, value in seconds.items():
+        records.append(
+            {
+                **base,
+                "target": "model",
+                "metric": "seconds_per_update",
+                "n_train": n,
+                "value": value,
+                "update": mode,
+            }
+        )
+    return records
+
+
+def iter_groups(all_cells: Iterable[Cell]) -> Iterator[list[Cell]]:
+    """Cells grouped by (dataset, learner, fold), so a group can share one fit."""
+    groups: dict[tuple, list[Cell]] = {}
+    for c in all_cells:
+        groups.setdefault((c.dataset, c.learner, c.fold), []).append(c)
+    yield from groups.values()
+
+
+def spec_digest(spec: StudySpec) -> str:
+    """A short stable hash of a spec, for naming and checking result folders."""
+    blob = json.dumps(spec.to_dict(), sort_keys=True, default=list).encode()
+    return hashlib.sha256(blob).hexdigest()[:12]
+
+
+def with_overrides(spec: StudySpec, **changes: Any) -> StudySpec:
+    """A copy of ``spec`` with some fields changed (validated again)."""
+    return replace(spec, **changes)
+
+
+def finite_or_none(value: float) -> float | None:
+    """JSON has no inf: a diverged error is written as null with a flag elsewhere."""
+    return value if math.isfinite(value) else None
+
+
+_ = Trajectory

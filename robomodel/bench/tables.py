@@ -1,0 +1,201 @@
+"""Markdown tables of a study's records, in the layout of the PC-ESN++ paper."""
+
+from __future__ import annotations
+
+from collections import defaultdict
+from collections.abc import Iterable
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from robomodel.bench.forward_dynamics import LEARNER_TITLES, StudySpec
+from robomodel.bench.reported import PCESN_STUDY_REPORTED, PCESN_STUDY_SOURCE
+
+__all__ = ["render_tables", "summarise", "write_tables"]
+
+
+def _fmt(value: float | None) -> str:
+    if value is None or not np.isfinite(value):
+        return "diverged" if value is not None else "-"
+    if value == 0:
+        return "0"
+    if abs(value) < 1e-2 or abs(value) >= 1e4:
+        return f"{value:.2e}"
+    return f"{value:.3g}"
+
+
+def summarise(records: Iterable[dict[str, Any]], **match: Any) -> dict[tuple, list[float]]:
+    """Fold values of the joint-averaged records that match, keyed by the other fields."""
+    groups: dict[tuple, list[float]] = defaultdict(list)
+    for r in records:
+        if r.get("joint") is not None:
+            continue
+        if any(r.get(k) != v for k, v in match.items()):
+            continue
+        value = r["value"]
+        value = float("inf") if value is None else value
+        groups[
+            (r["dataset"], r["learner"], r["target"], r.get("horizon"), r.get("n_train"))
+        ].append(value)
+    return groups
+
+
+def _mean_std(values: list[float] | None) -> tuple[float | None, float | None]:
+    if not values:
+        return None, None
+    arr = np.asarray(values, dtype=float)
+    if not np.all(np.isfinite(arr)):
+        return float("inf"), None
+    return float(arr.mean()), float(arr.std())
+
+
+def _accuracy_table(records, spec: StudySpec, dataset: str, protocol: str) -> list[str]:
+    stats = summarise(records, protocol=protocol, dataset=dataset, metric="nmse")
+    lines = [
+        "| learner | position mean | position std | velocity mean | velocity std "
+        "| folds | reported position | reported velocity |",
+        "|---|---|---|---|---|---|---|---|",
+    ]
+    for learner in spec.learners:
+        pos = stats.get((dataset, learner, "position", None, None))
+        vel = stats.get((dataset, learner, "velocity", None, None))
+        if pos is None and vel is None:
+            continue
+        pm, ps = _mean_std(pos)
+        vm, vs = _mean_std(vel)
+        reported = PCESN_STUDY_REPORTED.get((dataset, learner, protocol), {})
+        lines.append(
+            f"| {LEARNER_TITLES.get(learner, learner)} | {_fmt(pm)} | {_fmt(ps)} | {_fmt(vm)} "
+            f"| {_fmt(vs)} | {len(pos or vel)} | {_fmt(reported.get('position'))} "
+            f"| {_fmt(reported.get('velocity'))} |"
+        )
+    return lines
+
+
+def _by_column_table(records, spec, dataset, protocol, metric, column, target, scale=1.0):
+    stats = summarise(records, protocol=protocol, dataset=dataset, metric=metric)
+    keys = sorted({k[3] if column == "horizon" else k[4] for k in stats if k[2] == target})
+    if not keys:
+        return []
+    lines = [
+        f"| learner | {' | '.join(str(k) for k in keys)} |",
+        "|---|" + "---|" * len(keys),
+    ]
+    for learner in spec.learners:
+        row = []
+        for k in keys:
+            key = (
+                (dataset, learner, target, k, None)
+                if column == "horizon"
+                else (dataset, learner, target, None, k)
+            )
+            mean, _ = _mean_std(stats.get(key))
+            row.append(_fmt(None if mean is None else mean * scale))
+        if any(v != "-" for v in row):
+            lines.append(f"| {LEARNER_TITLES.get(learner, learner)} | {' | '.join(row)} |")
+    return lines
+
+
+def _timing_table(records, spec, dataset) -> list[str]:
+    rows = [r for r in records if r["protocol"] == "timing" and r["dataset"] == dataset]
+    if not rows:
+        return []
+    sizes = sorted({r["n_train"] for r in rows})
+    lines = [
+        "| learner | update | " + " | ".join(f"n={n}" for n in sizes) + " | max/min |",
+        "|---|---|" + "---|" * (len(sizes) + 1),
+    ]
+    per_learner: dict[str, dict[int, float]] = defaultdict(dict)
+    mode: dict[str, str] = {}
+    for r in rows:
+        per_learner[r["learner"]][r["n_train"]] = r["value"]
+        mode[r["learner"]] = r.get("update", "")
+    for learner in spec.learners:
+        if learner not in per_learner:
+            continue
+        values = per_learner[learner]
+        cells_ = [_fmt(values[n] * 1e6) if n in values else "-" for n in sizes]
+        spread = max(values.values()) / min(values.values())
+        lines.append(
+            f"| {LEARNER_TITLES.get(learner, learner)} | {mode[learner]} | "
+            + " | ".join(cells_)
+            + f" | {spread:.2f} |"
+        )
+    online = {k: v for k, v in per_learner.items() if mode.get(k) == "online"}
+    notes = []
+    for learner, values in online.items():
+        rate = 1.0 / float(np.mean(list(values.values())))
+        notes.append(f"{LEARNER_TITLES.get(learner, learner)}: {rate:,.0f} updates/s")
+    if "pcesn" in online and "reservoirpy" in online:
+        ratio = np.mean(list(online["reservoirpy"].values())) / np.mean(
+            list(online["pcesn"].values())
+        )
+        notes.append(f"PC-ESN++ is {ratio:.1f}x the speed of ReservoirPy's RLS readout")
+    return [*lines, "", "Online updates: " + "; ".join(notes) + "." if notes else ""]
+
+
+def render_tables(records: list[dict[str, Any]], spec: StudySpec, machine: str = "") -> str:
+    """The Markdown report of a study."""
+    out = [
+        "# Forward dynamics: PC-ESN++ against GP, LWBR and the trivial baselines",
+        "",
+        "nMSE = MSE / variance of the test trajectory's target, per joint, averaged over "
+        "joints; mean and standard deviation over leave-one-trajectory-out folds. "
+        f"Reported columns: {PCESN_STUDY_SOURCE}; they are the study's numbers, not ours.",
+    ]
+    if machine:
+        out += ["", f"Machine: {machine}."]
+    datasets = [d for d in spec.datasets if any(r["dataset"] == d for r in records)]
+    for dataset in datasets:
+        out += ["", f"## {dataset}"]
+        for protocol, title in (
+            ("one-step", "One-step prediction (Tables II-III)"),
+            ("rollout", "Full-trajectory rollout from the first state (Tables IV-V)"),
+        ):
+            table = _accuracy_table(records, spec, dataset, protocol)
+            if len(table) > 2:
+                out += ["", f"### {title}", "", *table]
+        for target in ("position", "velocity"):
+            for kind in ("one-step", "rollout"):
+                table = _by_column_table(
+                    records, spec, dataset, "convergence", f"nmse_{kind}", "n_train", target
+                )
+                if table:
+                    out += [
+                        "",
+                        f"### Convergence: {kind} {target} nMSE against training trajectories "
+                        "(Figs. 4-5)",
+                        "",
+                        *table,
+                    ]
+        table = _by_column_table(
+            records, spec, dataset, "horizons", "error_m", "horizon", "operational", scale=1e3
+        )
+        if table:
+            out += [
+                "",
+                "### End-effector position error (mm) against prediction horizon (Fig. 6)",
+                "",
+                *table,
+            ]
+        table = _timing_table(records, spec, dataset)
+        if table:
+            out += [
+                "",
+                "### Microseconds per model update against samples seen (Fig. 7)",
+                "",
+                "online: one `partial_fit` of one sample; refit: a memory-based learner "
+                "refits on all n samples it has.",
+                "",
+                *table,
+            ]
+    return "\n".join(out) + "\n"
+
+
+def write_tables(records: list[dict[str, Any]], spec: StudySpec, path: Path) -> None:
+    from robomodel.bench.runner import machine_info
+
+    info = machine_info()
+    machine = f"{info['cpu']}, {info['cores']} cores, Python {info['python']}"
+    path.write_text(render_tables(records, spec, machine))

@@ -1,0 +1,759 @@
+"""Read and write trajectories: MATLAB transition files, CSV logs and .npz archives.
+
+Every reader returns a :class:`~robomodel.data.TrajectorySet` whose trajectories
+carry ``source`` (the file read), and turns anything wrong with the file (missing,
+empty, truncated, corrupt, malformed) into a :class:`~robomodel.errors.DataError`
+that names the file and, where it applies, the field and the first bad row.
+Writers write to a temporary file in the target folder and rename it into place,
+so a failed write leaves any existing file untouched. No format uses pickle.
+"""
+
+from __future__ import annotations
+
+import csv
+import json
+import os
+import re
+import secrets
+import struct
+import zipfile
+import zlib
+from collections.abc import Iterator, Mapping, Sequence
+from contextlib import contextmanager
+from pathlib import Path
+from typing import IO, Any
+
+import numpy as np
+import scipy.io
+
+from robomodel.data.trajectory import Trajectory, TrajectorySet, checked_rate
+from robomodel.errors import DataError
+
+__all__ = [
+    "read",
+    "read_csv",
+    "read_mat_transitions",
+    "read_npz",
+    "write_csv",
+    "write_npz",
+]
+
+PathLike = str | os.PathLike[str]
+
+#: Pose columns of the default CSV layout: position (m), then quaternion, w last.
+POSE_COLUMNS = ("pose_x", "pose_y", "pose_z", "pose_qx", "pose_qy", "pose_qz", "pose_qw")
+#: Fields that ``read_csv(columns=...)`` can map.
+CSV_FIELDS = ("t", "trajectory", "q", "dq", "tau", "ddq", "pose")
+_JOINT_FIELDS = ("q", "dq", "tau", "ddq")
+
+NPZ_FORMAT = "robomodel.TrajectorySet"
+NPZ_VERSION = 1
+_NPZ_REQUIRED = ("t", "q", "dq", "tau")
+_NPZ_OPTIONAL = ("ddq", "pose")
+# What zipfile and np.load raise on a corrupt archive (NotImplementedError: a garbled
+# compression method or version field).
+_ZIP_ERRORS = (
+    ValueError,
+    OSError,
+    EOFError,
+    zipfile.BadZipFile,
+    zlib.error,
+    struct.error,
+    NotImplementedError,
+)
+
+
+# -- shared helpers ----------------------------------------------------------------------
+
+
+def _existing_file(path: PathLike) -> Path:
+    """Return ``path`` as a Path, or raise DataError if it is missing, not a file or empty."""
+    p = Path(path)
+    if not p.exists():
+        raise DataError("no such file", file=p)
+    if not p.is_file():
+        raise DataError("not a regular file", file=p)
+    if p.stat().st_size == 0:
+        raise DataError("empty file", file=p)
+    return p
+
+
+def _as_set(trajs: TrajectorySet | Trajectory) -> TrajectorySet:
+    if isinstance(trajs, TrajectorySet):
+        return trajs
+    if isinstance(trajs, Trajectory):
+        return TrajectorySet([trajs])
+    raise TypeError(f"expected a TrajectorySet or a Trajectory, got {type(trajs).__name__}")
+
+
+@contextmanager
+def _atomic_open(path: PathLike, *, binary: bool) -> Iterator[IO[Any]]:
+    """Open a temporary file next to ``path``; on success rename it to ``path``."""
+    target = Path(path)
+    tmp = target.with_name(f".{target.name}.{secrets.token_hex(6)}.tmp")
+    # os.open with 0o666 lets the umask set the final permissions, as open() would.
+    fd = os.open(tmp, os.O_WRONLY | os.O_CREAT | os.O_EXCL, 0o666)
+    try:
+        if binary:
+            fh = os.fdopen(fd, "wb")
+        else:
+            fh = os.fdopen(fd, "w", encoding="utf-8", newline="")
+        with fh:
+            yield fh
+            fh.flush()
+            os.fsync(fh.fileno())
+        os.replace(tmp, target)
+    except BaseException:
+        tmp.unlink(missing_ok=True)
+        raise
+
+
+def _natural_key(name: str) -> tuple[tuple[Any, ...], str]:
+    """Sort key putting ``traj2`` before ``traj10``."""
+    parts = re.split(r"(\d+)", name)
+    return tuple(int(p) if i % 2 else p for i, p in enumerate(parts)), name
+
+
+# -- MATLAB ------------------------------------------------------------------------------
+
+
+def read_mat_transitions(
+    path: PathLike,
+    *,
+    rate_hz: float,
+    joint_names: Sequence[str] = (),
+    robot: str | None = None,
+) -> TrajectorySet:
+    """Read a MATLAB 5 file whose every variable is one trajectory of transitions.
+
+    Parameters
+    ----------
+    path : str or path-like
+        A MATLAB 5 (``-v7`` or older) .mat file. Each variable that is not a dunder
+        entry is a (T, 5n) float matrix in the layout of
+        :meth:`Trajectory.from_transitions`: ``[q_k, dq_k, tau_k, q_{k+1}, dq_{k+1}]``.
+    rate_hz : float
+        Sampling rate in Hz (the files carry no time stamps).
+    joint_names : sequence of str
+        Names of the n joints, in column order; ``joint_0``, ... when empty.
+    robot : str, optional
+        Robot label stored on each trajectory.
+
+    Returns
+    -------
+    TrajectorySet
+        One trajectory of T + 1 samples per variable, named after it, in natural
+        order of the names (``traj2`` before ``traj10``).
+
+    Raises
+    ------
+    DataError
+        If the file is missing, empty, truncated or not a MATLAB 5 file; if it holds
+        no trajectory variable; or if a variable (``error.field``) is not a 2-D float
+        matrix with a width divisible by 5, holds a non-finite value, or breaks the
+        chaining of consecutive rows (``error.row`` is the first bad row).
+    """
+    p = _existing_file(path)
+    rate = checked_rate(rate_hz, p)
+    try:
+        contents = scipy.io.loadmat(p, squeeze_me=False, mat_dtype=False)
+    except NotImplementedError as exc:  # scipy's answer to v7.3 (HDF5) files
+        raise DataError(
+            "MATLAB v7.3 (HDF5) files are not supported; save with -v7", file=p
+        ) from exc
+    except Exception as exc:
+        # On a truncated or corrupt file scipy raises a zoo of types (MatReadError,
+        # ValueError, OSError, IndexError, zlib.error, ...): any of them means the
+        # file cannot be read.
+        raise DataError(
+            f"cannot read as a MATLAB 5 file (truncated or corrupt?): {type(exc).__name__}: {exc}",
+            file=p,
+        ) from exc
+
+    names = sorted(
+        (key for key in contents if not (key.startswith("__") and key.endswith("__"))),
+        key=_natural_key,
+    )
+    if not names:
+        raise DataError("no trajectory variables in the file", file=p)
+
+    trajectories = []
+    for var in names:
+        value = contents[var]
+        if not isinstance(value, np.ndarray) or value.ndim != 2 or value.dtype.kind != "f":
+            what = (
+                f"array of dtype {value.dtype} and shape {value.shape}"
+                if isinstance(value, np.ndarray)
+                else type(value).__name__
+            )
+            raise DataError(f"expected a 2-D float matrix, got an {what}", file=p, field=var)
+        if value.shape[0] == 0 or value.shape[1] == 0 or value.shape[1] % 5:
+            raise DataError(
+                f"expected a (T, 5n) transition matrix, got shape {value.shape}",
+                file=p,
+                field=var,
+            )
+        try:
+            traj = Trajectory.from_transitions(
+                value,
+                rate_hz=rate,
+                joint_names=joint_names,
+                robot=robot,
+                name=var,
+                source=str(p),
+            )
+        except DataError as exc:
+            if exc.field not in ("rows", "next_state"):
+                raise  # an argument error (rate_hz, joint_names), already names the file
+            reason = exc.reason if exc.field == "rows" else f"broken chaining: {exc.reason}"
+            raise DataError(reason, file=p, field=var, row=exc.row) from exc
+        trajectories.append(traj)
+    return TrajectorySet(trajectories, name=p.stem, provenance=f"read from {p}")
+
+
+# -- CSV ---------------------------------------------------------------------------------
+
+
+def _read_csv_records(p: Path) -> tuple[list[str], list[list[str]]]:
+    """Header (stripped names) and data records of a CSV file."""
+    records: list[list[str]] = []
+    try:
+        # utf-8-sig: spreadsheet exports often start with a byte-order mark.
+        with p.open(newline="", encoding="utf-8-sig") as fh:
+            for record in csv.reader(fh):
+                records.append(record)
+    except UnicodeDecodeError as exc:
+        raise DataError(f"not UTF-8 text: {exc}", file=p) from exc
+    except csv.Error as exc:
+        raise DataError(f"malformed CSV: {exc}", file=p, row=max(len(records) - 1, 0)) from exc
+    while records and not any(cell.strip() for cell in records[-1]):
+        records.pop()  # trailing blank lines are not rows
+    if not records:
+        raise DataError("empty file (no header)", file=p)
+    header = [name.strip() for name in records[0]]
+    seen: set[str] = set()
+    for name in header:
+        if name and name in seen:
+            raise DataError("duplicate column name in the header", file=p, field=name)
+        seen.add(name)
+    data = records[1:]
+    if not data:
+        raise DataError("no data rows after the header", file=p)
+    for i, record in enumerate(data):
+        if len(record) != len(header):
+            raise DataError(
+                f"row has {len(record)} fields but the header has {len(header)} "
+                "(truncated or malformed file?)",
+                file=p,
+                row=i,
+            )
+    return header, data
+
+
+def _parse_column(data: list[list[str]], j: int, name: str, p: Path) -> np.ndarray:
+    """Column ``j`` as float64; DataError naming the first non-numeric or non-finite cell."""
+    cells = [record[j] for record in data]
+    try:
+        # float() parses the shortest repr exactly, so written values come back bitwise.
+        values = np.array([float(cell) for cell in cells], dtype=np.float64)
+    except ValueError:
+        for i, cell in enumerate(cells):
+            try:
+                float(cell)
+            except ValueError:
+                raise DataError(f"not a number: {cell!r}", file=p, field=name, row=i) from None
+        raise  # unreachable: some cell failed above
+    finite = np.isfinite(values)
+    if not finite.all():
+        row = int(np.flatnonzero(~finite)[0])
+        raise DataError(f"non-finite value {cells[row]!r}", file=p, field=name, row=row)
+    return values
+
+
+def _csv_layout(
+    header: list[str],
+    columns: Mapping[str, str | Sequence[str]] | None,
+    joint_names: tuple[str, ...],
+    p: Path,
+) -> tuple[dict[str, Any], tuple[str, ...]]:
+    """Which header column(s) hold each field, and the joint names to use."""
+    mapping = dict(columns or {})
+    for key in mapping:
+        if key not in CSV_FIELDS:
+            raise DataError(
+                f"unknown field {key!r} in columns; expected some of {list(CSV_FIELDS)}",
+                file=p,
+                field=key,
+            )
+    present = set(header)
+
+    def require(name: str) -> str:
+        if name not in present:
+            raise DataError("column missing from the header", file=p, field=name)
+        return name
+
+    inferred = tuple(name[2:] for name in header if name.startswith("q_") and len(name) > 2)
+    defaults = joint_names or inferred  # names that build q_<joint>, dq_<joint>, ...
+    layout: dict[str, Any] = {}
+
+    for key in ("t", "trajectory"):
+        if key in mapping:
+            name = mapping[key]
+            if not isinstance(name, str):
+                raise DataError(f"expected one header name, got {name!r}", file=p, field=key)
+            layout[key] = require(name)
+        else:
+            layout[key] = key if key in present else None
+
+    for key in (*_JOINT_FIELDS, "pose"):
+        if key in mapping:
+            names = mapping[key]
+            if isinstance(names, str) or not all(isinstance(n, str) for n in names):
+                raise DataError(
+                    f"expected a list of header names, got {names!r}", file=p, field=key
+                )
+            layout[key] = [require(name) for name in names]
+            continue
+        optional = key in ("ddq", "pose")
+        if key == "pose":
+            wanted = list(POSE_COLUMNS)
+        else:
+            wanted = [f"{key}_{joint}" for joint in defaults]
+        if not wanted and not optional:
+            raise DataError(
+                "no q_<joint> columns in the header; name the columns with columns=",
+                file=p,
+                field=key,
+            )
+        if optional and not any(name in present for name in wanted):
+            layout[key] = None
+        else:
+            # q, dq, tau must all be there; ddq and pose all or none.
+            layout[key] = [require(name) for name in wanted]
+
+    n = len(layout["q"])
+    for key in _JOINT_FIELDS[1:]:
+        if layout[key] is not None and len(layout[key]) != n:
+            raise DataError(f"maps {len(layout[key])} columns but q maps {n}", file=p, field=key)
+    if layout["pose"] is not None and len(layout["pose"]) != 7:
+        raise DataError(f"maps {len(layout['pose'])} columns, needs 7", file=p, field="pose")
+
+    if joint_names:
+        names_out = joint_names
+    elif "q" not in mapping:
+        names_out = inferred
+    else:
+        names_out = ()  # a foreign log: Trajectory's joint_0, joint_1, ...
+    return layout, names_out
+
+
+def read_csv(
+    path: PathLike,
+    *,
+    columns: Mapping[str, str | Sequence[str]] | None = None,
+    rate_hz: float | None = None,
+    joint_names: Sequence[str] = (),
+    robot: str | None = None,
+) -> TrajectorySet:
+    """Read trajectories from a CSV file with a header row.
+
+    Default layout (the one :func:`write_csv` writes), by header name: optional
+    ``trajectory`` (integer id; rows with the same id form one trajectory, ids
+    ordered by first appearance), ``t`` (s), ``q_<joint>``, ``dq_<joint>``,
+    ``tau_<joint>`` for each joint, optional ``ddq_<joint>``, optional
+    ``pose_x, pose_y, pose_z, pose_qx, pose_qy, pose_qz, pose_qw``. Other columns
+    are ignored.
+
+    Parameters
+    ----------
+    path : str or path-like
+        The CSV file (UTF-8, comma separated).
+    columns : mapping, optional
+        Header names for a foreign log, overriding the default layout per field:
+        ``"t"`` and ``"trajectory"`` map to one name; ``"q"``, ``"dq"``, ``"tau"``,
+        ``"ddq"`` to one name per joint, in joint order; ``"pose"`` to 7 names.
+    rate_hz : float, optional
+        Sampling rate in Hz. Required when there is no time column, in which case
+        ``t = arange(T) / rate_hz`` per trajectory.
+    joint_names : sequence of str
+        Joint names. When empty they are read from the ``q_<joint>`` columns in
+        order, or, if ``q`` is mapped by ``columns``, default to ``joint_0``, ....
+    robot : str, optional
+        Robot label stored on each trajectory.
+
+    Returns
+    -------
+    TrajectorySet
+        Named after the file stem; a trajectory is named ``<stem>`` or, with a
+        trajectory column, ``<stem>[<id>]`` with ``meta["trajectory_id"] = id``.
+
+    Raises
+    ------
+    DataError
+        If the file is missing or empty, has a header but no data, a row with the
+        wrong number of fields (``error.row``, data rows counted from 0), a
+        non-numeric or non-finite cell (``error.field`` is the column), a required
+        or mapped column missing from the header (``error.field`` is its name), no
+        time column and no ``rate_hz``, or if a trajectory fails validation (rows
+        are reported as data rows of the file).
+    """
+    p = _existing_file(path)
+    if rate_hz is not None:
+        rate_hz = checked_rate(rate_hz, p)
+    if isinstance(joint_names, str):  # tuple("abc") would silently give 3 joints
+        raise DataError("expected a sequence of names, got a str", file=p, field="joint_names")
+    header, data = _read_csv_records(p)
+    layout, names = _csv_layout(header, columns, tuple(joint_names), p)
+    index = {name: j for j, name in enumerate(header)}
+
+    def block(key: str) -> np.ndarray | None:
+        cols = layout[key]
+        if cols is None:
+            return None
+        return np.column_stack([_parse_column(data, index[c], c, p) for c in cols])
+
+    arrays = {key: block(key) for key in (*_JOINT_FIELDS, "pose")}
+    tname = layout["t"]
+    t_all = None if tname is None else _parse_column(data, index[tname], tname, p)
+    if t_all is None and rate_hz is None:
+        raise DataError(
+            "no time column 't' (map one with columns={'t': ...}) and no rate_hz given",
+            file=p,
+            field="t",
+        )
+
+    if layout["trajectory"] is None:
+        groups: list[tuple[int | None, np.ndarray]] = [(None, np.arange(len(data)))]
+    else:
+        tcol = layout["trajectory"]
+        ids = _parse_column(data, index[tcol], tcol, p)
+        fractional = ids != np.round(ids)
+        if fractional.any():
+            row = int(np.flatnonzero(fractional)[0])
+            raise DataError("trajectory id is not an integer", file=p, field=tcol, row=row)
+        _, first = np.unique(ids, return_index=True)
+        groups = [(int(ids[i]), np.flatnonzero(ids == ids[i])) for i in np.sort(first)]
+
+    trajectories = []
+    for traj_id, rows in groups:
+        if t_all is not None:
+            t = t_all[rows]
+        else:
+            assert rate_hz is not None
+            t = np.arange(rows.size, dtype=np.float64) / rate_hz
+        try:
+            traj = Trajectory(
+                t=t,
+                **{key: None if a is None else a[rows] for key, a in arrays.items()},
+                joint_names=names,
+                rate_hz=rate_hz,
+                robot=robot,
+                name=p.stem if traj_id is None else f"{p.stem}[{traj_id}]",
+                source=str(p),
+                meta={} if traj_id is None else {"trajectory_id": traj_id},
+            )
+        except DataError as exc:
+            where = "" if traj_id is None else f"trajectory {traj_id}: "
+            # Rows inside the trajectory back to data rows of the file.
+            row = None if exc.row is None else int(rows[exc.row])
+            field = tname if exc.field == "t" and tname else exc.field
+            raise DataError(where + exc.reason, file=p, field=field, row=row) from exc
+        trajectories.append(traj)
+    return TrajectorySet(trajectories, name=p.stem, provenance=f"read from {p}")
+
+
+def write_csv(trajs: TrajectorySet | Trajectory, path: PathLike) -> None:
+    """Write trajectories to CSV in the default layout of :func:`read_csv`.
+
+    Values are written as the shortest repr of each float64, so reading the file
+    back gives bitwise-equal arrays. Names, robot, rate and meta are not stored
+    (CSV has no place for them; use :func:`write_npz` to keep them).
+
+    Parameters
+    ----------
+    trajs : TrajectorySet or Trajectory
+        What to write; a ``trajectory`` column (ids 0, 1, ...) is added when there
+        is more than one trajectory.
+    path : str or path-like
+        Target file, replaced atomically.
+
+    Raises
+    ------
+    DataError
+        If some trajectories have ``ddq`` (or ``pose``) and others do not.
+    """
+    tset = _as_set(trajs)
+    multi = len(tset) > 1
+    extras = []
+    for key in ("ddq", "pose"):
+        has = [getattr(traj, key) is not None for traj in tset]
+        if any(has) and not all(has):
+            raise DataError(
+                f"trajectory {has.index(False)} has no {key} but others do; CSV needs all or none",
+                file=path,
+                field=key,
+            )
+        if all(has):
+            extras.append(key)
+
+    joints = tset.joint_names
+    header = ["trajectory"] if multi else []
+    header += ["t"] + [f"{key}_{j}" for key in ("q", "dq", "tau") for j in joints]
+    if "ddq" in extras:
+        header += [f"ddq_{j}" for j in joints]
+    if "pose" in extras:
+        header += list(POSE_COLUMNS)
+
+    with _atomic_open(path, binary=False) as fh:
+        writer = csv.writer(fh, lineterminator="\n")
+        writer.writerow(header)
+        for i, traj in enumerate(tset):
+            parts = [traj.t[:, None], traj.q, traj.dq, traj.tau]
+            parts += [getattr(traj, key) for key in extras]
+            prefix = [str(i)] if multi else []
+            writer.writerows(
+                prefix + [repr(value) for value in row] for row in np.hstack(parts).tolist()
+            )
+
+
+# -- npz ---------------------------------------------------------------------------------
+
+
+def _json_exact(value: Any, field: str, file: PathLike | None) -> Any:
+    """``value`` if it survives a JSON round trip unchanged, else DataError."""
+    try:
+        back = json.loads(json.dumps(value, allow_nan=False))
+    except (TypeError, ValueError) as exc:
+        raise DataError(f"not JSON-serialisable: {exc}", file=file, field=field) from exc
+    if back != value:
+        raise DataError(
+            "does not survive a JSON round trip unchanged (use str keys, lists, not tuples)",
+            file=file,
+            field=field,
+        )
+    return value
+
+
+def write_npz(trajs: TrajectorySet | Trajectory, path: PathLike) -> None:
+    """Write trajectories and all their metadata to one .npz archive.
+
+    Arrays are stored as ``traj{i}/t``, ``traj{i}/q``, ``traj{i}/dq``,
+    ``traj{i}/tau`` and, when present, ``traj{i}/ddq``, ``traj{i}/pose``; a
+    ``__header__`` string array holds JSON: format and version, the set's name and
+    provenance, and per trajectory its name, robot, rate_hz, joint_names, meta and
+    the arrays stored. :func:`read_npz` gives back an equal set, bit for bit.
+
+    Parameters
+    ----------
+    trajs : TrajectorySet or Trajectory
+        What to write.
+    path : str or path-like
+        Target file, written exactly there (no suffix is added), atomically.
+
+    Raises
+    ------
+    DataError
+        If a trajectory's meta does not survive a JSON round trip unchanged
+        (``error.field`` is ``traj{i}/meta``).
+    """
+    tset = _as_set(trajs)
+    arrays: dict[str, np.ndarray] = {}
+    entries = []
+    for i, traj in enumerate(tset):
+        stored = [key for key in (*_NPZ_REQUIRED, *_NPZ_OPTIONAL) if getattr(traj, key) is not None]
+        for key in stored:
+            arrays[f"traj{i}/{key}"] = getattr(traj, key)
+        meta = _json_exact(dict(traj.meta), f"traj{i}/meta", traj.source)
+        entries.append(
+            {
+                "name": traj.name,
+                "robot": traj.robot,
+                "rate_hz": traj.rate_hz,
+                "joint_names": list(traj.joint_names),
+                "meta": meta,
+                "arrays": stored,
+            }
+        )
+    header = {
+        "format": NPZ_FORMAT,
+        "version": NPZ_VERSION,
+        "name": tset.name,
+        "provenance": tset.provenance,
+        "trajectories": entries,
+    }
+    arrays["__header__"] = np.array(json.dumps(header, allow_nan=False))
+    with _atomic_open(path, binary=True) as fh:
+        np.savez(fh, allow_pickle=False, **arrays)
+
+
+def _npz_get(archive: Any, key: str, p: Path) -> np.ndarray:
+    try:
+        return archive[key]
+    except KeyError as exc:
+        raise DataError("array missing from the archive", file=p, field=key) from exc
+    except _ZIP_ERRORS as exc:
+        raise DataError(
+            f"cannot read the array (corrupt archive?): {type(exc).__name__}: {exc}",
+            file=p,
+            field=key,
+        ) from exc
+
+
+def _npz_header(archive: Any, p: Path) -> dict[str, Any]:
+    """The decoded and checked JSON header of an archive written by write_npz."""
+    field = "__header__"
+    raw = _npz_get(archive, field, p)
+    if raw.ndim != 0 or raw.dtype.kind != "U":
+        raise DataError(
+            f"expected a JSON string, got an array of dtype {raw.dtype} and shape {raw.shape}",
+            file=p,
+            field=field,
+        )
+    try:
+        header = json.loads(str(raw[()]))
+    except ValueError as exc:
+        raise DataError(f"not valid JSON: {exc}", file=p, field=field) from exc
+
+    def bad(what: str) -> DataError:
+        return DataError(f"garbled header: {what}", file=p, field=field)
+
+    if not isinstance(header, dict):
+        raise bad("not a JSON object")
+    if header.get("format") != NPZ_FORMAT:
+        raise bad(f"format is {header.get('format')!r}, expected {NPZ_FORMAT!r}")
+    if header.get("version") != NPZ_VERSION:
+        raise bad(f"unsupported version {header.get('version')!r}, expected {NPZ_VERSION}")
+    if not isinstance(header.get("name"), str | None):
+        raise bad("name is not a string")
+    if not isinstance(header.get("provenance", ""), str):
+        raise bad("provenance is not a string")
+    entries = header.get("trajectories")
+    if not isinstance(entries, list) or not entries:
+        raise bad("no trajectory list")
+    for i, entry in enumerate(entries):
+        if not isinstance(entry, dict):
+            raise bad(f"trajectory entry {i} is not an object")
+        for key in ("name", "robot"):
+            if not isinstance(entry.get(key), str | None):
+                raise bad(f"trajectory entry {i}: {key!r} is not a string or null")
+        rate = entry.get("rate_hz")
+        if not (rate is None or (isinstance(rate, int | float) and not isinstance(rate, bool))):
+            raise bad(f"trajectory entry {i}: 'rate_hz' is not a number or null")
+        names = entry.get("joint_names")
+        if not (isinstance(names, list) and all(isinstance(s, str) for s in names)):
+            raise bad(f"trajectory entry {i}: 'joint_names' is not a list of strings")
+        if not isinstance(entry.get("meta"), dict):
+            raise bad(f"trajectory entry {i}: 'meta' is not an object")
+        stored = entry.get("arrays")
+        if not (
+            isinstance(stored, list)
+            and set(_NPZ_REQUIRED) <= set(stored) <= {*_NPZ_REQUIRED, *_NPZ_OPTIONAL}
+        ):
+            raise bad(f"trajectory entry {i}: 'arrays' is not a valid list of array names")
+    return header
+
+
+def read_npz(path: PathLike) -> TrajectorySet:
+    """Read an archive written by :func:`write_npz`.
+
+    Parameters
+    ----------
+    path : str or path-like
+        The .npz file. It is loaded with ``allow_pickle=False``: loading cannot run
+        code.
+
+    Returns
+    -------
+    TrajectorySet
+        Equal to the set written (arrays bitwise, all metadata); ``source`` of each
+        trajectory is ``path``.
+
+    Raises
+    ------
+    DataError
+        If the file is missing, empty, truncated or not a zip archive; if the
+        ``__header__`` is missing or garbled; if an array it lists is missing or
+        unreadable (``error.field`` is the array name); or if a trajectory fails
+        validation (``error.field`` is ``traj{i}/<field>``).
+    """
+    p = _existing_file(path)
+    # Our own handle: np.load leaks the one it opens when the zip is truncated.
+    with p.open("rb") as fh:
+        magic = fh.read(6)
+        if magic == b"\x93NUMPY":
+            raise DataError("holds a single .npy array, not a .npz archive", file=p)
+        # Anything but a zip would make np.load try (and refuse) pickle: say what it is.
+        if not magic.startswith(b"PK"):
+            raise DataError("not a .npz archive (no zip signature)", file=p)
+        fh.seek(0)
+        try:
+            archive = np.load(fh, allow_pickle=False)
+        except _ZIP_ERRORS as exc:
+            raise DataError(
+                f"not a readable .npz archive (truncated or corrupt?): {type(exc).__name__}: {exc}",
+                file=p,
+            ) from exc
+        with archive:
+            header = _npz_header(archive, p)
+            trajectories = [
+                _npz_trajectory(archive, i, entry, p)
+                for i, entry in enumerate(header["trajectories"])
+            ]
+    try:
+        return TrajectorySet(
+            trajectories, name=header.get("name"), provenance=header.get("provenance", "")
+        )
+    except DataError as exc:
+        raise DataError(exc.reason, file=p, field=exc.field, row=exc.row) from exc
+
+
+def _npz_trajectory(archive: Any, i: int, entry: dict[str, Any], p: Path) -> Trajectory:
+    """Trajectory ``i`` of an archive, from its header entry and arrays."""
+    arrays = {key: _npz_get(archive, f"traj{i}/{key}", p) for key in entry["arrays"]}
+    try:
+        return Trajectory(
+            **arrays,
+            joint_names=tuple(entry["joint_names"]),
+            rate_hz=entry.get("rate_hz"),
+            robot=entry.get("robot"),
+            name=entry.get("name"),
+            source=str(p),
+            meta=entry["meta"],
+        )
+    except DataError as exc:
+        field = None if exc.field is None else f"traj{i}/{exc.field}"
+        raise DataError(exc.reason, file=p, field=field, row=exc.row) from exc
+
+
+# -- dispatch ----------------------------------------------------------------------------
+
+_READERS = {".mat": read_mat_transitions, ".csv": read_csv, ".npz": read_npz}
+
+
+def read(path: PathLike, **kwargs: Any) -> TrajectorySet:
+    """Read trajectories, choosing the reader by file suffix.
+
+    Parameters
+    ----------
+    path : str or path-like
+        A ``.mat`` (:func:`read_mat_transitions`), ``.csv`` (:func:`read_csv`) or
+        ``.npz`` (:func:`read_npz`) file; the suffix is matched case-insensitively.
+    **kwargs
+        Passed to the reader (e.g. ``rate_hz`` for .mat).
+
+    Returns
+    -------
+    TrajectorySet
+
+    Raises
+    ------
+    DataError
+        If the suffix is unknown, or as the reader raises.
+    """
+    p = Path(path)
+    reader = _READERS.get(p.suffix.lower())
+    if reader is None:
+        raise DataError(
+            f"unknown file type {p.suffix!r}; expected one of {sorted(_READERS)}", file=p
+        )
+    return reader(p, **kwargs)

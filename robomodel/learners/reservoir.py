@@ -1,0 +1,360 @@
+"""PC-ESN++: a self-organised layer, a leaky echo-state reservoir, a Bayesian readout.
+
+The network of Polydoros & Nalpantidis (IROS 2016) for forward dynamics. For
+an input u_t (standardised with statistics frozen at the first fit):
+
+    h_t = W_in u_t                                                (eq. 1)
+    W_in += eta_t (h_t u_t^T - LT[h_t h_t^T] W_in)                (eq. 2, Sanger)
+    r_t = (1 - a) r_{t-1} + a tanh(W_res r_{t-1} + W_self h_t + b)  (eq. 3, leaky)
+    o_t = W_out c_t,   c_t = [1, u_t, r_t]                        (eq. 4)
+
+W_in, trained by the generalised Hebbian rule with a learning rate that decays
+as eta_t = eta_0 / (1 + t / t_eta), converges to the principal directions of
+the input, decorrelating what drives the reservoir. The readout sees the
+standardised input itself beside the reservoir (the usual ESN readout): a
+readout on h would chase W_in while it learns, and at 100 Hz the next state
+differs from the current one by less than that drift. W_res and W_self are
+random and fixed; W_res is sparse and scaled to a spectral radius below one
+(the echo-state property). There is no output feedback, so prediction errors
+never enter the reservoir. W_out has the Normal-Inverse-Gamma posterior of
+:class:`~robomodel.learners.linear.BayesianLinearRegression`: the noise is
+inferred, the predictive is a Student-t (eq. 12), and each update costs the
+same however many samples came before (memory-less).
+
+The study writes eq. 3 as r_{t+1} = -zeta r_t + g(...); we use the standard
+leaky-integrator form of Jaeger et al. (2007), whose leak rate a in (0, 1]
+keeps the state a convex combination of its past and the new activation.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+
+import numpy as np
+from scipy import sparse
+from sklearn.base import BaseEstimator, RegressorMixin
+from sklearn.utils.validation import check_is_fitted
+
+from robomodel.errors import ConfigError, ModelError
+from robomodel.learners.linear import NIGPosterior, student_t_std
+
+__all__ = ["PCESN"]
+
+ArrayOrSequences = np.ndarray | Sequence[np.ndarray]
+
+
+def _as_sequences(X: ArrayOrSequences, name: str, width: int | None = None) -> list[np.ndarray]:
+    """One (T, d) array or a list of them -> list of float64 2-D arrays, checked."""
+    seqs = [X] if isinstance(X, np.ndarray) and X.ndim <= 2 else list(X)
+    if not seqs:
+        raise ModelError(f"{name} is an empty list of sequences")
+    out = []
+    for i, seq in enumerate(seqs):
+        arr = np.asarray(seq, dtype=np.float64)
+        if arr.ndim == 1:
+            arr = arr[:, None]
+        if arr.ndim != 2 or arr.shape[0] == 0:
+            raise ModelError(f"{name}[{i}] must be a non-empty 2-D array, got shape {arr.shape}")
+        if not np.all(np.isfinite(arr)):
+            row = int(np.flatnonzero(~np.isfinite(arr).all(axis=1))[0])
+            raise ValueError(f"{name}[{i}] has a non-finite value at row {row}")
+        if width is not None and arr.shape[1] != width:
+            raise ModelError(f"{name}[{i}] has {arr.shape[1]} columns, the model expects {width}")
+        out.append(arr)
+    return out
+
+
+class PCESN(RegressorMixin, BaseEstimator):
+    """PC-ESN++ sequence regressor (self-organised layer + leaky ESN + NIG readout).
+
+    ``X`` is one sequence (T, d) or a list of sequences; the reservoir state is
+    reset at the start of each. ``fit`` learns on sequences from scratch,
+    ``partial_fit`` continues learning online from the current state,
+    ``predict`` runs sequences with learning off, and ``reset`` / ``step``
+    drive the network one sample at a time (a control loop).
+
+    Parameters
+    ----------
+    n_reservoir : int, default=200
+        Number of reservoir units.
+    density : float, default=0.1
+        Fraction of non-zero recurrent weights.
+    spectral_radius : float, default=0.9
+        Largest absolute eigenvalue of W_res (< 1 for the echo-state property).
+    leak_rate : float, default=0.5
+        a in eq. 3; 1 is a plain ESN, smaller values keep a longer memory.
+    input_scaling : float, default=0.1
+        W_self entries are uniform in [-input_scaling, input_scaling].
+    bias_scaling : float, default=0.2
+        Reservoir biases are uniform in [-bias_scaling, bias_scaling].
+    n_components : int or None, default=None
+        Width of the self-organised layer (None: as many as inputs).
+    hebbian_rate : float, default=1e-3
+        eta_0 of the generalised Hebbian rule (0 freezes W_in at its start).
+    hebbian_decay : float, default=1e4
+        t_eta: the learning rate halves after this many samples.
+    hebbian_init : {"identity", "random"}, default="identity"
+        Start of W_in: the identity (the rule then rotates it to the principal
+        axes) or small random weights.
+    prior_scale, a0, b0 : float
+        Normal-Inverse-Gamma prior of the readout (see BayesianLinearRegression):
+        weights ~ N(0, s2 prior_scale^2 I) (the study's V0 = I is prior_scale=1),
+        noise variance ~ IG(a0, b0).
+    washout : int, default=0
+        Samples at the start of each training sequence left out of the readout
+        while the reservoir forgets its zero initial state.
+    random_state : int, default=0
+        Seed of the fixed random weights.
+
+    Attributes
+    ----------
+    W_in_ : (m, d) self-organised weights.  W_res_ : (N, N) sparse recurrent weights.
+    W_self_ : (N, m).  bias_ : (N,).  posterior_ : NIGPosterior of the readout.
+    n_updates_ : int, samples learned so far (the Hebbian clock).
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> from robomodel.learners import PCESN
+    >>> u = np.sin(np.linspace(0, 20, 500))[:, None]
+    >>> m = PCESN(n_reservoir=50).fit(u[:-1], u[1:])
+    >>> m.predict(u[:-1]).shape
+    (499, 1)
+    """
+
+    def __init__(
+        self,
+        n_reservoir: int = 200,
+        density: float = 0.1,
+        spectral_radius: float = 0.9,
+        leak_rate: float = 0.5,
+        input_scaling: float = 0.1,
+        bias_scaling: float = 0.2,
+        n_components: int | None = None,
+        hebbian_rate: float = 1e-3,
+        hebbian_decay: float = 1e4,
+        hebbian_init: str = "identity",
+        prior_scale: float = 1.0,
+        a0: float = 1e-6,
+        b0: float = 1e-6,
+        washout: int = 0,
+        random_state: int = 0,
+    ) -> None:
+        self.n_reservoir = n_reservoir
+        self.density = density
+        self.spectral_radius = spectral_radius
+        self.leak_rate = leak_rate
+        self.input_scaling = input_scaling
+        self.bias_scaling = bias_scaling
+        self.n_components = n_components
+        self.hebbian_rate = hebbian_rate
+        self.hebbian_decay = hebbian_decay
+        self.hebbian_init = hebbian_init
+        self.prior_scale = prior_scale
+        self.a0 = a0
+        self.b0 = b0
+        self.washout = washout
+        self.random_state = random_state
+
+    # ------------------------------------------------------------------ set-up
+    def _check_params(self) -> None:
+        checks = {
+            "n_reservoir": self.n_reservoir >= 1,
+            "density": 0 < self.density <= 1,
+            "spectral_radius": 0 <= self.spectral_radius,
+            "leak_rate": 0 < self.leak_rate <= 1,
+            "input_scaling": self.input_scaling >= 0,
+            "bias_scaling": self.bias_scaling >= 0,
+            "hebbian_rate": self.hebbian_rate >= 0,
+            "hebbian_decay": self.hebbian_decay > 0,
+            "hebbian_init": self.hebbian_init in ("identity", "random"),
+            "prior_scale": self.prior_scale > 0,
+            "a0": self.a0 > 0,
+            "b0": self.b0 > 0,
+            "washout": self.washout >= 0,
+            "n_components": self.n_components is None or self.n_components >= 1,
+        }
+        for name, ok in checks.items():
+            if not ok:
+                raise ConfigError(f"PCESN: invalid {name}={getattr(self, name)!r}")
+
+    def _initialise(self, seqs: list[np.ndarray], targets: list[np.ndarray]) -> None:
+        """Draw the fixed weights and freeze the input statistics on the first data."""
+        self._check_params()
+        d = seqs[0].shape[1]
+        m = d if self.n_components is None else min(self.n_components, d)
+        n = self.n_reservoir
+        rng = np.random.default_rng(self.random_state)
+        stacked = np.vstack(seqs)
+        self.input_mean_ = stacked.mean(axis=0)
+        scale = stacked.std(axis=0)
+        self.input_scale_ = np.where(scale > 1e-12, scale, 1.0)
+        if self.hebbian_init == "identity":
+            self.W_in_ = np.eye(m, d)
+        else:
+            self.W_in_ = rng.normal(scale=1.0 / np.sqrt(d), size=(m, d))
+        W = sparse.random(
+            n, n, density=self.density, random_state=rng, data_rvs=lambda k: rng.uniform(-1, 1, k)
+        ).toarray()
+        radius = np.max(np.abs(np.linalg.eigvals(W))) if n > 1 else np.abs(W).max()
+        if radius > 0:
+            W *= self.spectral_radius / radius
+        # Dense storage is faster than CSR for a matrix-vector product below ~1000 units.
+        self.W_res_ = W if n <= 1000 else sparse.csr_array(W)
+        self.W_self_ = rng.uniform(-self.input_scaling, self.input_scaling, size=(n, m))
+        self.bias_ = rng.uniform(-self.bias_scaling, self.bias_scaling, size=n)
+        self.n_features_in_ = d
+        self.n_outputs_ = targets[0].shape[1]
+        self.posterior_ = NIGPosterior.prior(
+            1 + d + n, self.n_outputs_, prior_scale=self.prior_scale, a0=self.a0, b0=self.b0
+        )
+        self.n_updates_ = 0
+        self._state = np.zeros(n)
+
+    # --------------------------------------------------------------- the network
+    def _hebbian_step(self, u: np.ndarray) -> np.ndarray:
+        """h = W_in u for a standardised input u, then Sanger's update of W_in (eq. 2).
+
+        LT[h h^T] W_in has rows h_j sum_{k<=j} h_k W_k, a cumulative sum, so
+        the update costs O(m d) rather than a full matrix product.
+        """
+        h = self.W_in_ @ u
+        if self.hebbian_rate > 0:
+            eta = self.hebbian_rate / (1.0 + self.n_updates_ / self.hebbian_decay)
+            back = np.cumsum(h[:, None] * self.W_in_, axis=0)
+            self.W_in_ += eta * h[:, None] * (u[None, :] - back)
+        self.n_updates_ += 1
+        return h
+
+    def _standardise(self, U: np.ndarray) -> np.ndarray:
+        return (U - self.input_mean_) / self.input_scale_
+
+    def _features(self, U: np.ndarray, learn: bool, r: np.ndarray | None = None) -> np.ndarray:
+        """Readout features c_t = [1, u_t, r_t] (T, p) of one sequence from state r.
+
+        Returns the features; the final state is left in ``self._last_state``.
+        """
+        U = self._standardise(U)
+        d = U.shape[1]
+        C = np.empty((U.shape[0], 1 + d + self.n_reservoir))
+        C[:, 0] = 1.0
+        C[:, 1 : 1 + d] = U
+        if learn:
+            H = np.array([self._hebbian_step(u) for u in U]).reshape(len(U), -1)
+        else:
+            H = U @ self.W_in_.T
+        # With h known for every step, the input drive is one matrix product;
+        # only the recurrence itself has to run step by step.
+        drive = H @ self.W_self_.T + self.bias_
+        a = self.leak_rate
+        r = np.zeros(self.n_reservoir) if r is None else r
+        W = self.W_res_
+        for t in range(U.shape[0]):
+            r = (1.0 - a) * r + a * np.tanh(W @ r + drive[t])
+            C[t, 1 + d :] = r
+        self._last_state = r
+        return C
+
+    def _online_step(self, u: np.ndarray, r: np.ndarray, learn: bool) -> np.ndarray:
+        """Features of one raw input u (d,) from state r; updates the running state."""
+        u = (u - self.input_mean_) / self.input_scale_
+        h = self._hebbian_step(u) if learn else self.W_in_ @ u
+        a = self.leak_rate
+        r = (1.0 - a) * r + a * np.tanh(self.W_res_ @ r + self.W_self_ @ h + self.bias_)
+        self._state = r
+        return np.concatenate(([1.0], u, r))
+
+    # ------------------------------------------------------------------ learning
+    def fit(self, X: ArrayOrSequences, y: ArrayOrSequences) -> PCESN:
+        """Learn from scratch on one or more sequences; X (T, d), y (T, k) each.
+
+        Runs the Hebbian layer and the reservoir over the data in order, then
+        computes the readout posterior in one batch, which equals absorbing
+        the same samples one by one (see :meth:`partial_fit`).
+        """
+        seqs, targets = self._check_xy(X, y, reset=True)
+        self._initialise(seqs, targets)
+        design = np.vstack([self._features(U, learn=True)[self.washout :] for U in seqs])
+        Y_all = np.vstack([Y[self.washout :] for Y in targets])
+        if design.shape[0] == 0:
+            raise ModelError("PCESN.fit: every sequence is shorter than the washout")
+        self.posterior_ = NIGPosterior.from_batch(
+            design, Y_all, prior_scale=self.prior_scale, a0=self.a0, b0=self.b0
+        )
+        self._state = np.zeros(self.n_reservoir)
+        return self
+
+    def partial_fit(self, X: ArrayOrSequences, y: ArrayOrSequences) -> PCESN:
+        """Learn online, one sample at a time, continuing from the current state.
+
+        A single array continues the running sequence (call :meth:`reset`
+        first to start a new one); a list of sequences resets at each start.
+        Each sample costs O(p^2) for p = 1 + d + n_reservoir readout features,
+        whatever the number of samples seen.
+        """
+        first = not hasattr(self, "posterior_")
+        seqs, targets = self._check_xy(X, y, reset=first)
+        if first:
+            self._initialise(seqs, targets)
+        is_list = not (isinstance(X, np.ndarray) and X.ndim <= 2)
+        post = self.posterior_
+        for U, Y in zip(seqs, targets, strict=True):
+            if is_list:
+                self._state = np.zeros(self.n_reservoir)
+            for u, target in zip(U, Y, strict=True):
+                post.update(self._online_step(u, self._state, learn=True), target)
+        return self
+
+    # ---------------------------------------------------------------- prediction
+    def predict(
+        self, X: ArrayOrSequences, return_std: bool = False
+    ) -> ArrayOrSequences | tuple[ArrayOrSequences, ArrayOrSequences]:
+        """Predictions for each sequence (state reset at each start; no learning).
+
+        Returns arrays shaped like the input: one (T, k) array, or a list.
+        With ``return_std`` also the Student-t predictive standard deviation.
+        """
+        check_is_fitted(self, "posterior_")
+        seqs = _as_sequences(X, "X", self.n_features_in_)
+        means, stds = [], []
+        for U in seqs:
+            loc, scale2 = self.posterior_.predict(self._features(U, learn=False))
+            means.append(loc)
+            stds.append(student_t_std(scale2, self.posterior_.dof))
+        single = isinstance(X, np.ndarray) and X.ndim <= 2
+        if single:
+            means, stds = means[0], stds[0]
+        return (means, stds) if return_std else means
+
+    def reset(self) -> None:
+        """Zero the reservoir state (the start of a new sequence)."""
+        check_is_fitted(self, "posterior_")
+        self._state = np.zeros(self.n_reservoir)
+
+    def step(self, x: np.ndarray) -> np.ndarray:
+        """Advance the running state by one input x (d,) and predict (k,); no learning."""
+        check_is_fitted(self, "posterior_")
+        x = np.asarray(x, dtype=np.float64)
+        if x.shape != (self.n_features_in_,):
+            raise ModelError(f"step expects an input of shape ({self.n_features_in_},)")
+        return self._online_step(x, self._state, learn=False) @ self.posterior_.mean
+
+    @property
+    def state(self) -> np.ndarray:
+        """A copy of the running reservoir state (N,)."""
+        check_is_fitted(self, "posterior_")
+        return self._state.copy()
+
+    # ---------------------------------------------------------------- validation
+    def _check_xy(
+        self, X: ArrayOrSequences, y: ArrayOrSequences, reset: bool
+    ) -> tuple[list[np.ndarray], list[np.ndarray]]:
+        width = None if reset else self.n_features_in_
+        seqs = _as_sequences(X, "X", width)
+        targets = _as_sequences(y, "y", None if reset else self.n_outputs_)
+        if len(seqs) != len(targets):
+            raise ModelError(f"{len(seqs)} input sequences but {len(targets)} target sequences")
+        for i, (U, Y) in enumerate(zip(seqs, targets, strict=True)):
+            if len(U) != len(Y):
+                raise ModelError(f"sequence {i}: {len(U)} input rows but {len(Y)} target rows")
+        return seqs, targets

@@ -1,0 +1,106 @@
+"""PC-ESN++: a learner of dynamical systems whose online and batch fits agree."""
+
+import numpy as np
+import pytest
+
+from robomodel.errors import ConfigError, ModelError
+from robomodel.learners import PCESN
+
+
+def _pendulum(T=1500, dt=0.01, seed=0):
+    """A damped pendulum driven by a random torque: x_t = [q, dq, u], y = next [q, dq]."""
+    rng = np.random.default_rng(seed)
+    u = np.convolve(rng.normal(size=T), np.ones(20) / 20, mode="same") * 3
+    q, dq = 0.3, 0.0
+    X = np.empty((T, 3))
+    Y = np.empty((T, 2))
+    for t in range(T):
+        X[t] = q, dq, u[t]
+        ddq = -9.81 * np.sin(q) - 0.5 * dq + u[t]
+        dq = dq + dt * ddq
+        q = q + dt * dq
+        Y[t] = q, dq
+    return X, Y
+
+
+def test_learns_a_pendulum_better_than_persistence():
+    X, Y = _pendulum(seed=0)
+    Xt, Yt = _pendulum(seed=1)
+    model = PCESN(n_reservoir=100, random_state=0).fit(X, Y - X[:, :2])
+    pred = model.predict(Xt) + Xt[:, :2]
+    err = np.mean((pred - Yt) ** 2, axis=0)
+    persistence = np.mean((Xt[:, :2] - Yt) ** 2, axis=0)
+    assert np.all(err < 0.05 * persistence)
+
+
+def test_partial_fit_equals_fit_on_the_same_sequences():
+    X, Y = _pendulum(T=400)
+    seqs, targets = [X[:200], X[200:]], [Y[:200], Y[200:]]
+    batch = PCESN(n_reservoir=60, hebbian_rate=1e-3).fit(seqs, targets)
+    online = PCESN(n_reservoir=60, hebbian_rate=1e-3).partial_fit(seqs, targets)
+    np.testing.assert_allclose(online.W_in_, batch.W_in_, rtol=1e-12)
+    np.testing.assert_allclose(online.posterior_.mean, batch.posterior_.mean, rtol=1e-7, atol=1e-9)
+    np.testing.assert_allclose(online.posterior_.b, batch.posterior_.b, rtol=1e-7)
+    np.testing.assert_allclose(online.predict(X[:50]), batch.predict(X[:50]), rtol=1e-7, atol=1e-9)
+
+
+def test_step_reproduces_predict():
+    X, Y = _pendulum(T=300)
+    model = PCESN(n_reservoir=40).fit(X, Y)
+    model.reset()
+    stepped = np.array([model.step(x) for x in X[:100]])
+    np.testing.assert_allclose(stepped, model.predict(X[:100]), rtol=1e-10, atol=1e-12)
+
+
+def test_hebbian_layer_finds_the_principal_directions():
+    rng = np.random.default_rng(0)
+    # Correlated inputs: the rule's rows must converge to the covariance's eigenvectors.
+    A = rng.normal(size=(3, 3))
+    X = rng.normal(size=(20_000, 3)) * [3.0, 1.0, 0.3] @ A
+    model = PCESN(n_reservoir=5, hebbian_rate=5e-3, hebbian_decay=5e3)
+    model.fit(X, np.zeros((len(X), 1)))
+    Z = (X - model.input_mean_) / model.input_scale_
+    eigval, eigvec = np.linalg.eigh(np.cov(Z.T))
+    top = eigvec[:, np.argmax(eigval)]
+    assert abs(model.W_in_[0] @ top) > 0.99
+    np.testing.assert_allclose(model.W_in_ @ model.W_in_.T, np.eye(3), atol=0.05)
+
+
+def test_predictive_std_is_positive_and_finite():
+    X, Y = _pendulum(T=500)
+    mean, std = PCESN(n_reservoir=30).fit(X, Y).predict(X, return_std=True)
+    assert mean.shape == std.shape == Y.shape
+    assert np.all(np.isfinite(std)) and np.all(std > 0)
+
+
+def test_cost_state_is_memoryless():
+    X, Y = _pendulum(T=300)
+    model = PCESN(n_reservoir=30).fit(X, Y)
+    size = model.posterior_.cov.nbytes + model.posterior_.mean.nbytes
+    model.partial_fit(np.vstack([X] * 5), np.vstack([Y] * 5))
+    assert model.posterior_.cov.nbytes + model.posterior_.mean.nbytes == size
+    assert model.posterior_.n_seen == 300 + 1500
+
+
+def test_errors_are_named():
+    X, Y = _pendulum(T=100)
+    with pytest.raises(ConfigError, match="leak_rate"):
+        PCESN(leak_rate=0.0).fit(X, Y)
+    model = PCESN(n_reservoir=10).fit(X, Y)
+    with pytest.raises(ModelError, match="columns"):
+        model.predict(X[:, :2])
+    with pytest.raises(ModelError, match="rows"):
+        PCESN().fit(X, Y[:50])
+    with pytest.raises(ValueError, match="row 3"):
+        bad = X.copy()
+        bad[3, 1] = np.nan
+        model.predict(bad)
+
+
+def test_same_seed_same_numbers():
+    X, Y = _pendulum(T=200)
+    a = PCESN(n_reservoir=20, random_state=3).fit(X, Y).predict(X)
+    b = PCESN(n_reservoir=20, random_state=3).fit(X, Y).predict(X)
+    c = PCESN(n_reservoir=20, random_state=4).fit(X, Y).predict(X)
+    np.testing.assert_array_equal(a, b)
+    assert not np.allclose(a, c)

@@ -1,0 +1,39 @@
+"""The command line: help that teaches, exit codes, output folder."""
+
+import json
+
+from typer.testing import CliRunner
+
+from robomodel.cli import app
+
+runner = CliRunner()
+
+
+def test_help_teaches():
+    result = runner.invoke(app, ["--help"])
+    assert result.exit_code == 0
+    assert "bench forward-dynamics" in result.output
+    result = runner.invoke(app, ["bench", "forward-dynamics", "--help"])
+    assert result.exit_code == 0 and "--folds" in result.output and "--seed" in result.output
+
+
+def test_datasets_lists_both_robots():
+    result = runner.invoke(app, ["datasets"])
+    assert result.exit_code == 0
+    assert "baxter" in result.output and "kuka" in result.output
+
+
+def test_bench_writes_the_folder(tmp_path):
+    args = ["bench", "forward-dynamics", "--dataset", "kuka", "--learners", "linear,persistence"]
+    args += ["--protocols", "one-step", "--folds", "2", "--out", str(tmp_path), "--quiet"]
+    result = runner.invoke(app, args)
+    assert result.exit_code == 0, result.output
+    records = json.loads((tmp_path / "results.json").read_text())
+    assert {r["fold"] for r in records} == {0, 1}
+
+
+def test_bad_learner_exits_1_with_a_message(tmp_path):
+    args = ["bench", "forward-dynamics", "--learners", "magic", "--out", str(tmp_path)]
+    result = runner.invoke(app, args)
+    assert result.exit_code == 1
+    assert "unknown learner" in result.output
