@@ -19,8 +19,8 @@ demo: install  ## the main job: the PC-ESN++ study on the bundled Baxter and KUK
 	$(BIN)/robomodel bench forward-dynamics --dataset all --out $(OUT)
 
 test: install  ## lint, then the test suite
-	$(BIN)/ruff check robomodel tests
-	$(BIN)/ruff format --check robomodel tests
+	$(BIN)/ruff check robomodel tests benchmarks
+	$(BIN)/ruff format --check robomodel tests benchmarks
 	$(BIN)/python -m pytest -n 2
 
 clean:

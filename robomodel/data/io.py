@@ -11,7 +11,9 @@ so a failed write leaves any existing file untouched. No format uses pickle.
 from __future__ import annotations
 
 import csv
+import io
 import json
+import math
 import os
 import re
 import secrets
@@ -116,6 +118,113 @@ def _natural_key(name: str) -> tuple[tuple[Any, ...], str]:
 
 # -- MATLAB ------------------------------------------------------------------------------
 
+# MATLAB 5 numeric data types (miINT8 .. miUINT64) and their item sizes in bytes.
+_MAT5_ITEMSIZE = {1: 1, 2: 1, 3: 2, 4: 2, 5: 4, 6: 4, 7: 4, 9: 8, 12: 8, 13: 8}
+_MI_INT8, _MI_INT32, _MI_UINT32, _MI_MATRIX, _MI_COMPRESSED = 1, 5, 6, 14, 15
+_MX_CLASSES = (
+    "cell struct object char sparse double single int8 uint8 int16 uint16 int32 uint32 "
+    "int64 uint64 function opaque"
+).split()
+_MX_DOUBLE, _MX_SINGLE = 6, 7
+
+
+def _check_mat5(data: bytes, p: Path) -> None:
+    """Check that a MATLAB 5 file holds only well-formed real float matrices.
+
+    scipy's compiled reader crashes the interpreter (segfault) on some corrupt
+    files, e.g. one flipped byte in a type code or in the complex flag. So walk the
+    file in Python first and let scipy see only what this reader accepts anyway:
+    top-level real double or single matrices whose data size matches their
+    dimensions. Files that are not MATLAB 5 are left for scipy to diagnose.
+
+    Raises
+    ------
+    DataError
+        If the file is truncated or corrupt, or a variable (``error.field``) is not
+        a real float matrix.
+    """
+    if len(data) < 128 or 0 in data[:4]:
+        return  # too short, or MATLAB 4 (no header), which scipy parses in Python
+    order = {b"IM": "<", b"MI": ">"}.get(data[126:128])
+    if order is None or struct.unpack(order + "H", data[124:126])[0] != 0x0100:
+        return  # not MATLAB 5 (v7.3 is HDF5): scipy says what it is
+    buf = memoryview(data)[128:]
+    off = 0
+    while len(buf) - off >= 8:
+        mtype, nbytes = struct.unpack_from(order + "II", buf, off)
+        end = off + 8 + nbytes
+        if end > len(buf):
+            raise DataError("truncated MATLAB 5 file: a variable runs past the end", file=p)
+        if mtype == _MI_COMPRESSED:
+            inflater = zlib.decompressobj()
+            try:
+                inner = inflater.decompress(buf[off + 8 : end])
+            except zlib.error as exc:
+                raise DataError(f"corrupt MATLAB 5 file: {exc}", file=p) from exc
+            if not inflater.eof:
+                raise DataError("truncated MATLAB 5 file: incomplete compressed data", file=p)
+            _check_mat5_matrix(memoryview(inner), order, p)
+        else:
+            _check_mat5_matrix(buf[off:end], order, p)
+        off = end
+
+
+def _mat5_elements(buf: memoryview, order: str, p: Path) -> list[tuple[int, memoryview]]:
+    """(type, data) of each tagged element in ``buf``."""
+    elements = []
+    off = 0
+    while len(buf) - off >= 8:
+        word, nbytes = struct.unpack_from(order + "II", buf, off)
+        if word >> 16:  # small element: 2-byte length, 2-byte type, data in 4 bytes
+            mtype, start, size, step = word & 0xFFFF, off + 4, word >> 16, 8
+            if size > 4:
+                raise DataError("corrupt MATLAB 5 file: bad small element", file=p)
+        else:
+            mtype, start, size, step = word, off + 8, nbytes, 8 + -(-nbytes // 8) * 8
+        if start + size > len(buf):
+            raise DataError("truncated MATLAB 5 file: an element runs past the end", file=p)
+        elements.append((mtype, buf[start : start + size]))
+        off += step
+    return elements
+
+
+def _check_mat5_matrix(buf: memoryview, order: str, p: Path) -> None:
+    """Check one top-level miMATRIX element (tag included) in ``buf``."""
+    (mtype, nbytes) = struct.unpack_from(order + "II", buf) if len(buf) >= 8 else (0, 0)
+    if mtype != _MI_MATRIX or 8 + nbytes > len(buf):
+        raise DataError(f"corrupt MATLAB 5 file: element of type {mtype}, not a matrix", file=p)
+    parts = _mat5_elements(buf[8 : 8 + nbytes], order, p)
+    kinds = [kind for kind, _ in parts[:3]]
+    if kinds != [_MI_UINT32, _MI_INT32, _MI_INT8] or len(parts[0][1]) != 8:
+        raise DataError("corrupt MATLAB 5 file: bad matrix header", file=p)
+    flags = struct.unpack_from(order + "I", parts[0][1])[0]
+    mx_class, is_complex = flags & 0xFF, bool(flags & 0x800)
+    dims_raw = parts[1][1]
+    if len(dims_raw) % 4 or len(dims_raw) < 8:
+        raise DataError("corrupt MATLAB 5 file: bad matrix dimensions", file=p)
+    dims = struct.unpack(f"{order}{len(dims_raw) // 4}i", dims_raw)
+    name = bytes(parts[2][1]).decode("latin-1")
+    if mx_class not in (_MX_DOUBLE, _MX_SINGLE):
+        what = _MX_CLASSES[mx_class - 1] if 1 <= mx_class <= len(_MX_CLASSES) else "unknown"
+        raise DataError(
+            f"expected a 2-D float matrix, got a MATLAB {what} array", file=p, field=name
+        )
+    if is_complex:
+        raise DataError("expected a real matrix, got a complex one", file=p, field=name)
+    if min(dims) < 0 or len(parts) != 4:
+        raise DataError("corrupt MATLAB 5 file: bad matrix layout", file=p, field=name)
+    if parts[3][0] not in _MAT5_ITEMSIZE:
+        raise DataError(
+            f"corrupt MATLAB 5 file: unknown data type code {parts[3][0]}", file=p, field=name
+        )
+    expected = math.prod(dims) * _MAT5_ITEMSIZE[parts[3][0]]
+    if len(parts[3][1]) != expected:
+        raise DataError(
+            f"corrupt MATLAB 5 file: {len(parts[3][1])} data bytes for dimensions {dims}",
+            file=p,
+            field=name,
+        )
+
 
 def read_mat_transitions(
     path: PathLike,
@@ -155,8 +264,10 @@ def read_mat_transitions(
     """
     p = _existing_file(path)
     rate = checked_rate(rate_hz, p)
+    data = p.read_bytes()
+    _check_mat5(data, p)
     try:
-        contents = scipy.io.loadmat(p, squeeze_me=False, mat_dtype=False)
+        contents = scipy.io.loadmat(io.BytesIO(data), squeeze_me=False, mat_dtype=False)
     except NotImplementedError as exc:  # scipy's answer to v7.3 (HDF5) files
         raise DataError(
             "MATLAB v7.3 (HDF5) files are not supported; save with -v7", file=p

@@ -152,10 +152,28 @@ def test_mat_truncated_file(tmp_path: Path) -> None:
     data = BAXTER.read_bytes()
     path = tmp_path / "half.mat"
     path.write_bytes(data[: len(data) // 2])
-    with pytest.raises(DataError, match="truncated") as info:
+    with raises(match="truncated", file=str(path)):
         read_mat_transitions(path, rate_hz=100.0)
-    assert info.value.file == str(path)
-    assert info.value.__cause__ is not None  # scipy's own error, kept for debugging
+
+
+@pytest.mark.parametrize(
+    ("offset", "value", "match"),
+    [(184, 245, "data type code 245"), (145, 0x08, "complex"), (144, 2, "struct")],
+    ids=["type-code", "complex-flag", "class"],
+)
+def test_mat_corrupt_byte_is_caught_before_scipy(
+    tmp_path: Path, offset: int, value: int, match: str
+) -> None:
+    # Bytes 144-145 are the class and flags of the first matrix, 184 the type code of
+    # its data: a bad type code or complex flag there segfaults scipy's reader.
+    path = tmp_path / "flipped.mat"
+    scipy.io.savemat(path, {"traj1": chained_rows()})
+    data = bytearray(path.read_bytes())
+    assert (data[144], data[145], data[184]) == (6, 0, 9)  # double, real, miDOUBLE
+    data[offset] = value
+    path.write_bytes(bytes(data))
+    with raises(match=match, file=str(path), field="traj1"):
+        read_mat_transitions(path, rate_hz=1.0)
 
 
 def test_mat_header_only_has_no_trajectories(tmp_path: Path) -> None:
@@ -168,8 +186,10 @@ def test_mat_header_only_has_no_trajectories(tmp_path: Path) -> None:
 def test_mat_garbage_empty_and_missing(tmp_path: Path) -> None:
     garbage = tmp_path / "garbage.mat"
     garbage.write_bytes(b"this is not a MATLAB file " * 20)
-    with raises(file=str(garbage)):
+    with pytest.raises(DataError) as info:
         read_mat_transitions(garbage, rate_hz=1.0)
+    assert info.value.file == str(garbage)
+    assert info.value.__cause__ is not None  # scipy's own error, kept for debugging
     empty = tmp_path / "empty.mat"
     empty.touch()
     with raises(match="empty", file=str(empty)):
@@ -379,12 +399,11 @@ def test_npz_without_header(tmp_path: Path) -> None:
         read_npz(path)
 
 
-def rewrite(path: Path, **changes: np.ndarray | None) -> None:
+def rewrite(path: Path, changes: dict[str, np.ndarray | None]) -> None:
     """Rewrite an archive with some arrays replaced (or removed, for None)."""
     with np.load(path) as archive:
         arrays = {key: archive[key] for key in archive.files}
     for key, value in changes.items():
-        key = key.replace("__", "/") if key != "__header__" else key
         if value is None:
             del arrays[key]
         else:
@@ -395,22 +414,22 @@ def rewrite(path: Path, **changes: np.ndarray | None) -> None:
 def test_npz_garbled_header(tmp_path: Path) -> None:
     path = tmp_path / "set.npz"
     write_npz(npz_set(), path)
-    rewrite(path, __header__=np.array("{not json"))
+    rewrite(path, {"__header__": np.array("{not json")})
     with raises(match="JSON", field="__header__"):
         read_npz(path)
-    rewrite(path, __header__=np.array(json.dumps({"format": "robomodel.TrajectorySet"})))
+    rewrite(path, {"__header__": np.array(json.dumps({"format": "robomodel.TrajectorySet"}))})
     with raises(match="version", field="__header__"):
         read_npz(path)
     minimal = {"format": "robomodel.TrajectorySet", "version": 1, "trajectories": [{}]}
-    rewrite(path, __header__=np.array(json.dumps(minimal)))
+    rewrite(path, {"__header__": np.array(json.dumps(minimal))})
     with raises(match="entry 0", field="__header__"):
         read_npz(path)
     # Optional keys (names, robot, rate) may be absent; the arrays must be listed.
     entry = {"joint_names": ["shoulder", "elbow"], "meta": {}, "arrays": ["t", "q", "dq", "tau"]}
-    rewrite(path, __header__=np.array(json.dumps({**minimal, "trajectories": [entry]})))
+    rewrite(path, {"__header__": np.array(json.dumps({**minimal, "trajectories": [entry]}))})
     (traj,) = read_npz(path)
     assert traj.name is None and traj.rate_hz is None
-    rewrite(path, __header__=np.arange(3))
+    rewrite(path, {"__header__": np.arange(3)})
     with raises(field="__header__"):
         read_npz(path)
 
@@ -418,7 +437,7 @@ def test_npz_garbled_header(tmp_path: Path) -> None:
 def test_npz_missing_array(tmp_path: Path) -> None:
     path = tmp_path / "set.npz"
     write_npz(npz_set(), path)
-    rewrite(path, traj1__tau=None)
+    rewrite(path, {"traj1/tau": None})
     with raises(match="missing", field="traj1/tau", file=str(path)):
         read_npz(path)
 
@@ -428,7 +447,7 @@ def test_npz_bad_array_names_trajectory(tmp_path: Path) -> None:
     write_npz(npz_set(), path)
     q = np.array(npz_set()[1].q)
     q[2, 0] = np.inf
-    rewrite(path, traj1__q=q)
+    rewrite(path, {"traj1/q": q})
     with raises(match="non-finite", field="traj1/q", row=2, file=str(path)):
         read_npz(path)
 
@@ -436,7 +455,7 @@ def test_npz_bad_array_names_trajectory(tmp_path: Path) -> None:
 def test_npz_refuses_pickled_objects(tmp_path: Path) -> None:
     path = tmp_path / "set.npz"
     write_npz(npz_set(), path)
-    rewrite(path, __header__=np.array([{"a": 1}], dtype=object))
+    rewrite(path, {"__header__": np.array([{"a": 1}], dtype=object)})
     with raises(field="__header__", file=str(path)):
         read_npz(path)
 

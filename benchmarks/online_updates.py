@@ -1,0 +1,155 @@
+"""Speed and numerical soundness of PC-ESN++'s online updates (run on demand, not in CI).
+
+1. Seconds per ``partial_fit`` of one sample after 1e3, 1e4, 1e5 samples seen,
+   on the real Baxter data cycled, beside ReservoirPy's ESN of the same size
+   with its RLS readout (``Reservoir.step`` + ``RLS.partial_fit``), same run.
+2. The recursive Normal-Inverse-Gamma readout after 10^6 updates against the
+   batch posterior of the same features (sufficient statistics accumulated in
+   float64): relative difference of the weights and of the predictions.
+
+    python benchmarks/online_updates.py [--updates 1000000] [--reservoir 200]
+
+Prints a table and writes benchmarks/results/online_updates.json.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import platform
+import time
+from pathlib import Path
+
+import numpy as np
+from scipy.linalg import cho_factor, cho_solve
+
+from robomodel import datasets
+from robomodel.bench.forward_dynamics import PCESN_DEFAULTS
+from robomodel.learners import PCESN
+from robomodel.learners.linear import NIGPosterior
+
+
+def _data():
+    data = datasets.load("baxter")
+    X = np.vstack([np.hstack([t.q, t.dq, t.tau])[:-1] for t in data])
+    Y = np.vstack([t.state[1:] - t.state[:-1] for t in data])
+    return X, Y
+
+
+def time_pcesn(X, Y, n_reservoir, checkpoints, window=2000):
+    model = PCESN(**{**PCESN_DEFAULTS, "n_reservoir": n_reservoir}).partial_fit(X[:1], Y[:1])
+    out, seen, n = {}, 1, len(X)
+    for cp in checkpoints:
+        while seen < cp:
+            j = seen % n
+            model.partial_fit(X[j : j + 1], Y[j : j + 1])
+            seen += 1
+        start = time.perf_counter()
+        for _ in range(window):
+            j = seen % n
+            model.partial_fit(X[j : j + 1], Y[j : j + 1])
+            seen += 1
+        out[cp] = (time.perf_counter() - start) / window
+    return out
+
+
+def time_reservoirpy(X, Y, n_reservoir, checkpoints, window=500):
+    from reservoirpy.nodes import RLS, Reservoir
+
+    params = PCESN_DEFAULTS
+    mean, scale = X.mean(0), X.std(0)
+    Z = (X - mean) / scale
+    res = Reservoir(units=n_reservoir, lr=params["leak_rate"], sr=params["spectral_radius"], seed=0)
+    rls = RLS(alpha=params["prior_scale"] ** 2)
+    rls.partial_fit(res.run(Z[:1]), Y[:1])
+    out, seen, n = {}, 1, len(X)
+    for cp in checkpoints:
+        while seen < cp:
+            j = seen % n
+            rls.partial_fit(res.step(Z[j])[None, :], Y[j : j + 1])
+            seen += 1
+        start = time.perf_counter()
+        for _ in range(window):
+            j = seen % n
+            rls.partial_fit(res.step(Z[j])[None, :], Y[j : j + 1])
+            seen += 1
+        out[cp] = (time.perf_counter() - start) / window
+    return out
+
+
+def soundness(X, Y, n_reservoir, updates, chunk=20_000):
+    """Recursive readout after ``updates`` samples vs the batch posterior."""
+    model = PCESN(**{**PCESN_DEFAULTS, "n_reservoir": n_reservoir, "hebbian_rate": 0.0})
+    model.fit(X[:chunk], Y[:chunk])
+    p, k = model.posterior_.mean.shape
+    post = NIGPosterior.prior(p, k, prior_scale=1.0, a0=1e-6, b0=1e-6)
+    ctc = np.eye(p)
+    cty = np.zeros((p, k))
+    n, done, start = len(X), 0, time.perf_counter()
+    while done < updates:
+        idx = np.arange(done, min(done + chunk, updates)) % n
+        C = model._features(X[idx], learn=False)
+        for c, y in zip(C, Y[idx], strict=True):
+            post.update(c, y)
+        ctc += C.T @ C
+        cty += C.T @ Y[idx]
+        done += len(idx)
+    seconds = time.perf_counter() - start
+    mean_batch = cho_solve(cho_factor(ctc), cty)
+    C_test = model._features(X[:2000], learn=False)
+    pred_rec, pred_batch = C_test @ post.mean, C_test @ mean_batch
+    cov = post.full_cov()
+    return {
+        "updates": updates,
+        "seconds": seconds,
+        "max_rel_weight_diff": float(
+            np.abs(post.mean - mean_batch).max() / np.abs(mean_batch).max()
+        ),
+        "max_rel_prediction_diff": float(
+            np.abs(pred_rec - pred_batch).max() / np.abs(pred_batch).max()
+        ),
+        "cov_min_eigenvalue": float(np.linalg.eigvalsh(cov).min()),
+        "cov_symmetric": bool(np.array_equal(cov, cov.T)),
+    }
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--updates", type=int, default=1_000_000)
+    parser.add_argument("--reservoir", type=int, default=PCESN_DEFAULTS["n_reservoir"])
+    args = parser.parse_args()
+    X, Y = _data()
+    checkpoints = (1_000, 10_000, 100_000)
+    ours = time_pcesn(X, Y, args.reservoir, checkpoints)
+    print("PC-ESN++ us/update:", {k: round(v * 1e6, 1) for k, v in ours.items()})
+    try:
+        peer = time_reservoirpy(X, Y, args.reservoir, (1_000, 10_000))
+        print("ReservoirPy RLS us/update:", {k: round(v * 1e6, 1) for k, v in peer.items()})
+        ratio = np.mean(list(peer.values())) / np.mean(list(ours.values()))
+        print(f"PC-ESN++ is {ratio:.1f}x faster per update than ReservoirPy (same reservoir size)")
+    except ImportError:
+        peer, ratio = None, None
+        print("reservoirpy not installed: no peer measured")
+    spread = max(ours.values()) / min(ours.values())
+    print(f"PC-ESN++: {1 / np.mean(list(ours.values())):,.0f} updates/s; max/min {spread:.2f}")
+    sound = soundness(X, Y, args.reservoir, args.updates)
+    print("soundness:", sound)
+    out = Path(__file__).parent / "results" / "online_updates.json"
+    out.parent.mkdir(exist_ok=True)
+    out.write_text(
+        json.dumps(
+            {
+                "machine": platform.processor() or platform.machine(),
+                "command": "python benchmarks/online_updates.py",
+                "pcesn_seconds_per_update": ours,
+                "reservoirpy_seconds_per_update": peer,
+                "speed_ratio": ratio,
+                "soundness": sound,
+            },
+            indent=1,
+        )
+    )
+
+
+if __name__ == "__main__":
+    main()
