@@ -85,9 +85,10 @@ def forward_dynamics_cmd(
         dir_okay=False,
     ),
     learners: str = typer.Option(
-        "pcesn,gp,lwbr,persistence,linear",
+        "",
         "--learners",
-        help="Comma-separated: pcesn, gp, lwbr, persistence, linear, reservoirpy.",
+        help="Comma-separated: pcesn, gp, lwbr, persistence, linear, reservoirpy "
+        "(default: all but reservoirpy).",
     ),
     protocols: str = typer.Option(
         "one-step,rollout,convergence,horizons,timing",
@@ -115,7 +116,7 @@ def forward_dynamics_cmd(
 
       robomodel bench forward-dynamics --dataset baxter --learners pcesn,linear --out out/fd
     """
-    from robomodel.bench.forward_dynamics import StudySpec, load_dataset
+    from robomodel.bench.forward_dynamics import DEFAULT_LEARNERS, StudySpec, load_dataset
     from robomodel.bench.runner import run_study
 
     try:
@@ -129,7 +130,7 @@ def forward_dynamics_cmd(
             fold_ids = tuple(range(min(folds, min(len(load_dataset(n)) for n in names))))
         spec = StudySpec(
             datasets=names,
-            learners=_split(learners),
+            learners=_split(learners) or DEFAULT_LEARNERS,
             protocols=_split(protocols),
             folds=fold_ids,
             seed=seed,

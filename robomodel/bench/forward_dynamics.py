@@ -34,10 +34,12 @@ from robomodel.learners.reservoir import PCESN
 from robomodel.models import ForwardDynamics, Persistence
 
 __all__ = [
+    "DEFAULT_LEARNERS",
     "LEARNERS",
     "PROTOCOLS",
     "Cell",
     "StudySpec",
+    "available_learners",
     "cells",
     "make_model",
     "run_cell",
@@ -109,6 +111,27 @@ LEARNER_TITLES = {
 }
 
 
+_OPTIONAL = {
+    "gp": "robomodel.learners.gp",
+    "lwbr": "robomodel.learners.local",
+    "reservoirpy": "reservoirpy",
+}
+
+
+def available_learners() -> tuple[str, ...]:
+    """Learner names whose code and dependencies are installed."""
+    from importlib.util import find_spec
+
+    return tuple(
+        name for name in LEARNERS if name not in _OPTIONAL or find_spec(_OPTIONAL[name]) is not None
+    )
+
+
+DEFAULT_LEARNERS = tuple(
+    n for n in ("pcesn", "gp", "lwbr", "persistence", "linear") if n in available_learners()
+)
+
+
 def make_model(name: str, seed: int = 0, params: dict[str, Any] | None = None) -> ForwardDynamics:
     """A fresh, unfitted model for the learner called ``name``."""
     if name not in LEARNERS:
@@ -122,7 +145,7 @@ class StudySpec:
     """Everything a study run depends on; written beside its results."""
 
     datasets: tuple[str, ...] = ("baxter", "kuka")
-    learners: tuple[str, ...] = ("pcesn", "gp", "lwbr", "persistence", "linear")
+    learners: tuple[str, ...] = DEFAULT_LEARNERS
     protocols: tuple[str, ...] = ("one-step", "rollout", "convergence", "horizons", "timing")
     folds: tuple[int, ...] | None = None  # None: every trajectory is a test fold once
     seed: int = 0
@@ -140,6 +163,10 @@ class StudySpec:
         for name in self.learners:
             if name not in LEARNERS:
                 raise ConfigError(f"unknown learner {name!r}; choose from {', '.join(LEARNERS)}")
+            if name not in available_learners():
+                raise ConfigError(
+                    f"learner {name!r} is not installed here (pip install reservoirpy)"
+                )
 
     def to_dict(self) -> dict[str, Any]:
         return asdict(self)

@@ -64,6 +64,16 @@ def _as_sequences(X: ArrayOrSequences, name: str, width: int | None = None) -> l
     return out
 
 
+def _spectral_radius(W: np.ndarray) -> float:
+    """Largest absolute eigenvalue; ARPACK for large matrices, LAPACK for small ones."""
+    if W.shape[0] <= 64 or not np.any(W):
+        return float(np.max(np.abs(np.linalg.eigvals(W)))) if W.size else 0.0
+    from scipy.sparse.linalg import eigs
+
+    v0 = np.ones(W.shape[0])  # a fixed start vector keeps ARPACK deterministic
+    return float(np.abs(eigs(W, k=1, which="LM", v0=v0, return_eigenvectors=False)[0]))
+
+
 class PCESN(RegressorMixin, BaseEstimator):
     """PC-ESN++ sequence regressor (self-organised layer + leaky ESN + NIG readout).
 
@@ -196,7 +206,7 @@ class PCESN(RegressorMixin, BaseEstimator):
         W = sparse.random(
             n, n, density=self.density, random_state=rng, data_rvs=lambda k: rng.uniform(-1, 1, k)
         ).toarray()
-        radius = np.max(np.abs(np.linalg.eigvals(W))) if n > 1 else np.abs(W).max()
+        radius = _spectral_radius(W)
         if radius > 0:
             W *= self.spectral_radius / radius
         # Dense storage is faster than CSR for a matrix-vector product below ~1000 units.
