@@ -1,8 +1,9 @@
 """Speed and numerical soundness of PC-ESN++'s online updates (run on demand, not in CI).
 
 1. Seconds per ``partial_fit`` of one sample after 1e3, 1e4, 1e5 samples seen,
-   on the real Baxter data cycled, beside ReservoirPy's ESN of the same size
-   with its RLS readout (``Reservoir.step`` + ``RLS.partial_fit``), same run.
+   on the real Baxter data cycled and on one core, beside ReservoirPy's ESN
+   of the same size with its RLS readout (``Reservoir.step`` +
+   ``RLS.partial_fit``, through the same wrapper API), in the same run.
 2. The recursive Normal-Inverse-Gamma readout after 10^6 updates against the
    batch posterior of the same features (sufficient statistics accumulated in
    float64): relative difference of the weights and of the predictions.
@@ -24,7 +25,6 @@ import numpy as np
 from scipy.linalg import cho_factor, cho_solve
 
 from robomodel import datasets
-from robomodel.bench.forward_dynamics import PCESN_DEFAULTS
 from robomodel.learners import PCESN
 from robomodel.learners.linear import NIGPosterior
 
@@ -36,42 +36,19 @@ def _data():
     return X, Y
 
 
-def time_pcesn(X, Y, n_reservoir, checkpoints, window=2000):
-    model = PCESN(**{**PCESN_DEFAULTS, "n_reservoir": n_reservoir}).partial_fit(X[:1], Y[:1])
+def time_online(learner, X, Y, checkpoints, window):
+    """Seconds per one-sample ``partial_fit`` after each number of samples seen."""
+    learner.partial_fit(X[:1], Y[:1])
     out, seen, n = {}, 1, len(X)
     for cp in checkpoints:
         while seen < cp:
             j = seen % n
-            model.partial_fit(X[j : j + 1], Y[j : j + 1])
+            learner.partial_fit(X[j : j + 1], Y[j : j + 1])
             seen += 1
         start = time.perf_counter()
         for _ in range(window):
             j = seen % n
-            model.partial_fit(X[j : j + 1], Y[j : j + 1])
-            seen += 1
-        out[cp] = (time.perf_counter() - start) / window
-    return out
-
-
-def time_reservoirpy(X, Y, n_reservoir, checkpoints, window=500):
-    from reservoirpy.nodes import RLS, Reservoir
-
-    params = PCESN_DEFAULTS
-    mean, scale = X.mean(0), X.std(0)
-    Z = (X - mean) / scale
-    res = Reservoir(units=n_reservoir, lr=params["leak_rate"], sr=params["spectral_radius"], seed=0)
-    rls = RLS(alpha=params["prior_scale"] ** 2)
-    rls.partial_fit(res.run(Z[:1]), Y[:1])
-    out, seen, n = {}, 1, len(X)
-    for cp in checkpoints:
-        while seen < cp:
-            j = seen % n
-            rls.partial_fit(res.step(Z[j])[None, :], Y[j : j + 1])
-            seen += 1
-        start = time.perf_counter()
-        for _ in range(window):
-            j = seen % n
-            rls.partial_fit(res.step(Z[j])[None, :], Y[j : j + 1])
+            learner.partial_fit(X[j : j + 1], Y[j : j + 1])
             seen += 1
         out[cp] = (time.perf_counter() - start) / window
     return out
@@ -79,7 +56,7 @@ def time_reservoirpy(X, Y, n_reservoir, checkpoints, window=500):
 
 def soundness(X, Y, n_reservoir, updates, chunk=20_000):
     """Recursive readout after ``updates`` samples vs the batch posterior."""
-    model = PCESN(**{**PCESN_DEFAULTS, "n_reservoir": n_reservoir, "hebbian_rate": 0.0})
+    model = PCESN(n_reservoir=n_reservoir, hebbian_rate=0.0)
     model.fit(X[:chunk], Y[:chunk])
     p, k = model.posterior_.mean.shape
     post = NIGPosterior.prior(p, k, prior_scale=1.0, a0=1e-6, b0=1e-6)
@@ -114,16 +91,26 @@ def soundness(X, Y, n_reservoir, updates, chunk=20_000):
 
 
 def main() -> None:
+    from threadpoolctl import threadpool_limits
+
+    with threadpool_limits(limits=1):  # one core, as the claim says
+        _main()
+
+
+def _main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--updates", type=int, default=1_000_000)
-    parser.add_argument("--reservoir", type=int, default=PCESN_DEFAULTS["n_reservoir"])
+    parser.add_argument("--reservoir", type=int, default=PCESN().n_reservoir)
     args = parser.parse_args()
     X, Y = _data()
     checkpoints = (1_000, 10_000, 100_000)
-    ours = time_pcesn(X, Y, args.reservoir, checkpoints)
+    ours = time_online(PCESN(n_reservoir=args.reservoir), X, Y, checkpoints, window=2000)
     print("PC-ESN++ us/update:", {k: round(v * 1e6, 1) for k, v in ours.items()})
     try:
-        peer = time_reservoirpy(X, Y, args.reservoir, (1_000, 10_000))
+        from robomodel.learners.peers import ReservoirPyESN
+
+        peer_model = ReservoirPyESN(n_reservoir=args.reservoir)
+        peer = time_online(peer_model, X, Y, (1_000, 10_000), window=500)
         print("ReservoirPy RLS us/update:", {k: round(v * 1e6, 1) for k, v in peer.items()})
         ratio = np.mean(list(peer.values())) / np.mean(list(ours.values()))
         print(f"PC-ESN++ is {ratio:.1f}x faster per update than ReservoirPy (same reservoir size)")

@@ -13,21 +13,19 @@ joint (records without a joint are the mean over joints).
 
 from __future__ import annotations
 
-import hashlib
 import json
-import math
-import time
 from collections.abc import Callable, Iterable, Iterator
-from dataclasses import asdict, dataclass, field, replace
+from dataclasses import asdict, dataclass, field
 from functools import lru_cache
 from pathlib import Path
 from typing import Any
 
 import numpy as np
+from sklearn.base import clone
 from sklearn.linear_model import LinearRegression
 
 from robomodel import datasets
-from robomodel.data import Trajectory, TrajectorySet, read
+from robomodel.data import TrajectorySet, read
 from robomodel.errors import ConfigError
 from robomodel.eval import protocols
 from robomodel.learners.reservoir import PCESN
@@ -46,63 +44,89 @@ __all__ = [
 ]
 
 PROTOCOLS = ("one-step", "rollout", "convergence", "horizons", "timing")
+# As in the study, convergence and horizons use one fixed test trajectory (the first
+# fold), and the cost of an update does not depend on which trajectory is held out.
+SINGLE_FOLD_PROTOCOLS = ("convergence", "horizons", "timing")
 
-# Hyperparameters behind our tables. PC-ESN++'s were chosen on validation folds
-# drawn from the training trajectories only (benchmarks/tune_pcesn.py).
-PCESN_DEFAULTS: dict[str, Any] = {
-    "n_reservoir": 200,
-    "density": 0.1,
-    "spectral_radius": 0.5,
-    "leak_rate": 0.3,
-    "input_scaling": 0.05,
-    "bias_scaling": 0.2,
-    "prior_scale": 1.0,
-    "washout": 0,
-}
+# State noise of the simulator variants ("-sim"), as fractions of each state
+# column's spread: each fit picks one by rolling out on two of its own training
+# trajectories (ForwardDynamics' inner validation), so no test fold chooses it.
+SIM_STATE_NOISE = (0.03, 0.1, 0.3)
 
 
-def _pcesn(seed: int, **params: Any) -> ForwardDynamics:
-    return ForwardDynamics(PCESN(**{**PCESN_DEFAULTS, **params, "random_state": seed}))
+def _torque_columns(n_joints: int) -> list[int]:
+    """Columns of tau in the learner's input [q, dq, tau]."""
+    return list(range(2 * n_joints, 3 * n_joints))
 
 
-def _linear(seed: int, **params: Any) -> ForwardDynamics:
+def _pcesn(seed: int, n_joints: int, **params: Any) -> ForwardDynamics:
+    return ForwardDynamics(PCESN(**{**params, "random_state": seed}))
+
+
+def _esn(seed: int, n_joints: int, **params: Any) -> ForwardDynamics:
+    # The ablation of PC-ESN++'s Hebbian layer: a plain leaky ESN with the same readout.
+    return ForwardDynamics(PCESN(**{"hebbian_rate": 0.0, **params, "random_state": seed}))
+
+
+def _pcesn_sim(seed: int, n_joints: int, **params: Any) -> ForwardDynamics:
+    # Trained to be rolled out: the reservoir hears only the torques, which a rollout
+    # knows exactly, and state-noise injection teaches the readout to steer back.
+    learner = PCESN(
+        **{"reservoir_inputs": _torque_columns(n_joints), **params, "random_state": seed}
+    )
+    return ForwardDynamics(learner, state_noise=SIM_STATE_NOISE, random_state=seed)
+
+
+def _linear(seed: int, n_joints: int, **params: Any) -> ForwardDynamics:
     return ForwardDynamics(LinearRegression(**params))
 
 
-def _persistence(seed: int, **params: Any) -> ForwardDynamics:
+def _linear_sim(seed: int, n_joints: int, **params: Any) -> ForwardDynamics:
+    return ForwardDynamics(
+        LinearRegression(**params), state_noise=SIM_STATE_NOISE, random_state=seed
+    )
+
+
+def _persistence(seed: int, n_joints: int, **params: Any) -> ForwardDynamics:
     return Persistence()
 
 
-def _gp(seed: int, **params: Any) -> ForwardDynamics:
+def _gp(seed: int, n_joints: int, **params: Any) -> ForwardDynamics:
     from robomodel.learners.gp import GaussianProcess
 
     return ForwardDynamics(GaussianProcess(**{**params, "random_state": seed}))
 
 
-def _lwbr(seed: int, **params: Any) -> ForwardDynamics:
+def _lwbr(seed: int, n_joints: int, **params: Any) -> ForwardDynamics:
     from robomodel.learners.local import LWBR
 
     return ForwardDynamics(LWBR(**params))
 
 
-def _reservoirpy(seed: int, **params: Any) -> ForwardDynamics:
+def _reservoirpy(seed: int, n_joints: int, **params: Any) -> ForwardDynamics:
     from robomodel.learners.peers import ReservoirPyESN
 
-    defaults = {k: PCESN_DEFAULTS[k] for k in ("n_reservoir", "spectral_radius", "leak_rate")}
-    return ForwardDynamics(ReservoirPyESN(**{**defaults, **params, "random_state": seed}))
+    # ReservoirPyESN's defaults are PC-ESN++'s reservoir settings.
+    return ForwardDynamics(ReservoirPyESN(**{**params, "random_state": seed}))
 
 
 LEARNERS: dict[str, Callable[..., ForwardDynamics]] = {
     "pcesn": _pcesn,
+    "pcesn-sim": _pcesn_sim,
+    "esn": _esn,
     "gp": _gp,
     "lwbr": _lwbr,
     "persistence": _persistence,
     "linear": _linear,
+    "linear-sim": _linear_sim,
     "reservoirpy": _reservoirpy,
 }
 
 LEARNER_TITLES = {
     "pcesn": "PC-ESN++",
+    "pcesn-sim": "PC-ESN++ simulator",
+    "esn": "ESN (no Hebbian layer)",
+    "linear-sim": "linear LS simulator",
     "gp": "GP",
     "lwbr": "LWBR",
     "persistence": "persistence",
@@ -128,15 +152,19 @@ def available_learners() -> tuple[str, ...]:
 
 
 DEFAULT_LEARNERS = tuple(
-    n for n in ("pcesn", "gp", "lwbr", "persistence", "linear") if n in available_learners()
+    n
+    for n in ("pcesn", "pcesn-sim", "gp", "lwbr", "persistence", "linear", "linear-sim")
+    if n in available_learners()
 )
 
 
-def make_model(name: str, seed: int = 0, params: dict[str, Any] | None = None) -> ForwardDynamics:
-    """A fresh, unfitted model for the learner called ``name``."""
+def make_model(
+    name: str, seed: int = 0, params: dict[str, Any] | None = None, n_joints: int = 7
+) -> ForwardDynamics:
+    """A fresh, unfitted model for the learner called ``name``, for an arm of ``n_joints``."""
     if name not in LEARNERS:
         raise ConfigError(f"unknown learner {name!r}; choose from {', '.join(LEARNERS)}")
-    return LEARNERS[name](seed, **(params or {}))
+    return LEARNERS[name](seed, n_joints, **(params or {}))
 
 
 # ---------------------------------------------------------------------- the grid
@@ -221,8 +249,7 @@ def cells(spec: StudySpec) -> list[Cell]:
             for protocol in spec.protocols:
                 if protocol == "horizons" and _fk_for(data) is None:
                     continue  # no kinematic model of this robot: no operational-space error
-                if protocol == "timing":
-                    # The cost of an update does not depend on which trajectory is held out.
+                if protocol in SINGLE_FOLD_PROTOCOLS:
                     out.append(Cell(name, learner, protocol, next(iter(folds))))
                     continue
                 out.extend(Cell(name, learner, protocol, f) for f in folds)
@@ -241,7 +268,7 @@ def _fitted(spec: StudySpec, dataset: str, learner: str, train: tuple[int, ...])
         if len(_FIT_CACHE) >= 4:
             _FIT_CACHE.pop(next(iter(_FIT_CACHE)))
         data = load_dataset(dataset)
-        model = make_model(learner, spec.seed, params)
+        model = make_model(learner, spec.seed, params, data.n_joints)
         _FIT_CACHE[key] = model.fit([data[i] for i in train])
     return _FIT_CACHE[key]
 
@@ -317,49 +344,41 @@ def _timing_records(base, spec: StudySpec, data: TrajectorySet, train) -> list[d
     cycling through the training transitions; a memory-based one must refit
     on everything it has seen, so its update is a fit on n samples.
     """
-    trajs = [data[i] for i in train]
-    model = make_model(base["learner"], spec.seed, spec.learner_params.get(base["learner"]))
-    records = []
-    if base["learner"] == "persistence":
-        return records
-    learner = model.learner
+    name = base["learner"]
+    learner = make_model(name, spec.seed, spec.learner_params.get(name), data.n_joints).learner
+    if learner is None:  # persistence learns nothing
+        return []
+    X, Y = [], []
+    for i in train:
+        s, tau = data[i].state, data[i].tau
+        X.append(np.hstack([s[:-1], tau[:-1]]))
+        Y.append(s[1:] - s[:-1])
+    X, Y = np.vstack(X), np.vstack(Y)
+    n = len(X)
     if hasattr(learner, "partial_fit"):
-        X = np.vstack([np.hstack([t.q, t.dq, t.tau])[:-1] for t in trajs])
-        S = np.vstack([t.state for t in trajs])
-        Y = np.vstack([t.state[1:] - t.state[:-1] for t in trajs])
         learner.partial_fit(X[:1], Y[:1])
-        n = len(X)
 
         def update(i: int) -> None:
             j = i % n
             learner.partial_fit(X[j : j + 1], Y[j : j + 1])
 
         seconds = protocols.update_timing(update, spec.timing_checkpoints)
-        del S
         mode = "online"
     else:
-        X = np.vstack([np.hstack([t.q, t.dq, t.tau])[:-1] for t in trajs])
-        Y = np.vstack([t.state[1:] - t.state[:-1] for t in trajs])
-        seconds = {}
-        for n in spec.timing_refit_sizes:
-            if n > len(X):
-                continue
-            start = time.perf_counter()
-            model.learner.__class__(**model.learner.get_params()).fit(X[:n], Y[:n])
-            seconds[n] = time.perf_counter() - start
+        sizes = [m for m in spec.timing_refit_sizes if m <= n]
+        seconds = protocols.refit_timing(lambda m: clone(learner).fit(X[:m], Y[:m]), sizes)
         mode = "refit"
-    for n, value in seconds.items():
-        records.append(
-            {
-                **base,
-                "target": "model",
-                "metric": "seconds_per_update",
-                "n_train": n,
-                "value": value,
-                "update": mode,
-            }
-        )
-    return records
+    return [
+        {
+            **base,
+            "target": "model",
+            "metric": "seconds_per_update",
+            "n_train": size,
+            "value": value,
+            "update": mode,
+        }
+        for size, value in seconds.items()
+    ]
 
 
 def iter_groups(all_cells: Iterable[Cell]) -> Iterator[list[Cell]]:
@@ -368,22 +387,3 @@ def iter_groups(all_cells: Iterable[Cell]) -> Iterator[list[Cell]]:
     for c in all_cells:
         groups.setdefault((c.dataset, c.learner, c.fold), []).append(c)
     yield from groups.values()
-
-
-def spec_digest(spec: StudySpec) -> str:
-    """A short stable hash of a spec, for naming and checking result folders."""
-    blob = json.dumps(spec.to_dict(), sort_keys=True, default=list).encode()
-    return hashlib.sha256(blob).hexdigest()[:12]
-
-
-def with_overrides(spec: StudySpec, **changes: Any) -> StudySpec:
-    """A copy of ``spec`` with some fields changed (validated again)."""
-    return replace(spec, **changes)
-
-
-def finite_or_none(value: float) -> float | None:
-    """JSON has no inf: a diverged error is written as null with a flag elsewhere."""
-    return value if math.isfinite(value) else None
-
-
-_ = Trajectory

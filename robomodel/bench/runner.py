@@ -15,7 +15,6 @@ import platform
 import sys
 import tempfile
 import time
-from collections.abc import Callable
 from concurrent.futures import ProcessPoolExecutor, as_completed
 from importlib import metadata
 from pathlib import Path
@@ -75,6 +74,19 @@ def machine_info() -> dict[str, Any]:
     }
 
 
+def _one_thread_per_worker() -> None:
+    """Worker processes share the cores: BLAS and torch get one thread each."""
+    from threadpoolctl import threadpool_limits
+
+    threadpool_limits(limits=1)
+    try:
+        import torch
+
+        torch.set_num_threads(1)
+    except ImportError:  # pragma: no cover - torch is a dependency
+        pass
+
+
 def _run_group(group: list[Cell], spec: StudySpec) -> list[tuple[Cell, list[dict], float]]:
     out = []
     for cell in group:
@@ -89,7 +101,6 @@ def run_study(
     out: Path,
     jobs: int = 1,
     show_progress: bool = True,
-    on_cell: Callable[[Cell, float], None] | None = None,
 ) -> list[dict[str, Any]]:
     """Run every cell of ``spec``, write the output folder, return the records."""
     from robomodel.bench.figures import write_figures
@@ -112,8 +123,6 @@ def run_study(
             cell_seconds[cell.key] = seconds
             progress.advance(task)
             progress.update(task, description=f"done {cell.key}")
-            if on_cell is not None:
-                on_cell(cell, seconds)
         write_json_atomic(out / "results.json", [_jsonable(r) for r in records])
 
     columns = (
@@ -129,7 +138,7 @@ def run_study(
                 progress.update(task, description=f"running {group[0].key}")
                 absorb(_run_group(group, spec))
         else:
-            with ProcessPoolExecutor(max_workers=jobs) as pool:
+            with ProcessPoolExecutor(max_workers=jobs, initializer=_one_thread_per_worker) as pool:
                 futures = [pool.submit(_run_group, g, spec) for g in groups]
                 for future in as_completed(futures):
                     absorb(future.result())

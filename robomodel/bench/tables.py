@@ -64,7 +64,8 @@ def _accuracy_table(records, spec: StudySpec, dataset: str, protocol: str) -> li
             continue
         pm, ps = _mean_std(pos)
         vm, vs = _mean_std(vel)
-        reported = PCESN_STUDY_REPORTED.get((dataset, learner, protocol), {})
+        # The study had one PC-ESN++ for both protocols; our simulator variant is compared to it.
+        reported = PCESN_STUDY_REPORTED.get((dataset, learner.removesuffix("-sim"), protocol), {})
         lines.append(
             f"| {LEARNER_TITLES.get(learner, learner)} | {_fmt(pm)} | {_fmt(ps)} | {_fmt(vm)} "
             f"| {_fmt(vs)} | {len(pos or vel)} | {_fmt(reported.get('position'))} "

@@ -8,7 +8,8 @@ cell can turn them into records. The protocols of the PC-ESN++ study:
   feeding predictions back (Tables IV-V);
 - :func:`horizons`: free-running windows of H steps, error of the end
   effector's position through forward kinematics (Fig. 6);
-- :func:`update_timing`: seconds per model update against samples seen (Fig. 7).
+- :func:`update_timing` and :func:`refit_timing`: seconds per model update
+  against samples seen, online or by refitting (Fig. 7).
 Convergence (Figs. 4-5) is one-step and rollout against the training size,
 which the benchmark runs by refitting.
 """
@@ -19,12 +20,13 @@ import time
 from collections.abc import Callable, Sequence
 
 import numpy as np
+from threadpoolctl import threadpool_limits
 
 from robomodel.data import Trajectory
 from robomodel.eval.metrics import nmse, position_error
 from robomodel.models import ForwardDynamics, split_state
 
-__all__ = ["horizons", "one_step", "rollout", "update_timing"]
+__all__ = ["horizons", "one_step", "refit_timing", "rollout", "update_timing"]
 
 
 def _per_target(truth: np.ndarray, pred: np.ndarray, n: int) -> dict[str, np.ndarray]:
@@ -75,22 +77,35 @@ def horizons(
 def update_timing(
     update: Callable[[int], None], checkpoints: Sequence[int], window: int = 200
 ) -> dict[int, float]:
-    """Seconds per call of ``update(i)`` measured around each number of samples seen.
+    """Seconds per call of ``update(i)`` on one core, around each number of samples seen.
 
     ``update(i)`` absorbs sample i. Between checkpoints the updates run
     untimed; at each checkpoint the next ``window`` updates are timed and
     their mean is reported, so the figure is the cost of one update after
-    that many samples.
+    that many samples. BLAS is held to one thread: a control loop owns one
+    core, and for matrices this small threads cost more than they give.
     """
     out: dict[int, float] = {}
     seen = 0
-    for checkpoint in sorted(checkpoints):
-        while seen < checkpoint:
-            update(seen)
-            seen += 1
-        start = time.perf_counter()
-        for _ in range(window):
-            update(seen)
-            seen += 1
-        out[int(checkpoint)] = (time.perf_counter() - start) / window
+    with threadpool_limits(limits=1):
+        for checkpoint in sorted(checkpoints):
+            while seen < checkpoint:
+                update(seen)
+                seen += 1
+            start = time.perf_counter()
+            for _ in range(window):
+                update(seen)
+                seen += 1
+            out[int(checkpoint)] = (time.perf_counter() - start) / window
+    return out
+
+
+def refit_timing(fit: Callable[[int], object], sizes: Sequence[int]) -> dict[int, float]:
+    """Seconds of ``fit(n)``, a refit on n samples, for each n, on one core."""
+    out: dict[int, float] = {}
+    with threadpool_limits(limits=1):
+        for n in sizes:
+            start = time.perf_counter()
+            fit(n)
+            out[int(n)] = time.perf_counter() - start
     return out

@@ -83,18 +83,25 @@ class PCESN(RegressorMixin, BaseEstimator):
     ``predict`` runs sequences with learning off, and ``reset`` / ``step``
     drive the network one sample at a time (a control loop).
 
+    The defaults are those behind our tables, chosen on validation folds of
+    the Baxter and KUKA data (benchmarks/validate_forward_dynamics.py) with
+    ~10,000 updates/s on one core as a constraint on the size.
+
     Parameters
     ----------
-    n_reservoir : int, default=200
+    n_reservoir : int, default=300
         Number of reservoir units.
     density : float, default=0.1
         Fraction of non-zero recurrent weights.
-    spectral_radius : float, default=0.9
+    spectral_radius : float, default=0.5
         Largest absolute eigenvalue of W_res (< 1 for the echo-state property).
-    leak_rate : float, default=0.5
+    leak_rate : float, default=0.3
         a in eq. 3; 1 is a plain ESN, smaller values keep a longer memory.
-    input_scaling : float, default=0.1
+    input_scaling : float, default=0.05
         W_self entries are uniform in [-input_scaling, input_scaling].
+    input_density : float, default=1.0
+        Fraction of non-zero entries of W_self; below 1 each reservoir unit
+        listens to a few self-organised units only.
     bias_scaling : float, default=0.2
         Reservoir biases are uniform in [-bias_scaling, bias_scaling].
     n_components : int or None, default=None
@@ -103,6 +110,13 @@ class PCESN(RegressorMixin, BaseEstimator):
         eta_0 of the generalised Hebbian rule (0 freezes W_in at its start).
     hebbian_decay : float, default=1e4
         t_eta: the learning rate halves after this many samples.
+    hebbian_epochs : int, default=1
+        Passes of the Hebbian rule over the training inputs in :meth:`fit`
+        before the readout learns, with W_in then frozen for the readout's
+        pass. The rule is unsupervised, so it can settle first; learning both
+        at once (0) gives the readout features made with a W_in that moves
+        under it, which cost a third more one-step error on Baxter's
+        validation folds. :meth:`partial_fit` always learns both at once.
     hebbian_init : {"identity", "random"}, default="identity"
         Start of W_in: the identity (the rule then rotates it to the principal
         axes) or small random weights.
@@ -113,6 +127,11 @@ class PCESN(RegressorMixin, BaseEstimator):
     washout : int, default=0
         Samples at the start of each training sequence left out of the readout
         while the reservoir forgets its zero initial state.
+    reservoir_inputs : sequence of int or None, default=None
+        Input columns that drive the Hebbian layer and the reservoir (None:
+        all); the readout always sees every input. Driving the reservoir with
+        the exogenous inputs only (the torques) keeps its state exact when a
+        model is rolled out on its own state predictions.
     random_state : int, default=0
         Seed of the fixed random weights.
 
@@ -134,20 +153,23 @@ class PCESN(RegressorMixin, BaseEstimator):
 
     def __init__(
         self,
-        n_reservoir: int = 200,
+        n_reservoir: int = 300,
         density: float = 0.1,
-        spectral_radius: float = 0.9,
-        leak_rate: float = 0.5,
-        input_scaling: float = 0.1,
+        spectral_radius: float = 0.5,
+        leak_rate: float = 0.3,
+        input_scaling: float = 0.05,
+        input_density: float = 1.0,
         bias_scaling: float = 0.2,
         n_components: int | None = None,
         hebbian_rate: float = 1e-3,
         hebbian_decay: float = 1e4,
+        hebbian_epochs: int = 1,
         hebbian_init: str = "identity",
         prior_scale: float = 1.0,
         a0: float = 1e-6,
         b0: float = 1e-6,
         washout: int = 0,
+        reservoir_inputs: Sequence[int] | None = None,
         random_state: int = 0,
     ) -> None:
         self.n_reservoir = n_reservoir
@@ -155,15 +177,18 @@ class PCESN(RegressorMixin, BaseEstimator):
         self.spectral_radius = spectral_radius
         self.leak_rate = leak_rate
         self.input_scaling = input_scaling
+        self.input_density = input_density
         self.bias_scaling = bias_scaling
         self.n_components = n_components
         self.hebbian_rate = hebbian_rate
         self.hebbian_decay = hebbian_decay
+        self.hebbian_epochs = hebbian_epochs
         self.hebbian_init = hebbian_init
         self.prior_scale = prior_scale
         self.a0 = a0
         self.b0 = b0
         self.washout = washout
+        self.reservoir_inputs = reservoir_inputs
         self.random_state = random_state
 
     # ------------------------------------------------------------------ set-up
@@ -174,10 +199,12 @@ class PCESN(RegressorMixin, BaseEstimator):
             "spectral_radius": 0 <= self.spectral_radius,
             "leak_rate": 0 < self.leak_rate <= 1,
             "input_scaling": self.input_scaling >= 0,
+            "input_density": 0 < self.input_density <= 1,
             "bias_scaling": self.bias_scaling >= 0,
             "hebbian_rate": self.hebbian_rate >= 0,
             "hebbian_decay": self.hebbian_decay > 0,
             "hebbian_init": self.hebbian_init in ("identity", "random"),
+            "hebbian_epochs": self.hebbian_epochs >= 0,
             "prior_scale": self.prior_scale > 0,
             "a0": self.a0 > 0,
             "b0": self.b0 > 0,
@@ -192,7 +219,14 @@ class PCESN(RegressorMixin, BaseEstimator):
         """Draw the fixed weights and freeze the input statistics on the first data."""
         self._check_params()
         d = seqs[0].shape[1]
-        m = d if self.n_components is None else min(self.n_components, d)
+        cols = range(d) if self.reservoir_inputs is None else self.reservoir_inputs
+        self.reservoir_inputs_ = np.asarray(cols, dtype=int)
+        if self.reservoir_inputs_.size == 0 or not np.all(
+            (0 <= self.reservoir_inputs_) & (self.reservoir_inputs_ < d)
+        ):
+            raise ConfigError(f"PCESN: reservoir_inputs must be column indices in 0..{d - 1}")
+        d_in = self.reservoir_inputs_.size
+        m = d_in if self.n_components is None else min(self.n_components, d_in)
         n = self.n_reservoir
         rng = np.random.default_rng(self.random_state)
         stacked = np.vstack(seqs)
@@ -200,9 +234,9 @@ class PCESN(RegressorMixin, BaseEstimator):
         scale = stacked.std(axis=0)
         self.input_scale_ = np.where(scale > 1e-12, scale, 1.0)
         if self.hebbian_init == "identity":
-            self.W_in_ = np.eye(m, d)
+            self.W_in_ = np.eye(m, d_in)
         else:
-            self.W_in_ = rng.normal(scale=1.0 / np.sqrt(d), size=(m, d))
+            self.W_in_ = rng.normal(scale=1.0 / np.sqrt(d_in), size=(m, d_in))
         W = sparse.random(
             n, n, density=self.density, random_state=rng, data_rvs=lambda k: rng.uniform(-1, 1, k)
         ).toarray()
@@ -212,6 +246,8 @@ class PCESN(RegressorMixin, BaseEstimator):
         # Dense storage is faster than CSR for a matrix-vector product below ~1000 units.
         self.W_res_ = W if n <= 1000 else sparse.csr_array(W)
         self.W_self_ = rng.uniform(-self.input_scaling, self.input_scaling, size=(n, m))
+        if self.input_density < 1:
+            self.W_self_ *= rng.random((n, m)) < self.input_density
         self.bias_ = rng.uniform(-self.bias_scaling, self.bias_scaling, size=n)
         self.n_features_in_ = d
         self.n_outputs_ = targets[0].shape[1]
@@ -219,6 +255,7 @@ class PCESN(RegressorMixin, BaseEstimator):
             1 + d + n, self.n_outputs_, prior_scale=self.prior_scale, a0=self.a0, b0=self.b0
         )
         self.n_updates_ = 0
+        self.h_power_ = np.ones(m)
         self._state = np.zeros(n)
 
     # --------------------------------------------------------------- the network
@@ -234,41 +271,49 @@ class PCESN(RegressorMixin, BaseEstimator):
             back = np.cumsum(h[:, None] * self.W_in_, axis=0)
             self.W_in_ += eta * h[:, None] * (u[None, :] - back)
         self.n_updates_ += 1
+        self.h_power_ += (h * h - self.h_power_) / self.n_updates_
         return h
+
+    def _h_scale(self) -> np.ndarray:
+        """Running RMS of each self-organised unit: the reservoir sees h / RMS(h).
+
+        The principal components' variances span orders of magnitude; without
+        this the first component alone would drive the reservoir.
+        """
+        return np.sqrt(np.maximum(self.h_power_, 1e-12))
 
     def _standardise(self, U: np.ndarray) -> np.ndarray:
         return (U - self.input_mean_) / self.input_scale_
 
-    def _features(self, U: np.ndarray, learn: bool, r: np.ndarray | None = None) -> np.ndarray:
-        """Readout features c_t = [1, u_t, r_t] (T, p) of one sequence from state r.
-
-        Returns the features; the final state is left in ``self._last_state``.
-        """
+    def _features(self, U: np.ndarray, learn: bool) -> np.ndarray:
+        """Readout features c_t = [1, u_t, r_t] (T, p) of one sequence from a zero state."""
         U = self._standardise(U)
         d = U.shape[1]
         C = np.empty((U.shape[0], 1 + d + self.n_reservoir))
         C[:, 0] = 1.0
         C[:, 1 : 1 + d] = U
         if learn:
-            H = np.array([self._hebbian_step(u) for u in U]).reshape(len(U), -1)
+            H = np.array(
+                [self._hebbian_step(u) / self._h_scale() for u in U[:, self.reservoir_inputs_]]
+            )
         else:
-            H = U @ self.W_in_.T
+            H = (U[:, self.reservoir_inputs_] @ self.W_in_.T) / self._h_scale()
         # With h known for every step, the input drive is one matrix product;
         # only the recurrence itself has to run step by step.
-        drive = H @ self.W_self_.T + self.bias_
+        drive = H.reshape(len(U), -1) @ self.W_self_.T + self.bias_
         a = self.leak_rate
-        r = np.zeros(self.n_reservoir) if r is None else r
+        r = np.zeros(self.n_reservoir)
         W = self.W_res_
         for t in range(U.shape[0]):
             r = (1.0 - a) * r + a * np.tanh(W @ r + drive[t])
             C[t, 1 + d :] = r
-        self._last_state = r
         return C
 
     def _online_step(self, u: np.ndarray, r: np.ndarray, learn: bool) -> np.ndarray:
         """Features of one raw input u (d,) from state r; updates the running state."""
         u = (u - self.input_mean_) / self.input_scale_
-        h = self._hebbian_step(u) if learn else self.W_in_ @ u
+        v = u[self.reservoir_inputs_]
+        h = (self._hebbian_step(v) if learn else self.W_in_ @ v) / self._h_scale()
         a = self.leak_rate
         r = (1.0 - a) * r + a * np.tanh(self.W_res_ @ r + self.W_self_ @ h + self.bias_)
         self._state = r
@@ -278,13 +323,19 @@ class PCESN(RegressorMixin, BaseEstimator):
     def fit(self, X: ArrayOrSequences, y: ArrayOrSequences) -> PCESN:
         """Learn from scratch on one or more sequences; X (T, d), y (T, k) each.
 
-        Runs the Hebbian layer and the reservoir over the data in order, then
-        computes the readout posterior in one batch, which equals absorbing
-        the same samples one by one (see :meth:`partial_fit`).
+        Trains the Hebbian layer for ``hebbian_epochs`` passes, runs the
+        reservoir over the data, then computes the readout posterior in one
+        batch, which equals absorbing the same samples one by one (with
+        ``hebbian_epochs=0`` the whole fit equals :meth:`partial_fit`).
         """
         seqs, targets = self._check_xy(X, y, reset=True)
         self._initialise(seqs, targets)
-        design = np.vstack([self._features(U, learn=True)[self.washout :] for U in seqs])
+        for _ in range(self.hebbian_epochs):
+            for U in seqs:
+                for u in self._standardise(U)[:, self.reservoir_inputs_]:
+                    self._hebbian_step(u)
+        learn = self.hebbian_epochs == 0
+        design = np.vstack([self._features(U, learn=learn)[self.washout :] for U in seqs])
         Y_all = np.vstack([Y[self.washout :] for Y in targets])
         if design.shape[0] == 0:
             raise ModelError("PCESN.fit: every sequence is shorter than the washout")

@@ -11,11 +11,19 @@ on s_{t+1}: at 100 Hz the state barely moves in one step, so the increment is
 what there is to learn, and a learner that shrinks its output towards zero
 (any Bayesian or regularised one) then shrinks towards persistence rather
 than towards the origin of joint space.
+
+A model meant to simulate (to be rolled out on its own predictions) can be
+trained with state-noise injection, as learned simulators are (Sanchez-Gonzalez
+et al., ICML 2020): copies of each trajectory whose states are perturbed,
+s~_t = s_t + e_t with e_t ~ N(0, (sigma std(s))^2), with the target
+s_{t+1} - s~_t. The learner then sees states off the data and learns to steer
+back to it, which is what keeps a rollout from drifting away; the price is a
+less precise one-step prediction from clean states.
 """
 
 from __future__ import annotations
 
-from collections.abc import Iterable
+from collections.abc import Iterable, Sequence
 from typing import Any, Literal
 
 import numpy as np
@@ -48,6 +56,15 @@ def _window(traj: Trajectory, start: int, steps: int | None) -> int:
     return steps
 
 
+def _rollout_nmse(model: ForwardDynamics, traj: Trajectory) -> float:
+    """Mean over state columns of a full rollout's MSE / variance (inf if it diverged)."""
+    truth = traj.state[1:]
+    var = truth.var(axis=0)
+    with np.errstate(over="ignore", invalid="ignore"):
+        err = np.mean((model.rollout(traj) - truth) ** 2, axis=0)[var > 0] / var[var > 0]
+    return float(np.mean(err)) if np.all(np.isfinite(err)) else float("inf")
+
+
 class ForwardDynamics:
     """A learned one-step model s_{t+1} = f(s_t, tau_t) of a robot arm.
 
@@ -57,6 +74,22 @@ class ForwardDynamics:
         It is cloned on :meth:`fit`, so one instance can seed many models.
     target : {"delta", "absolute"}, default="delta"
         Whether the learner predicts s_{t+1} - s_t or s_{t+1}.
+    state_noise : float or sequence of float, default=0.0
+        Standard deviation of the injected state noise, as a fraction of each
+        state column's standard deviation over the training data (0: none).
+        A sequence is a grid: :meth:`fit` picks the value whose model rolls
+        out best on the last ``noise_validation`` training trajectories (never
+        on anything it is later tested on), then refits on all of them.
+    noise_validation : int, default=2
+        Training trajectories held out to choose ``state_noise`` from a grid.
+    noise_copies : int, default=1
+        Noisy copies of each training trajectory, added to the clean one.
+    noise_correlation : float in [0, 1), default=0.0
+        The noise is an AR(1) process e_t = rho e_{t-1} + sqrt(1 - rho^2) w_t
+        of the same stationary spread: 0 is white noise; close to 1 it drifts
+        slowly, as a rollout's error does.
+    random_state : int, default=0
+        Seed of the injected noise.
 
     Attributes
     ----------
@@ -64,16 +97,63 @@ class ForwardDynamics:
     n_joints_ : int.
     """
 
-    def __init__(self, learner: Any, target: Target = "delta") -> None:
+    def __init__(
+        self,
+        learner: Any,
+        target: Target = "delta",
+        state_noise: float | Sequence[float] = 0.0,
+        noise_validation: int = 2,
+        noise_copies: int = 1,
+        noise_correlation: float = 0.0,
+        random_state: int = 0,
+    ) -> None:
         if target not in ("delta", "absolute"):
             raise ConfigError(f"target must be 'delta' or 'absolute', got {target!r}")
+        grid = np.atleast_1d(np.asarray(state_noise, dtype=float))
+        if grid.size == 0 or not np.all(np.isfinite(grid) & (grid >= 0)):
+            raise ConfigError(f"state_noise must be non-negative numbers, got {state_noise!r}")
+        if not 0 <= noise_correlation < 1:
+            raise ConfigError(f"noise_correlation must be in [0, 1), got {noise_correlation!r}")
+        if noise_copies < 1:
+            raise ConfigError(f"noise_copies must be at least 1, got {noise_copies!r}")
         self.learner = learner
         self.target = target
+        self.state_noise = state_noise
+        self.noise_validation = noise_validation
+        self.noise_copies = noise_copies
+        self.noise_correlation = noise_correlation
+        self.random_state = random_state
 
     # ------------------------------------------------------------------ fitting
-    def _targets(self, traj: Trajectory) -> np.ndarray:
-        s = traj.state
-        return s[1:] - s[:-1] if self.target == "delta" else s[1:]
+    def _noise(self, rng: np.random.Generator, shape: tuple[int, int]) -> np.ndarray:
+        """Unit-variance AR(1) noise along the rows (time) of an array."""
+        white = rng.normal(size=shape)
+        rho = self.noise_correlation
+        if rho == 0:
+            return white
+        e = np.empty(shape)
+        e[0] = white[0]
+        for t in range(1, shape[0]):
+            e[t] = rho * e[t - 1] + np.sqrt(1 - rho**2) * white[t]
+        return e
+
+    def _pairs(
+        self, trajs: list[Trajectory], noise: float
+    ) -> tuple[list[np.ndarray], list[np.ndarray]]:
+        """Learner inputs [s_t, tau_t] and targets of every trajectory, with noisy copies."""
+        inputs, targets = [], []
+        copies = [0.0] + [noise] * (self.noise_copies if noise > 0 else 0)
+        scale = np.vstack([t.state for t in trajs]).std(axis=0)
+        rng = np.random.default_rng(self.random_state)
+        for sigma in copies:
+            for traj in trajs:
+                s_next = traj.state[1:]
+                s = traj.state[:-1]
+                if sigma > 0:
+                    s = s + self._noise(rng, s.shape) * (sigma * scale)
+                inputs.append(np.hstack([s, traj.tau[:-1]]))
+                targets.append(s_next - s if self.target == "delta" else s_next)
+        return inputs, targets
 
     def fit(self, trajectories: Iterable[Trajectory]) -> ForwardDynamics:
         """Learn from the transitions of every trajectory."""
@@ -84,14 +164,31 @@ class ForwardDynamics:
         if len(widths) != 1:
             raise ModelError(f"trajectories have different joint counts: {sorted(widths)}")
         self.n_joints_ = widths.pop()
-        inputs = [_inputs(t)[:-1] for t in trajs]
-        targets = [self._targets(t) for t in trajs]
+        if np.ndim(self.state_noise) == 0:
+            self.state_noise_ = float(self.state_noise)
+        else:
+            self.state_noise_ = self._select_noise(trajs, [float(v) for v in self.state_noise])
+        self._fit_learner(trajs, self.state_noise_)
+        return self
+
+    def _fit_learner(self, trajs: list[Trajectory], noise: float) -> None:
+        inputs, targets = self._pairs(trajs, noise)
         self.learner_ = clone(self.learner)
         if is_sequence_learner(self.learner_):
             self.learner_.fit(inputs, targets)
         else:
             self.learner_.fit(np.vstack(inputs), np.vstack(targets))
-        return self
+
+    def _select_noise(self, trajs: list[Trajectory], grid: list[float]) -> float:
+        """The grid value whose model rolls out best on held-out training trajectories."""
+        k = min(self.noise_validation, len(trajs) - 1)
+        self.noise_scores_: dict[float, float] = {}
+        if k < 1:  # one trajectory: nothing to validate on, take the middle of the grid
+            return grid[len(grid) // 2]
+        for sigma in grid:
+            self._fit_learner(trajs[:-k], sigma)
+            self.noise_scores_[sigma] = float(np.mean([_rollout_nmse(self, t) for t in trajs[-k:]]))
+        return min(self.noise_scores_, key=self.noise_scores_.get)
 
     def _check_fitted(self, traj: Trajectory) -> None:
         if not hasattr(self, "learner_"):

@@ -21,9 +21,10 @@ def test_cells_are_independent_and_complete():
     )
     grid = cells(spec)
     # horizons only where a kinematic model exists (Baxter); timing once per learner.
-    assert Cell("baxter", "linear", "horizons", 1) in grid
+    assert Cell("baxter", "linear", "horizons", 0) in grid
     assert not any(c.dataset == "kuka" and c.protocol == "horizons" for c in grid)
     assert sum(c.protocol == "timing" for c in grid) == 4
+    assert sum(c.protocol == "horizons" for c in grid) == 2  # one fixed test trajectory
     assert len({c.key for c in grid}) == len(grid)
 
 

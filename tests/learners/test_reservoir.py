@@ -36,8 +36,8 @@ def test_learns_a_pendulum_better_than_persistence():
 def test_partial_fit_equals_fit_on_the_same_sequences():
     X, Y = _pendulum(T=400)
     seqs, targets = [X[:200], X[200:]], [Y[:200], Y[200:]]
-    batch = PCESN(n_reservoir=60, hebbian_rate=1e-3).fit(seqs, targets)
-    online = PCESN(n_reservoir=60, hebbian_rate=1e-3).partial_fit(seqs, targets)
+    batch = PCESN(n_reservoir=60, hebbian_rate=1e-3, hebbian_epochs=0).fit(seqs, targets)
+    online = PCESN(n_reservoir=60, hebbian_rate=1e-3, hebbian_epochs=0).partial_fit(seqs, targets)
     np.testing.assert_allclose(online.W_in_, batch.W_in_, rtol=1e-12)
     np.testing.assert_allclose(online.posterior_.mean, batch.posterior_.mean, rtol=1e-7, atol=1e-9)
     np.testing.assert_allclose(online.posterior_.b, batch.posterior_.b, rtol=1e-7)

@@ -5,7 +5,7 @@ import pytest
 from sklearn.linear_model import LinearRegression
 
 from robomodel import datasets
-from robomodel.errors import ModelError
+from robomodel.errors import ConfigError, ModelError
 from robomodel.learners import PCESN
 from robomodel.models import ForwardDynamics, Persistence
 
@@ -52,3 +52,35 @@ def test_rollout_window_is_checked(baxter):
         model.rollout(baxter[0], start=baxter[0].n_samples, steps=5)
     with pytest.raises(ModelError, match="not fitted"):
         ForwardDynamics(LinearRegression()).predict(baxter[0])
+
+
+def test_state_noise_injection_keeps_a_least_squares_rollout_on_the_data():
+    kuka = datasets.load("kuka")
+    train, test = [kuka[i] for i in range(1, 10)], kuka[0]
+    plain = ForwardDynamics(LinearRegression()).fit(train).rollout(test)
+    noisy = ForwardDynamics(LinearRegression(), state_noise=0.03).fit(train).rollout(test)
+    err = lambda pred: np.mean((pred[:, :7] - test.q[1:]) ** 2 / test.q[1:].var(axis=0))  # noqa: E731
+    persistence = err(np.repeat(test.state[:1], test.n_samples - 1, axis=0))
+    assert not err(plain) < persistence  # the plain one-step fit drifts away
+    assert err(noisy) < 0.5 * persistence
+
+
+def test_state_noise_is_seeded_and_checked():
+    kuka = datasets.load("kuka")
+    train = [kuka[i].slice(0, 200) for i in range(3)]
+    a = ForwardDynamics(LinearRegression(), state_noise=0.1, random_state=1).fit(train)
+    b = ForwardDynamics(LinearRegression(), state_noise=0.1, random_state=1).fit(train)
+    np.testing.assert_array_equal(a.learner_.coef_, b.learner_.coef_)
+    with pytest.raises(ConfigError, match="noise_correlation"):
+        ForwardDynamics(LinearRegression(), state_noise=0.1, noise_correlation=1.0)
+
+
+def test_state_noise_grid_is_chosen_on_held_out_training_trajectories():
+    kuka = datasets.load("kuka")
+    train = [kuka[i] for i in range(1, 6)]
+    model = ForwardDynamics(LinearRegression(), state_noise=(0.0, 0.03), noise_validation=2)
+    model.fit(train)
+    assert set(model.noise_scores_) == {0.0, 0.03}
+    assert model.state_noise_ == min(model.noise_scores_, key=model.noise_scores_.get)
+    # The plain one-step fit drifts in rollout; the inner validation must see that.
+    assert model.state_noise_ == 0.03
