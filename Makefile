@@ -21,7 +21,7 @@ demo: install  ## the main job: the PC-ESN++ study on the bundled Baxter and KUK
 test: install  ## lint, then the test suite
 	$(BIN)/ruff check robomodel tests benchmarks
 	$(BIN)/ruff format --check robomodel tests benchmarks
-	$(BIN)/python -m pytest -n 2
+	$(BIN)/python -m pytest -n 2 -q
 
 clean:
 	rm -rf $(VENV) results
