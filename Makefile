@@ -16,7 +16,7 @@ $(BIN)/robomodel: pyproject.toml
 install: $(BIN)/robomodel
 
 demo: install  ## the main job: the PC-ESN++ study on the bundled Baxter and KUKA data
-	$(BIN)/robomodel bench forward-dynamics --dataset all --out $(OUT)
+	$(BIN)/robomodel bench forward-dynamics --dataset all --jobs 2 --out $(OUT)
 
 test: install  ## lint, then the test suite
 	$(BIN)/ruff check robomodel tests benchmarks

@@ -87,8 +87,9 @@ def forward_dynamics_cmd(
     learners: str = typer.Option(
         "",
         "--learners",
-        help="Comma-separated: pcesn, gp, lwbr, persistence, linear, reservoirpy "
-        "(default: all but reservoirpy).",
+        help="Comma-separated: pcesn (PC-ESN++), pcesn-sim (PC-ESN++ trained to be rolled "
+        "out), esn (PC-ESN++ without its Hebbian layer), gp, lwbr, reservoirpy, linear, "
+        "linear-sim, persistence (default: every one installed).",
     ),
     protocols: str = typer.Option(
         "one-step,rollout,convergence,horizons,timing",

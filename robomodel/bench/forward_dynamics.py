@@ -151,11 +151,7 @@ def available_learners() -> tuple[str, ...]:
     )
 
 
-DEFAULT_LEARNERS = tuple(
-    n
-    for n in ("pcesn", "pcesn-sim", "gp", "lwbr", "persistence", "linear", "linear-sim")
-    if n in available_learners()
-)
+DEFAULT_LEARNERS = available_learners()
 
 
 def make_model(
@@ -301,6 +297,8 @@ def run_cell(cell: Cell, spec: StudySpec) -> list[dict[str, Any]]:
     if cell.protocol in ("one-step", "rollout"):
         model = _fitted(spec, cell.dataset, cell.learner, train_all)
         measure = protocols.one_step if cell.protocol == "one-step" else protocols.rollout
+        if np.ndim(getattr(model, "state_noise", 0.0)) > 0:
+            base["state_noise"] = model.state_noise_  # what the inner validation chose
         return _nmse_records(base, measure(model, test), joints)
     if cell.protocol == "convergence":
         records = []

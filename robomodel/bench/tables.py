@@ -16,8 +16,10 @@ __all__ = ["render_tables", "summarise", "write_tables"]
 
 
 def _fmt(value: float | None) -> str:
-    if value is None or not np.isfinite(value):
-        return "diverged" if value is not None else "-"
+    if value is None:
+        return "-"
+    if not np.isfinite(value):
+        return "inf"  # a rollout that overflowed
     if value == 0:
         return "0"
     if abs(value) < 1e-2 or abs(value) >= 1e4:
@@ -46,16 +48,17 @@ def _mean_std(values: list[float] | None) -> tuple[float | None, float | None]:
         return None, None
     arr = np.asarray(values, dtype=float)
     if not np.all(np.isfinite(arr)):
-        return float("inf"), None
-    return float(arr.mean()), float(arr.std())
+        return float("inf"), float("inf")
+    with np.errstate(over="ignore", invalid="ignore"):
+        return float(arr.mean()), float(arr.std())
 
 
 def _accuracy_table(records, spec: StudySpec, dataset: str, protocol: str) -> list[str]:
     stats = summarise(records, protocol=protocol, dataset=dataset, metric="nmse")
     lines = [
-        "| learner | position mean | position std | velocity mean | velocity std "
+        "| learner | position mean | std | median | velocity mean | std | median "
         "| folds | reported position | reported velocity |",
-        "|---|---|---|---|---|---|---|---|",
+        "|---|---|---|---|---|---|---|---|---|---|",
     ]
     for learner in spec.learners:
         pos = stats.get((dataset, learner, "position", None, None))
@@ -64,11 +67,14 @@ def _accuracy_table(records, spec: StudySpec, dataset: str, protocol: str) -> li
             continue
         pm, ps = _mean_std(pos)
         vm, vs = _mean_std(vel)
+        pmed = float(np.median(pos)) if pos else None
+        vmed = float(np.median(vel)) if vel else None
         # The study had one PC-ESN++ for both protocols; our simulator variant is compared to it.
         reported = PCESN_STUDY_REPORTED.get((dataset, learner.removesuffix("-sim"), protocol), {})
         lines.append(
-            f"| {LEARNER_TITLES.get(learner, learner)} | {_fmt(pm)} | {_fmt(ps)} | {_fmt(vm)} "
-            f"| {_fmt(vs)} | {len(pos or vel)} | {_fmt(reported.get('position'))} "
+            f"| {LEARNER_TITLES.get(learner, learner)} | {_fmt(pm)} | {_fmt(ps)} | {_fmt(pmed)} "
+            f"| {_fmt(vm)} | {_fmt(vs)} | {_fmt(vmed)} | {len(pos or vel)} "
+            f"| {_fmt(reported.get('position'))} "
             f"| {_fmt(reported.get('velocity'))} |"
         )
     return lines
@@ -142,7 +148,9 @@ def render_tables(records: list[dict[str, Any]], spec: StudySpec, machine: str =
         "# Forward dynamics: PC-ESN++ against GP, LWBR and the trivial baselines",
         "",
         "nMSE = MSE / variance of the test trajectory's target, per joint, averaged over "
-        "joints; mean and standard deviation over leave-one-trajectory-out folds. "
+        "joints; mean, standard deviation and median over leave-one-trajectory-out folds "
+        "(a joint that barely moves in its test trajectory can make one fold's nMSE large); "
+        "inf marks a rollout that overflowed. "
         f"Reported columns: {PCESN_STUDY_SOURCE}; they are the study's numbers, not ours.",
     ]
     if machine:

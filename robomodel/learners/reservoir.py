@@ -5,8 +5,11 @@ an input u_t (standardised with statistics frozen at the first fit):
 
     h_t = W_in u_t                                                (eq. 1)
     W_in += eta_t (h_t u_t^T - LT[h_t h_t^T] W_in)                (eq. 2, Sanger)
-    r_t = (1 - a) r_{t-1} + a tanh(W_res r_{t-1} + W_self h_t + b)  (eq. 3, leaky)
+    r_t = (1 - a) r_{t-1} + a tanh(W_res r_{t-1} + W_self D h_t + b)  (eq. 3, leaky)
     o_t = W_out c_t,   c_t = [1, u_t, r_t]                        (eq. 4)
+
+with D = diag(1 / RMS(h)) from running statistics, so that every principal
+component, not only the first, drives the reservoir.
 
 W_in, trained by the generalised Hebbian rule with a learning rate that decays
 as eta_t = eta_0 / (1 + t / t_eta), converges to the principal directions of
@@ -55,7 +58,9 @@ def _as_sequences(X: ArrayOrSequences, name: str, width: int | None = None) -> l
             arr = arr[:, None]
         if arr.ndim != 2 or arr.shape[0] == 0:
             raise ModelError(f"{name}[{i}] must be a non-empty 2-D array, got shape {arr.shape}")
-        if not np.all(np.isfinite(arr)):
+        # One sum is cheaper than isfinite on every element, and a sum of finite
+        # values is finite unless it overflows; only then look closer.
+        if not np.isfinite(arr.sum()) and not np.all(np.isfinite(arr)):
             row = int(np.flatnonzero(~np.isfinite(arr).all(axis=1))[0])
             raise ValueError(f"{name}[{i}] has a non-finite value at row {row}")
         if width is not None and arr.shape[1] != width:
@@ -137,9 +142,12 @@ class PCESN(RegressorMixin, BaseEstimator):
 
     Attributes
     ----------
-    W_in_ : (m, d) self-organised weights.  W_res_ : (N, N) sparse recurrent weights.
-    W_self_ : (N, m).  bias_ : (N,).  posterior_ : NIGPosterior of the readout.
-    n_updates_ : int, samples learned so far (the Hebbian clock).
+    W_in_ : (m, d_r) self-organised weights, d_r = len(reservoir_inputs_).
+    W_res_ : (N, N) recurrent weights (dense below 1000 units).
+    W_self_ : (N, m).  bias_ : (N,).  h_power_ : (m,) running mean of h^2.
+    input_mean_, input_scale_ : (d,) the frozen input standardisation.
+    posterior_ : NIGPosterior of the readout.
+    n_updates_ : int, samples the Hebbian layer has learned from (its clock).
 
     Examples
     --------
