@@ -41,14 +41,23 @@ def _series(records, dataset, protocol, metric, target, x_field):
     return out
 
 
+# Values above this are drawn at the top edge: a diverged rollout (1e100 or inf)
+# would otherwise squash every other curve, or overflow the log axis.
+_CEILING = 1e4
+
+
 def _plot(ax, series, scale=1.0):
     for learner, (x, mean, std) in series.items():
-        finite = np.isfinite(mean)
         label = LEARNER_TITLES.get(learner, learner)
-        ax.plot(x[finite], mean[finite] * scale, marker="o", ms=3, label=label)
-        ax.fill_between(
-            x[finite], (mean - std)[finite] * scale, (mean + std)[finite] * scale, alpha=0.15
-        )
+        y = np.minimum(np.nan_to_num(mean * scale, nan=_CEILING, posinf=_CEILING), _CEILING)
+        if np.any(y >= _CEILING):
+            label += " (capped: diverged)"
+        ax.plot(x, y, marker="o", ms=3, label=label)
+        ok = np.isfinite(mean) & np.isfinite(std) & (mean * scale < _CEILING)
+        # The band is the spread over folds, clipped positive for the log axis.
+        low = np.maximum((mean - std) * scale, y / 10)
+        high = np.minimum((mean + std) * scale, _CEILING)
+        ax.fill_between(x[ok], low[ok], high[ok], alpha=0.15)
 
 
 def write_figures(records: list[dict[str, Any]], out: Path) -> list[Path]:
@@ -74,7 +83,7 @@ def write_figures(records: list[dict[str, Any]], out: Path) -> list[Path]:
             for ax in axes[1]:
                 ax.set_xlabel("training trajectories")
             axes[0, 0].legend(fontsize=8)
-            fig.suptitle(f"{dataset}: convergence (mean and spread over test folds)")
+            fig.suptitle(f"{dataset}: convergence on one fixed test trajectory")
             fig.tight_layout()
             path = out / f"{dataset}_convergence.png"
             fig.savefig(path, dpi=120)
