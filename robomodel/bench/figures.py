@@ -60,6 +60,24 @@ def _plot(ax, series, scale=1.0):
         ax.fill_between(x[ok], low[ok], high[ok], alpha=0.15)
 
 
+def _line_figure(series, path, title, xlabel, ylabel, scale=1.0, logx=False) -> Path:
+    """One log-y panel of learner curves, saved as PNG."""
+    fig, ax = plt.subplots(figsize=(6, 4))
+    _plot(ax, series, scale=scale)
+    if logx:
+        ax.set_xscale("log")
+    ax.set_yscale("log")
+    ax.set_xlabel(xlabel)
+    ax.set_ylabel(ylabel)
+    ax.grid(True, which="both", alpha=0.3)
+    ax.legend(fontsize=8)
+    ax.set_title(title)
+    fig.tight_layout()
+    fig.savefig(path, dpi=120)
+    plt.close(fig)
+    return path
+
+
 def write_figures(records: list[dict[str, Any]], out: Path) -> list[Path]:
     """Write every figure the records allow into ``out``; return their paths."""
     written = []
@@ -91,33 +109,26 @@ def write_figures(records: list[dict[str, Any]], out: Path) -> list[Path]:
             written.append(path)
         hor = _series(records, dataset, "horizons", "error_m", "operational", "horizon")
         if hor:
-            fig, ax = plt.subplots(figsize=(6, 4))
-            _plot(ax, hor, scale=1e3)
-            ax.set_xlabel("prediction horizon (steps)")
-            ax.set_ylabel("end-effector position error (mm)")
-            ax.set_yscale("log")
-            ax.grid(True, which="both", alpha=0.3)
-            ax.legend(fontsize=8)
-            ax.set_title(f"{dataset}: operational-space error against horizon")
-            fig.tight_layout()
-            path = out / f"{dataset}_horizons.png"
-            fig.savefig(path, dpi=120)
-            plt.close(fig)
-            written.append(path)
+            written.append(
+                _line_figure(
+                    hor,
+                    out / f"{dataset}_horizons.png",
+                    title=f"{dataset}: operational-space error against horizon",
+                    xlabel="prediction horizon (steps)",
+                    ylabel="end-effector position error (mm)",
+                    scale=1e3,
+                )
+            )
         tim = _series(records, dataset, "timing", "seconds_per_update", "model", "n_train")
         if tim:
-            fig, ax = plt.subplots(figsize=(6, 4))
-            _plot(ax, tim)
-            ax.set_xscale("log")
-            ax.set_yscale("log")
-            ax.set_xlabel("training samples seen")
-            ax.set_ylabel("seconds per model update")
-            ax.grid(True, which="both", alpha=0.3)
-            ax.legend(fontsize=8)
-            ax.set_title(f"{dataset}: cost of one update")
-            fig.tight_layout()
-            path = out / f"{dataset}_timing.png"
-            fig.savefig(path, dpi=120)
-            plt.close(fig)
-            written.append(path)
+            written.append(
+                _line_figure(
+                    tim,
+                    out / f"{dataset}_timing.png",
+                    title=f"{dataset}: cost of one update",
+                    xlabel="training samples seen",
+                    ylabel="seconds per model update",
+                    logx=True,
+                )
+            )
     return written

@@ -21,10 +21,9 @@ import numpy as np
 import torch
 from linear_operator.utils.cholesky import psd_safe_cholesky
 from linear_operator.utils.errors import NanError, NotPSDError
-from sklearn.base import BaseEstimator, RegressorMixin
+from sklearn.base import BaseEstimator, MultiOutputMixin, RegressorMixin
 from sklearn.cluster import KMeans
 from sklearn.exceptions import ConvergenceWarning
-from sklearn.utils import Tags
 from sklearn.utils.validation import check_is_fitted, validate_data
 
 from robomodel.errors import ConfigError, ModelError
@@ -115,7 +114,7 @@ class _StopOptimisation(Exception):
     """Raised inside the optimiser closure when the objective turns non-finite."""
 
 
-class GaussianProcess(RegressorMixin, BaseEstimator):
+class GaussianProcess(MultiOutputMixin, RegressorMixin, BaseEstimator):
     r"""Independent Gaussian processes, one per output, exact or sparse (SGPR).
 
     Each standardised output :math:`j` is a zero-mean GP with an ARD squared-exponential kernel
@@ -311,13 +310,6 @@ class GaussianProcess(RegressorMixin, BaseEstimator):
                     f"random_state must be None, a non-negative int or a numpy Generator; "
                     f"got {rs!r}"
                 )
-
-    def __sklearn_tags__(self) -> Tags:
-        """Tags: one or several outputs."""
-        tags = super().__sklearn_tags__()
-        tags.target_tags.multi_output = True
-        tags.target_tags.single_output = True
-        return tags
 
     # ------------------------------------------------------------------ fitting
     def fit(self, X: Any, y: Any) -> GaussianProcess:

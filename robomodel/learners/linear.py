@@ -25,7 +25,7 @@ from dataclasses import dataclass
 
 import numpy as np
 from scipy.linalg import blas, cho_factor, cho_solve
-from sklearn.base import BaseEstimator, RegressorMixin
+from sklearn.base import BaseEstimator, MultiOutputMixin, RegressorMixin
 from sklearn.utils.validation import check_is_fitted, validate_data
 
 from robomodel.errors import ConfigError, ModelError
@@ -129,7 +129,7 @@ def _check_prior(prior_scale: float, a0: float, b0: float) -> None:
         raise ConfigError(f"b0 must be a positive number, got {b0!r}")
 
 
-class BayesianLinearRegression(RegressorMixin, BaseEstimator):
+class BayesianLinearRegression(MultiOutputMixin, RegressorMixin, BaseEstimator):
     """Multi-output Bayesian linear regression with unknown noise (NIG prior).
 
     The weights of output j have the prior N(0, s2_j prior_scale^2 I) and the
@@ -179,11 +179,6 @@ class BayesianLinearRegression(RegressorMixin, BaseEstimator):
         self.a0 = a0
         self.b0 = b0
         self.fit_intercept = fit_intercept
-
-    def __sklearn_tags__(self):
-        tags = super().__sklearn_tags__()
-        tags.target_tags.multi_output = True
-        return tags
 
     def _design(self, X: np.ndarray) -> np.ndarray:
         if self.fit_intercept:

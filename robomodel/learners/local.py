@@ -14,9 +14,8 @@ from numbers import Integral, Real
 from typing import Any
 
 import numpy as np
-from sklearn.base import BaseEstimator, RegressorMixin
+from sklearn.base import BaseEstimator, MultiOutputMixin, RegressorMixin
 from sklearn.neighbors import KDTree
-from sklearn.utils import Tags
 from sklearn.utils.validation import check_is_fitted, check_X_y, validate_data
 
 from robomodel.errors import ConfigError
@@ -44,7 +43,7 @@ def _fast_valid(est: BaseEstimator, X: Any) -> bool:
     )
 
 
-class LWBR(RegressorMixin, BaseEstimator):
+class LWBR(MultiOutputMixin, RegressorMixin, BaseEstimator):
     r"""Locally weighted Bayesian linear regression with a Normal-Inverse-Gamma prior.
 
     For a query :math:`x_*`, training point :math:`i` gets the weight
@@ -219,13 +218,6 @@ class LWBR(RegressorMixin, BaseEstimator):
                 f"finite numbers (one per input column); got {self.bandwidth!r}"
             )
         return h
-
-    def __sklearn_tags__(self) -> Tags:
-        """Tags: one or several outputs."""
-        tags = super().__sklearn_tags__()
-        tags.target_tags.multi_output = True
-        tags.target_tags.single_output = True
-        return tags
 
     # ------------------------------------------------------------------ fitting
     def fit(self, X: Any, y: Any) -> LWBR:
