@@ -71,7 +71,20 @@ def datasets_cmd() -> None:
     console.print(table)
 
 
-@bench_app.command("forward-dynamics")
+_FD_HELP = (
+    "Learn forward dynamics, s(t+1) = f(s(t), tau(t)), and compare learners (the PC-ESN++ "
+    "study).\n\n"
+    "Leave-one-trajectory-out cross-validation on the real Baxter and KUKA data: nMSE of "
+    "positions and velocities for one-step prediction and full-trajectory rollout, "
+    "convergence with the number of training trajectories, end-effector error against the "
+    "prediction horizon (Baxter), and seconds per model update. Writes results.json, "
+    "results.md (the paper's tables beside ours), spec.json and PNG figures to --out.\n\n"
+    "Example: robomodel bench forward-dynamics --dataset baxter --learners pcesn,linear "
+    "--out out/fd"
+)
+
+
+@bench_app.command("forward-dynamics", help=_FD_HELP)
 def forward_dynamics_cmd(
     dataset: DatasetChoice = typer.Option(
         DatasetChoice.all, "--dataset", help="Bundled data set, or all of them."
@@ -106,17 +119,6 @@ def forward_dynamics_cmd(
     jobs: int = typer.Option(1, "--jobs", min=1, help="Worker processes for the cells."),
     quiet: bool = typer.Option(False, "--quiet", help="No progress bar."),
 ) -> None:
-    """Learn forward dynamics, s(t+1) = f(s(t), tau(t)), and compare learners (PC-ESN++ study).
-
-    Leave-one-trajectory-out cross-validation on real Baxter and KUKA data; nMSE of
-    positions and velocities for one-step prediction and full-trajectory rollout,
-    convergence with the number of training trajectories, end-effector error against
-    the prediction horizon (Baxter), and seconds per model update.
-
-    Example:
-
-      robomodel bench forward-dynamics --dataset baxter --learners pcesn,linear --out out/fd
-    """
     from robomodel.bench.forward_dynamics import DEFAULT_LEARNERS, StudySpec, load_dataset
     from robomodel.bench.runner import run_study
 
