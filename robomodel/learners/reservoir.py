@@ -282,6 +282,14 @@ class PCESN(RegressorMixin, BaseEstimator):
         self.h_power_ += (h * h - self.h_power_) / self.n_updates_
         return h
 
+    def _check_hebbian(self) -> None:
+        """Sanger's rule diverges when eta |u|^2 grows past about 2: say so, never go on."""
+        if not np.all(np.isfinite(self.W_in_)):
+            raise ModelError(
+                f"PCESN: the Hebbian layer diverged (hebbian_rate={self.hebbian_rate!r} is too "
+                "large for these inputs); lower hebbian_rate"
+            )
+
     def _h_scale(self) -> np.ndarray:
         """Running RMS of each self-organised unit: the reservoir sees h / RMS(h).
 
@@ -342,8 +350,10 @@ class PCESN(RegressorMixin, BaseEstimator):
             for U in seqs:
                 for u in self._standardise(U)[:, self.reservoir_inputs_]:
                     self._hebbian_step(u)
+        self._check_hebbian()
         learn = self.hebbian_epochs == 0
         design = np.vstack([self._features(U, learn=learn)[self.washout :] for U in seqs])
+        self._check_hebbian()
         Y_all = np.vstack([Y[self.washout :] for Y in targets])
         if design.shape[0] == 0:
             raise ModelError("PCESN.fit: every sequence is shorter than the washout")
@@ -372,6 +382,7 @@ class PCESN(RegressorMixin, BaseEstimator):
                 self._state = np.zeros(self.n_reservoir)
             for u, target in zip(U, Y, strict=True):
                 post.update(self._online_step(u, self._state, learn=True), target)
+        self._check_hebbian()
         return self
 
     # ---------------------------------------------------------------- prediction

@@ -97,6 +97,12 @@ def test_errors_are_named():
         model.predict(bad)
 
 
+def test_a_diverging_hebbian_layer_is_a_named_error():
+    X, Y = _pendulum(T=300)
+    with pytest.raises(ModelError, match="Hebbian layer diverged"), np.errstate(all="ignore"):
+        PCESN(n_reservoir=10, hebbian_rate=5.0).fit(X * 100, Y)
+
+
 def test_same_seed_same_numbers():
     X, Y = _pendulum(T=200)
     a = PCESN(n_reservoir=20, random_state=3).fit(X, Y).predict(X)
