@@ -97,6 +97,12 @@ def forward_dynamics_cmd(
         exists=True,
         dir_okay=False,
     ),
+    rate: float | None = typer.Option(
+        None,
+        "--rate",
+        min=0.0,
+        help="Sampling rate (Hz) of a --data .mat file, which stores no time.",
+    ),
     learners: str = typer.Option(
         "",
         "--learners",
@@ -130,13 +136,15 @@ def forward_dynamics_cmd(
         )
         fold_ids = None
         if folds is not None:
-            fold_ids = tuple(range(min(folds, min(len(load_dataset(n)) for n in names))))
+            shortest = min(len(load_dataset(n, rate if data else None)) for n in names)
+            fold_ids = tuple(range(min(folds, shortest)))
         spec = StudySpec(
             datasets=names,
             learners=_split(learners) or DEFAULT_LEARNERS,
             protocols=_split(protocols),
             folds=fold_ids,
             seed=seed,
+            data_rate_hz=rate if data else None,
         )
         run_study(spec, out, jobs=jobs, show_progress=not quiet)
     except RobomodelError as error:

@@ -179,6 +179,7 @@ class StudySpec:
     timing_checkpoints: tuple[int, ...] = (1_000, 3_000, 10_000, 30_000, 100_000)
     timing_refit_sizes: tuple[int, ...] = (250, 500, 1_000, 2_000, 4_000, 8_000, 16_000)
     learner_params: dict[str, dict[str, Any]] = field(default_factory=dict)
+    data_rate_hz: float | None = None  # sampling rate of a --data file that stores no time
 
     def __post_init__(self) -> None:
         for p in self.protocols:
@@ -211,13 +212,13 @@ class Cell:
 
 
 @lru_cache(maxsize=8)
-def load_dataset(name: str) -> TrajectorySet:
+def load_dataset(name: str, rate_hz: float | None = None) -> TrajectorySet:
     """A bundled data set by name, or any file :func:`robomodel.data.read` reads."""
     if name in datasets.available():
         return datasets.load(name)
     path = Path(name)
     if path.exists():
-        return read(path)
+        return read(path, rate_hz=rate_hz) if rate_hz is not None else read(path)
     raise ConfigError(
         f"dataset {name!r} is neither bundled ({', '.join(datasets.available())}) nor a file"
     )
@@ -236,7 +237,7 @@ def cells(spec: StudySpec) -> list[Cell]:
     """The cells of a study, in a stable order."""
     out = []
     for name in spec.datasets:
-        data = load_dataset(name)
+        data = load_dataset(name, spec.data_rate_hz)
         folds = range(len(data)) if spec.folds is None else spec.folds
         for fold in folds:
             if not 0 <= fold < len(data):
@@ -263,7 +264,7 @@ def _fitted(spec: StudySpec, dataset: str, learner: str, train: tuple[int, ...])
     if key not in _FIT_CACHE:
         if len(_FIT_CACHE) >= 4:
             _FIT_CACHE.pop(next(iter(_FIT_CACHE)))
-        data = load_dataset(dataset)
+        data = load_dataset(dataset, spec.data_rate_hz)
         model = make_model(learner, spec.seed, params, data.n_joints)
         _FIT_CACHE[key] = model.fit([data[i] for i in train])
     return _FIT_CACHE[key]
@@ -284,7 +285,7 @@ def _nmse_records(base: dict[str, Any], per_target: dict[str, np.ndarray], joint
 
 def run_cell(cell: Cell, spec: StudySpec) -> list[dict[str, Any]]:
     """Run one cell and return its records."""
-    data = load_dataset(cell.dataset)
+    data = load_dataset(cell.dataset, spec.data_rate_hz)
     test = data[cell.fold]
     train_all = tuple(i for i in range(len(data)) if i != cell.fold)
     base = {

@@ -867,4 +867,6 @@ def read(path: PathLike, **kwargs: Any) -> TrajectorySet:
         raise DataError(
             f"unknown file type {p.suffix!r}; expected one of {sorted(_READERS)}", file=p
         )
+    if reader is read_mat_transitions and kwargs.get("rate_hz") is None:
+        raise DataError("a .mat transition file stores no time: give its rate_hz", file=p)
     return reader(p, **kwargs)
