@@ -224,12 +224,17 @@ def load_dataset(name: str, rate_hz: float | None = None) -> TrajectorySet:
     )
 
 
-def _fk_for(data: TrajectorySet) -> Callable[[np.ndarray], np.ndarray] | None:
-    """Forward kinematics of the data set's robot in its joint order, if we have the robot."""
+def _has_robot(data: TrajectorySet) -> bool:
+    """Whether we have a kinematic model of the data set's robot."""
     from robomodel import robots
 
-    if data.robot not in robots.available():
-        return None
+    return data.robot in robots.available()
+
+
+def _fk_for(data: TrajectorySet) -> Callable[[np.ndarray], np.ndarray]:
+    """Forward kinematics of the data set's robot, in the data set's joint order."""
+    from robomodel import robots
+
     return robots.load(data.robot, tuple(data.joint_names)).fk
 
 
@@ -244,7 +249,7 @@ def cells(spec: StudySpec) -> list[Cell]:
                 raise ConfigError(f"fold {fold} out of range: {name} has {len(data)} trajectories")
         for learner in spec.learners:
             for protocol in spec.protocols:
-                if protocol == "horizons" and _fk_for(data) is None:
+                if protocol == "horizons" and not _has_robot(data):
                     continue  # no kinematic model of this robot: no operational-space error
                 if protocol in SINGLE_FOLD_PROTOCOLS:
                     out.append(Cell(name, learner, protocol, next(iter(folds))))

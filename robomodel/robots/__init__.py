@@ -40,16 +40,14 @@ def available() -> list[str]:
 
 
 @cache
-def _load(name: str) -> Robot:
+def _load(name: str, joint_names: tuple[str, ...] | None) -> Robot:
     relative, joints, frame = _ARMS[name]
-    return Robot(urdf_path(relative), joints, frame, name=name)
+    return Robot(urdf_path(relative), joint_names or joints, frame, name=name)
 
 
 def load(name: str, joint_names: tuple[str, ...] | None = None) -> Robot:
     """The robot ``name``, its joints ordered as ``joint_names`` (default: the chain's order)."""
     if name not in _ARMS:
         raise ConfigError(f"unknown robot {name!r}; available: {', '.join(available())}")
-    if joint_names is None:
-        return _load(name)
-    relative, _, frame = _ARMS[name]
-    return Robot(urdf_path(relative), joint_names, frame, name=name)
+    # Parsing a URDF takes tens of milliseconds; a robot in one joint order is built once.
+    return _load(name, None if joint_names is None else tuple(joint_names))
