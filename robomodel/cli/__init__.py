@@ -13,9 +13,11 @@ from typing import Any
 
 import numpy as np
 import typer
-from rich.console import Console
 from rich.table import Table
 
+from robomodel.cli._common import console, err_console
+from robomodel.cli._common import fail as _fail
+from robomodel.cli._common import split as _split
 from robomodel.errors import ConfigError, RobomodelError
 
 app = typer.Typer(
@@ -50,8 +52,6 @@ ik_app = typer.Typer(
     help="Inverse kinematics: train the study's networks, compare solvers.", no_args_is_help=True
 )
 app.add_typer(ik_app, name="ik")
-console = Console()
-err_console = Console(stderr=True)
 
 
 class EngineChoice(StrEnum):
@@ -63,15 +63,6 @@ class DatasetChoice(StrEnum):
     baxter = "baxter"
     kuka = "kuka"
     all = "all"
-
-
-def _fail(error: Exception) -> None:
-    err_console.print(f"[bold red]error:[/] {error}")
-    raise typer.Exit(code=1)
-
-
-def _split(value: str) -> tuple[str, ...]:
-    return tuple(v.strip() for v in value.split(",") if v.strip())
 
 
 @app.command("datasets")
@@ -832,9 +823,15 @@ def ik_bench_cmd(
     console.print((out / "results.md").read_text(), markup=False, highlight=False)
 
 
+# Command groups that live in their own modules.
+from robomodel.cli.control import control_app  # noqa: E402
+
+app.add_typer(control_app, name="control")
+
+
 def main() -> None:  # pragma: no cover - console entry point
     sys.exit(app())
 
 
-if __name__ == "__main__":  # pragma: no cover - python -m robomodel.cli
+if __name__ == "__main__":  # pragma: no cover
     main()

@@ -1,0 +1,1 @@
+"""Tasks as Gymnasium environments: episodic, reproducible by seed, on robomodel's Plants."""
