@@ -20,8 +20,10 @@ control loop never reads a half-written plan.
 
 from __future__ import annotations
 
+import gc
 import math
 import multiprocessing as mp
+import os
 import time
 from collections.abc import Callable
 from dataclasses import dataclass
@@ -67,6 +69,8 @@ class RealtimeResult:
         Wall time of the optimiser loop (s).
     first_plan_step : int
         100 Hz step from which MPC forces were applied (-1: never).
+    realtime_priority : bool
+        Whether the control process ran under SCHED_FIFO (see ``run_realtime``).
     """
 
     positions: np.ndarray
@@ -78,6 +82,7 @@ class RealtimeResult:
     optimiser_iterations: int
     optimiser_seconds: float
     first_plan_step: int
+    realtime_priority: bool
 
     @property
     def miss_rate(self) -> float:
@@ -101,7 +106,7 @@ class _Shared:
             "pos": (n_steps, 2),
             "force": (n_steps, 2),
             "count": (1,),
-            "stats": (4,),  # n_ticks, n_misses, max_tick_s, max_late_s
+            "stats": (5,),  # n_ticks, n_misses, max_tick_s, max_late_s, real-time priority
             "flags": (2,),  # stop, done
         }
         size = 8 * sum(math.prod(s) for s in self.layout.values())
@@ -139,14 +144,23 @@ def _control_loop(
     fallback: Callable[[int, np.ndarray], np.ndarray],
     restoring: tuple[float, float],
     force_limit: float,
+    rt_priority: int,
 ) -> None:
     """The 1 kHz control process (runs in a child process)."""
     sh = _Shared(horizon, n_steps, name=shm_name)
+    got_rt = 0.0
+    if rt_priority > 0 and hasattr(os, "sched_setscheduler"):
+        try:  # a robot's control loop runs under a real-time scheduler; use one if permitted
+            os.sched_setscheduler(0, os.SCHED_FIFO, os.sched_param(rt_priority))
+            got_rt = 1.0
+        except (PermissionError, OSError):
+            pass
     try:
         plant = plant_factory()
         pos = np.asarray(plant.substep(np.zeros(plant_axes(plant))), dtype=np.float64)
         n_axes = pos.shape[0]
-        others = [i for i in range(n_axes) if i not in mpc_axes]
+        mpc = np.array(mpc_axes)
+        others = np.array([i for i in range(n_axes) if i not in mpc_axes], dtype=np.intp)
         hold = pos[others].copy()
         prev = pos.copy()
         kp, kd = restoring
@@ -154,11 +168,14 @@ def _control_loop(
         plan_start = -1
         seen_seq = -1.0
         seq_arr, start_arr, plan_arr = sh["plan_seq"], sh["plan_start"], sh["plan"]
+        pos_ring, force_ring, count = sh["pos"], sh["force"], sh["count"]
         stop = sh["flags"]
+        force = np.zeros(n_axes)
         force_sum = np.zeros(2)
         n_ticks = n_misses = 0
         max_tick = max_late = 0.0
         period = 1e-3
+        gc.disable()  # a collection pause would cost a deadline; the loop allocates little
         t0 = time.perf_counter()
         for tick in range(n_steps * _STEP_TICKS):
             if stop[0]:
@@ -174,20 +191,20 @@ def _control_loop(
                     plan_local, plan_start, seen_seq = candidate, c_start, s1
             j = step - plan_start
             f_mpc = plan_local[j] if plan_start >= 0 and 0 <= j < horizon else fallback(step, pos)
-            force = np.zeros(n_axes)
-            force[list(mpc_axes)] = f_mpc
-            if others:
-                vel = (pos[others] - prev[others]) / period
-                force[others] = kp * (hold - pos[others]) - kd * vel
+            force[mpc] = f_mpc
+            if len(others):
+                force[others] = (
+                    kp * (hold - pos[others]) - kd * (pos[others] - prev[others]) / period
+                )
             np.clip(force, -force_limit, force_limit, out=force)
             prev = pos
             pos = np.asarray(plant.substep(force), dtype=np.float64)
-            force_sum += force[list(mpc_axes)]
+            force_sum += force[mpc]
             if tick % _STEP_TICKS == _STEP_TICKS - 1:
-                sh["pos"][step] = pos[list(mpc_axes)]
-                sh["force"][step] = force_sum / _STEP_TICKS
+                pos_ring[step] = pos[mpc]
+                force_ring[step] = force_sum / _STEP_TICKS
                 force_sum[:] = 0.0
-                sh["count"][0] = step + 1  # published after the sample is written
+                count[0] = step + 1  # published after the sample is written
             end = time.perf_counter()
             deadline = t0 + (tick + 1) * period
             n_ticks += 1
@@ -201,7 +218,8 @@ def _control_loop(
                     time.sleep(remaining - 2.5e-4)
                 while time.perf_counter() < deadline:
                     pass
-        sh["stats"][:] = (n_ticks, n_misses, max_tick, max_late)
+        gc.enable()
+        sh["stats"][:] = (n_ticks, n_misses, max_tick, max_late, got_rt)
     finally:
         sh["flags"][1] = 1.0
         sh.close()
@@ -222,6 +240,7 @@ def run_realtime(
     mpc_axes: tuple[int, int] = (0, 1),
     restoring: tuple[float, float] = (2000.0, 40.0),
     start_method: str = "fork",
+    rt_priority: int = 50,
 ) -> RealtimeResult:
     """Run the optimiser here and the 1 kHz control loop in a child process.
 
@@ -244,6 +263,10 @@ def run_realtime(
         Stiffness (N/m) and damping (N s/m) holding the other axes where they started.
     start_method : str, default="fork"
         Multiprocessing start method for the control process.
+    rt_priority : int, default=50
+        SCHED_FIFO priority of the control process (Linux, where permitted; 0: the normal
+        scheduler). A robot's 1 kHz loop runs under a real-time scheduler; on a machine
+        shared with other work, without one, its deadlines depend on the other work.
     """
     if not duration_s > 0:
         raise ConfigError(f"duration_s must be > 0; got {duration_s!r}")
@@ -258,7 +281,7 @@ def run_realtime(
         target=_control_loop,
         args=(
             sh.shm.name, horizon, n_steps, plant_factory, tuple(mpc_axes), fallback,
-            tuple(restoring), float(optimizer.cost.force_limit),
+            tuple(restoring), float(optimizer.cost.force_limit), int(rt_priority),
         ),
         daemon=True,
     )  # fmt: skip
@@ -309,6 +332,7 @@ def run_realtime(
             optimiser_iterations=iterations,
             optimiser_seconds=t_opt,
             first_plan_step=first_plan,
+            realtime_priority=bool(stats[4]),
         )
     finally:
         sh["flags"][0] = 1.0

@@ -1,0 +1,130 @@
+"""DeepMPC's online optimiser: iterations per second and the 1 kHz loop's deadline misses.
+
+    python benchmarks/mpc_speed.py [--model deepmpc.npz] [--iterations 5000] [--realtime-s 10]
+
+1. Optimiser speed: projected AdaGrad iterations (model forward, cost, gradient through the
+   model, step) with a 1 s (100-step) horizon, in one process with one BLAS and one torch
+   thread. Prints iterations per wall-second and per CPU-second of the process: on a shared
+   machine the second is what one core gives.
+2. The two-process run (``robomodel.control.realtime``): the optimiser here, the 1 kHz control
+   loop in a child process, for ``--realtime-s`` seconds; prints deadline misses.
+
+Without ``--model`` it fits a full-size DeepMPC (N_lh = 50, N_l = 50, N_oh = 100) for a few
+iterations on a synthetic damped mass: speed depends on the sizes, not on the weights. With
+``--cutting`` the realtime run drives the cutting simulator (``robomodel.envs.cutting``).
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import platform
+import time
+
+import numpy as np
+import torch
+from threadpoolctl import threadpool_limits
+
+from robomodel import load
+from robomodel.control.mpc import CuttingCost, MPCOptimizer
+from robomodel.control.realtime import run_realtime
+from robomodel.learners.neural.deepmpc import DeepMPC
+
+
+class _Mass:
+    n_axes = 3
+
+    def __init__(self) -> None:
+        self.p, self.v = np.zeros(3), np.zeros(3)
+
+    def substep(self, force: np.ndarray) -> np.ndarray:
+        self.v = self.v + (force - 20.0 * self.v - 30.0 * self.p) * 1e-3
+        self.p = self.p + self.v * 1e-3
+        return self.p.copy()
+
+
+def _synthetic(n: int = 20, T: int = 240) -> tuple[list[np.ndarray], list[np.ndarray]]:
+    rng = np.random.default_rng(0)
+    X, U = [], []
+    for _ in range(n):
+        u = rng.normal(0.0, 3.0, (T, 2)).cumsum(axis=0) * 0.1
+        p, v, x = np.zeros(2), np.zeros(2), np.zeros((T, 2))
+        for i in range(T):
+            for _ in range(10):
+                v = v + (u[i] - 20.0 * v - 30.0 * p) * 1e-3
+                p = p + v * 1e-3
+            x[i] = p
+        X.append(x)
+        U.append(u)
+    return X, U
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--model", default=None, help="a saved DeepMPC (.npz)")
+    parser.add_argument("--iterations", type=int, default=5000)
+    parser.add_argument("--realtime-s", type=float, default=10.0)
+    parser.add_argument("--cutting", default=None, help="material class for the realtime run")
+    parser.add_argument("--json", default=None, help="write the figures to this file")
+    args = parser.parse_args()
+    torch.set_num_threads(1)
+    threadpool_limits(1)
+    if args.model:
+        model = load(args.model)
+    else:
+        model = DeepMPC(pretrain_iter=3, one_block_iter=3, recurrent_iter=3, max_windows=200)
+        model.fit(*_synthetic())
+    X, U = _synthetic(1)
+    opt = MPCOptimizer(model, CuttingCost(), horizon=100)
+    opt.new_context(X[0][:70], U[0][:70], elapsed=0)
+    opt.step(200)  # warm caches
+    wall, cpu = time.perf_counter(), time.process_time()
+    opt.step(args.iterations)
+    wall, cpu = time.perf_counter() - wall, time.process_time() - cpu
+    out = {
+        "machine": f"{platform.machine()} {platform.processor() or ''}".strip(),
+        "horizon_steps": 100,
+        "sizes": [model.n_latent_hidden, model.n_latent, model.n_output_hidden],
+        "iterations": args.iterations,
+        "iterations_per_wall_s": args.iterations / wall,
+        "iterations_per_cpu_s": args.iterations / cpu,
+    }
+    print(f"optimiser: {out['iterations_per_wall_s']:.0f} it/s wall, "
+          f"{out['iterations_per_cpu_s']:.0f} it/s per CPU-second (100-step horizon)")  # fmt: skip
+
+    if args.cutting:
+        from robomodel.envs.cutting import CuttingEnv
+
+        def factory() -> object:
+            env = CuttingEnv(material=args.cutting)
+            env.reset(seed=0)
+            return env
+
+        axes = (0, 1)
+    else:
+        factory, axes = _Mass, (0, 2)
+    opt = MPCOptimizer(model, CuttingCost(), horizon=100)
+    res = run_realtime(
+        opt, factory, args.realtime_s, lambda step, pos: np.array([0.0, -2.0]), mpc_axes=axes
+    )
+    out.update(
+        realtime_s=args.realtime_s,
+        ticks=res.n_ticks,
+        deadline_misses=res.n_misses,
+        miss_rate=res.miss_rate,
+        max_tick_ms=1e3 * res.max_tick_s,
+        max_late_ms=1e3 * res.max_late_s,
+        realtime_priority=res.realtime_priority,
+        online_iterations_per_s=res.optimiser_rate_hz,
+    )
+    print(f"control loop: {res.n_misses} of {res.n_ticks} deadlines missed "
+          f"({100 * res.miss_rate:.3f} %), longest tick {1e3 * res.max_tick_s:.3f} ms, "
+          f"worst overrun {1e3 * res.max_late_s:.3f} ms; optimiser online "
+          f"{res.optimiser_rate_hz:.0f} it/s; SCHED_FIFO: {res.realtime_priority}")  # fmt: skip
+    if args.json:
+        with open(args.json, "w") as fh:
+            json.dump(out, fh, indent=2)
+
+
+if __name__ == "__main__":
+    main()
