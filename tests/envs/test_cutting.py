@@ -1,0 +1,99 @@
+"""The cutting simulator: reproducible, force-limited, harder classes slower, sawing helps."""
+
+import numpy as np
+import pytest
+
+from robomodel.collect.cutting import FIXED, run_stiffness
+from robomodel.envs.cutting import (
+    MATERIALS,
+    PROPERTY_NAMES,
+    CuttingEnv,
+    CuttingPhysics,
+    material_table,
+    sample_items,
+)
+from robomodel.errors import ConfigError
+
+
+def _rollout(seed: int, steps: int = 60) -> np.ndarray:
+    env = CuttingEnv("lemon")
+    obs, _ = env.reset(seed=seed)
+    out = [obs]
+    for k in range(steps):
+        obs, *_ = env.step(np.array([10.0 * np.sin(k / 5), -12.0]))
+        out.append(obs)
+    return np.array(out)
+
+
+def test_reproducible_by_seed():
+    a, b, c = _rollout(3), _rollout(3), _rollout(4)
+    np.testing.assert_array_equal(a, b)
+    assert not np.allclose(a, c)
+
+
+def test_force_limits_enforced():
+    env = CuttingEnv("potato")
+    env.reset(seed=0)
+    _, _, _, _, info = env.step(np.array([100.0, -250.0]))
+    np.testing.assert_allclose(info["force"], [30.0, -30.0])
+    assert env.action_space.high[0] == 30.0
+    physics = env.physics
+    physics.step(np.array([[-1e6, 1e6]]))
+    np.testing.assert_allclose(physics.force, [[-30.0, 30.0]])
+
+
+def test_env_api_and_termination():
+    env = CuttingEnv("tofu", start_height=0.0)
+    obs, info = env.reset(seed=1)
+    assert obs.shape == (2,) and info["material"] == "tofu"
+    terminated = False
+    for _ in range(1000):
+        obs, reward, terminated, truncated, info = env.step(np.array([0.0, -20.0]))
+        assert reward >= 0.0
+        if terminated or truncated:
+            break
+    assert terminated, "a 20 N push should cut through tofu"
+    assert info["depth"] == pytest.approx(info["thickness"])
+
+
+def test_harder_classes_cut_slower_under_the_same_controller():
+    rng = np.random.default_rng(0)
+    names = ["butter"] * 6 + ["potato"] * 6
+    items = sample_items(names, rng)
+    res = run_stiffness(items, np.tile(FIXED.as_array(), (12, 1)), rng, record=False)
+    rate = res.cut_rate.reshape(2, 6)
+    assert res.done.all()
+    # Butter keeps up with the commanded 1.5 cm/s; potato lags it.
+    assert rate[0].min() > 1.3 * rate[1].max()
+
+
+def test_sawing_lowers_vertical_resistance():
+    rng = np.random.default_rng(1)
+    items = sample_items(["potato"] * 5, rng)
+    depth = {}
+    for saw in (False, True):
+        p = CuttingPhysics(items, np.zeros((5, 2)))
+        for k in range(1000):
+            fx = 20.0 * np.sign(np.sin(2 * np.pi * 2.0 * k / 1000)) if saw else 0.0
+            p.step(np.tile([fx, -15.0], (5, 1)))
+        depth[saw] = -p.front
+    # The same vertical push cuts deeper when the blade saws.
+    assert np.all(depth[True] >= depth[False])
+    assert depth[True].mean() > 1.5 * depth[False].mean()
+
+
+def test_properties_drawn_in_class_ranges():
+    items = sample_items(["apple"] * 50, np.random.default_rng(2))
+    for prop in PROPERTY_NAMES:
+        lo, hi = getattr(MATERIALS["apple"], prop)
+        assert np.all((items[prop] >= lo) & (items[prop] <= hi))
+    assert len(MATERIALS) == 20 and material_table().count("\n") == 21
+
+
+def test_bad_options_raise():
+    with pytest.raises(ConfigError, match="unknown material"):
+        CuttingEnv("granite")
+    with pytest.raises(ConfigError):
+        CuttingEnv("lemon", max_seconds=0)
+    with pytest.raises(ConfigError, match="reset"):
+        CuttingEnv("lemon").step(np.zeros(2))
