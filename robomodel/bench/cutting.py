@@ -116,7 +116,7 @@ MODELS: dict[str, Callable[[int], Any]] = {
     "deepmpc-random-init": _deepmpc(pretrain=False),
 }
 """Model name -> factory(seed) of a :class:`~robomodel.models.sequence.SequenceModel`."""
-DEFAULT_MODELS = tuple(m for m in MODELS if not m.startswith("deepmpc"))
+DEFAULT_MODELS = tuple(MODELS)
 
 
 def errors_by_horizon(pred: np.ndarray, true: np.ndarray) -> np.ndarray:
