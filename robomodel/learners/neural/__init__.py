@@ -2,7 +2,8 @@
 
 Importing this package imports torch; ``robomodel.learners`` reaches it only on first use.
 The DeepMPC model of the food-cutting study is
-:class:`~robomodel.learners.neural.deepmpc.DeepMPC`. The six network designs of the TIAGo inverse-kinematics study are in
+:class:`~robomodel.learners.neural.deepmpc.DeepMPC`. The six network designs of the TIAGo
+inverse-kinematics study are in
 :mod:`robomodel.learners.neural.ik_networks` (``build(name, n_inputs)``).
 """
 
