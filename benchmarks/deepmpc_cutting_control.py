@@ -84,7 +84,11 @@ def mpc_cut(model, items, params, start_height, rng, *, iters, max_seconds, cost
         and np.nan_to_num(impact, nan=np.inf) <= SUCCESS["max_impact_speed"]
         and excursion <= SUCCESS["max_excursion"]
     )
-    return depth / max(seconds - contact, 1e-9), bool(ok), done_at is not None
+    info = {
+        "seconds": seconds, "contact": contact, "impact_speed": impact, "excursion": excursion,
+        "mean_force": U[70 : k + 1].mean(axis=0).tolist(), "depth": depth,
+    }  # fmt: skip
+    return depth / max(seconds - contact, 1e-9), bool(ok), done_at is not None, info
 
 
 def main() -> None:
@@ -97,6 +101,8 @@ def main() -> None:
     parser.add_argument("--max-seconds", type=float, default=15.0)
     parser.add_argument("--seed", type=int, default=0)
     parser.add_argument("--json", default=None)
+    parser.add_argument("--verbose", action="store_true")
+    parser.add_argument("--cost", default="{}", help="CuttingCost fields as JSON")
     args = parser.parse_args()
     torch.set_num_threads(1)
     threadpool_limits(1)
@@ -104,7 +110,7 @@ def main() -> None:
     t0 = time.time()
     generic, _ = tune_stiffness(args.tune_classes.split(","), items_per_class=5, seed=args.seed)
     print(f"generic stiffness setting {generic} ({time.time() - t0:.0f} s)")
-    cost = CuttingCost(saw_center=0.0)
+    cost = CuttingCost(**{"saw_center": 0.0, **json.loads(args.cost)})
     out = {"generic": generic.as_array().tolist(), "classes": {}}
     for c in args.classes.split(","):
         rng = np.random.default_rng([args.seed, len(c)])
@@ -117,11 +123,13 @@ def main() -> None:
         rates, oks, dones = [], [], []
         for i in range(args.items):
             one = {k: v[i : i + 1] for k, v in items.items()}
-            r, ok, done = mpc_cut(
+            r, ok, done, info = mpc_cut(
                 model, one, generic.as_array(), heights[i], np.random.default_rng(i),
                 iters=args.iterations_per_step, max_seconds=args.max_seconds, cost=cost,
             )  # fmt: skip
             rates.append(r)
+            if args.verbose:
+                print(c, i, json.dumps(info))
             oks.append(ok)
             dones.append(done)
         row = {
