@@ -33,13 +33,13 @@ from robomodel.envs.cutting import CONSTANTS, SUBSTEPS, CuttingPhysics, sample_i
 TEN = "tofu,butter,cheddar,tomato,cucumber,onion,lemon,potato,carrot,apple"
 
 
-def mpc_cut(model, items, params, start_height, rng, *, iters, max_seconds, cost):
+def mpc_cut(model, items, params, start_height, rng, *, iters, max_seconds, cost, horizon=100):
     physics = CuttingPhysics(items, np.array([[0.0, start_height]]))
     cutter = StiffnessCutter(
         params[None], physics.pos.copy(), -items["thickness"] - 0.05, saw_range=SAW_RANGE,
         mass=CONSTANTS["mass"],
     )  # fmt: skip
-    opt = MPCOptimizer(model, cost, horizon=100)
+    opt = MPCOptimizer(model, cost, horizon=horizon)
     n_obs = round(max_seconds * 100)
     X, U = np.zeros((n_obs, 2)), np.zeros((n_obs, 2))
     contact = done_at = None
@@ -102,6 +102,7 @@ def main() -> None:
     parser.add_argument("--seed", type=int, default=0)
     parser.add_argument("--json", default=None)
     parser.add_argument("--verbose", action="store_true")
+    parser.add_argument("--horizon", type=int, default=100, help="MPC horizon (steps)")
     parser.add_argument("--cost", default="{}", help="CuttingCost fields as JSON")
     args = parser.parse_args()
     torch.set_num_threads(1)
@@ -126,6 +127,7 @@ def main() -> None:
             r, ok, done, info = mpc_cut(
                 model, one, generic.as_array(), heights[i], np.random.default_rng(i),
                 iters=args.iterations_per_step, max_seconds=args.max_seconds, cost=cost,
+                horizon=args.horizon,
             )  # fmt: skip
             rates.append(r)
             if args.verbose:

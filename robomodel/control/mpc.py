@@ -51,6 +51,10 @@ class CuttingCost:
         Weights of the first- and second-difference smoothing and of the L2 term (per N^2).
     force_limit : float
         Bound on each force component (N).
+    fz_max : float or None
+        Tighter upper bound on the vertical force (N), e.g. 0 to forbid lifting the knife:
+        a model learned from stiffness-controlled cuts has seldom seen upward forces, and
+        an optimiser exploits a model where it is wrong. ``None``: ``force_limit``.
     """
 
     gamma: float = 10.0
@@ -62,18 +66,27 @@ class CuttingCost:
     w_second: float = 2.0e-5
     w_l2: float = 1.0e-6
     force_limit: float = 30.0
+    fz_max: float | None = None
 
     def __post_init__(self) -> None:
         for f in fields(self):
             value = getattr(self, f.name)
-            if f.name == "saw_center" and value is None:
+            if f.name in ("saw_center", "fz_max") and value is None:
                 continue
             if not isinstance(value, int | float) or isinstance(value, bool):
                 raise ConfigError(f"CuttingCost.{f.name} must be a number; got {value!r}")
-            if not math.isfinite(value) or (f.name != "saw_center" and value < 0):
+            if not math.isfinite(value) or (f.name not in ("saw_center", "fz_max") and value < 0):
                 raise ConfigError(f"CuttingCost.{f.name} must be finite and >= 0; got {value!r}")
         if self.force_limit <= 0:
             raise ConfigError(f"CuttingCost.force_limit must be > 0; got {self.force_limit!r}")
+        if self.fz_max is not None and abs(self.fz_max) > self.force_limit:
+            raise ConfigError("CuttingCost.fz_max must lie within +-force_limit")
+
+    def bounds(self) -> tuple[np.ndarray, np.ndarray]:
+        """Lower and upper force bounds (2,) of (Fx, Fz)."""
+        lim = self.force_limit
+        hi = lim if self.fz_max is None else self.fz_max
+        return np.array([-lim, -lim]), np.array([lim, hi])
 
 
 class DeepMPCRollout:
@@ -312,8 +325,8 @@ class MPCOptimizer:
         U = np.asarray(U, dtype=np.float64)
         if U.shape != (self.horizon, 2):
             raise DataError(f"a solution must be ({self.horizon}, 2); got {U.shape}")
-        lim = self.cost.force_limit
-        self.U = np.clip(U, -lim, lim)
+        lo, hi = self.cost.bounds()
+        self.U = np.clip(U, lo, hi)
 
     def cost_and_grad(self, U: np.ndarray) -> tuple[float, np.ndarray, np.ndarray]:
         """Cost, its gradient with respect to U, and the predicted positions."""
@@ -347,12 +360,12 @@ class MPCOptimizer:
 
     def step(self, n_iter: int = 1) -> float:
         """Run ``n_iter`` projected AdaGrad iterations; the cost before the last one."""
-        lim = self.cost.force_limit
+        lo, hi = self.cost.bounds()
         cost = math.nan
         for _ in range(n_iter):
             cost, g, _ = self.cost_and_grad(self.U)
             self.G += g * g
             self.U -= self.learning_rate * g / (np.sqrt(self.G) + self.eps)
-            np.clip(self.U, -lim, lim, out=self.U)
+            np.clip(self.U, lo, hi, out=self.U)
             self.n_iter += 1
         return cost
