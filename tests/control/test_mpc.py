@@ -151,3 +151,15 @@ def test_two_process_run_applies_plans_within_limits(model) -> None:
     # MPC drives Z down: its forces after the first plan average below the fallback's -1 N
     assert res.forces[res.first_plan_step + 5 :, 1].mean() < -1.0
     assert 0.0 <= res.miss_rate <= 1.0
+
+
+def test_vertical_bound_forbids_lifting(model, context) -> None:
+    # with fz_max = 0 neither an initial plan nor any AdaGrad step may point the force up
+    opt = MPCOptimizer(model, CuttingCost(fz_max=0.0, force_limit=6.0), horizon=30)
+    opt.new_context(*context, elapsed=0)
+    opt.initialise(np.full((30, 2), 5.0))
+    assert np.abs(opt.U[:, 0] - 5.0).max() == 0 and opt.U[:, 1].max() == 0.0
+    opt.step(50)
+    assert opt.U[:, 1].max() <= 0.0 and opt.U.min() >= -6.0
+    with pytest.raises(ConfigError, match="fz_max"):
+        CuttingCost(fz_max=40.0)
