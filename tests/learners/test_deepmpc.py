@@ -177,3 +177,14 @@ def test_bad_input_raises_named_errors(models, data) -> None:
     nan[0, 0, 0] = np.inf
     with pytest.raises(DataError, match="non-finite"):
         m.predict(px, pu, nan)
+
+
+def test_cutting_bench_registry_builds_the_three_variants() -> None:
+    from robomodel.bench.cutting import DEFAULT_MODELS, MODELS
+
+    for name in ("deepmpc", "deepmpc-no-recurrence", "deepmpc-random-init"):
+        model = MODELS[name](7)
+        assert isinstance(model, DeepMPC) and model.random_state == 7
+        ref = deepmpc_variant(name, random_state=7)
+        assert model.get_params() == ref.get_params()
+        assert name in DEFAULT_MODELS
