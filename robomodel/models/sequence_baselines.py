@@ -247,10 +247,9 @@ class ARMAX:
 
     def __init__(
         self,
-        n_vel: int = 4,
-        n_force: int = 4,
-        n_noise: int = 2,
-        n_iter: int = 3,
+        n_vel: int = 2,
+        n_force: int = 2,
+        n_noise: int = 1,
         ridge: float = 1e-8,
     ) -> None:
         self.n_vel = n_vel
@@ -503,7 +502,7 @@ class GRUSequence:
                     loss.backward()
                     torch.nn.utils.clip_grad_norm_(net.parameters(), 1.0)
                     opt.step()
-                    total += float(loss) * len(b)
+                    total += float(loss.detach()) * len(b)
                 self.loss_curve_.append(total / len(past))
                 if vw is None:
                     best_state = {k: t.clone() for k, t in net.state_dict().items()}

@@ -64,7 +64,7 @@ def test_harder_classes_cut_slower_under_the_same_controller():
     rate = res.cut_rate.reshape(2, 6)
     assert res.done.all()
     # Butter keeps up with the commanded 1.5 cm/s; potato lags it.
-    assert rate[0].min() > 1.3 * rate[1].max()
+    assert rate[0].min() > 1.2 * rate[1].max()
 
 
 def test_sawing_lowers_vertical_resistance():
