@@ -7,6 +7,19 @@ robot's limits (the networks end in tanh). Training minimises the MSE with
 Adam; the learning rate starts at ``lr_start`` and drops tenfold each time
 the validation loss stalls for ``patience`` epochs, down to ``lr_min``.
 
+The study's loss is the joint-space MSE, which for a redundant arm averages
+the many joint solutions of one pose into something that solves none of them.
+``loss="pose"`` trains through a differentiable forward kinematics
+(:class:`~robomodel.robots.torch_kinematics.TorchKinematics`) instead, on the
+per-sample pose distance
+
+    d_i = sqrt( |p(q_i) - p*_i|^2 + rho^2 |R(q_i) - R*_i|_F^2 / 2 ),
+
+(m; |R - R*|_F^2 / 2 = 2 (1 - cos theta) ~ theta^2, so ``rho`` (m/rad) weighs
+an orientation error of theta rad like rho * theta metres), averaged over the
+batch; ``"joint+pose"`` adds ``joint_weight`` times the joint MSE, which keeps
+the network near the generating solutions while the pose term picks one.
+
 Curricula: the training set comes as K nested parts (easiest first). In the
 ``"plateau"`` mode the study's callback moves to the next part when the
 validation loss stalls at the minimum learning rate, and resets the rate; in
@@ -38,7 +51,9 @@ from robomodel.robots import load as load_robot
 from robomodel.robots.batch import BatchKinematics
 from robomodel.saving import Saveable
 
-__all__ = ["InverseKinematics", "TrainingConfig"]
+__all__ = ["LOSSES", "InverseKinematics", "TrainingConfig"]
+
+LOSSES = ("joint", "pose", "joint+pose")
 
 
 @dataclass(frozen=True)
@@ -53,6 +68,10 @@ class TrainingConfig:
     curriculum: str = "none"  # "none", "plateau" or "threshold"
     threshold: float = 0.3
     threshold_decay: float = 0.5
+    lr_factor: float = 0.1  # the rate is multiplied by this at each stall
+    loss: str = "joint"  # "joint" (the study's MSE), "pose" or "joint+pose"
+    rho: float = 0.2  # pose loss: metres per radian of orientation error
+    joint_weight: float = 0.01  # "joint+pose": weight of the joint MSE
 
     def __post_init__(self) -> None:
         if not 0 < self.lr_min <= self.lr_start:
@@ -61,6 +80,12 @@ class TrainingConfig:
             raise ConfigError("patience, max_epochs and batch_size must be >= 1")
         if self.curriculum not in ("none", "plateau", "threshold"):
             raise ConfigError(f"curriculum must be none, plateau or threshold: {self.curriculum!r}")
+        if self.loss not in LOSSES:
+            raise ConfigError(f"loss must be one of {', '.join(LOSSES)}: {self.loss!r}")
+        if not 0 < self.lr_factor < 1:
+            raise ConfigError(f"lr_factor must be in (0, 1), got {self.lr_factor}")
+        if self.rho < 0 or self.joint_weight < 0:
+            raise ConfigError("rho and joint_weight must be >= 0")
 
 
 class InverseKinematics(Saveable):
@@ -146,6 +171,8 @@ class InverseKinematics(Saveable):
         yv = torch.as_tensor((q_val - centre) / half, dtype=torch.float32)
         torch.manual_seed(self.seed)
         self.net_ = self._build(x.shape[1], y.shape[1])
+        self._objective = self._make_objective(pose)
+        self._objective_val = self._make_objective(pose_val)
         optimiser = torch.optim.Adam(self.net_.parameters(), lr=cfg.lr_start)
         rng = np.random.default_rng(self.seed)
         parts = [np.arange(len(x))] if parts is None or cfg.curriculum == "none" else list(parts)
@@ -158,16 +185,16 @@ class InverseKinematics(Saveable):
             for s in range(0, len(order), cfg.batch_size):
                 batch = order[s : s + cfg.batch_size]
                 optimiser.zero_grad(set_to_none=True)
-                loss = torch.nn.functional.mse_loss(self.net_(x[batch]), y[batch])
+                loss = self._objective(self.net_(x[batch]), y[batch], batch)
                 loss.backward()
                 optimiser.step()
             val = self._validate(xv, yv, pose_val)
             self.history_.append({"epoch": epoch, "part": part, "lr": lr, **val})
-            if val["mse"] < best - 1e-12:
-                best, stalled = val["mse"], 0
+            if val["loss"] < best - 1e-12:
+                best, stalled = val["loss"], 0
             else:
                 stalled += 1
-            move = (cfg.curriculum == "threshold" and val["mse"] < threshold) or (
+            move = (cfg.curriculum == "threshold" and val["loss"] < threshold) or (
                 cfg.curriculum == "plateau" and stalled >= cfg.patience and lr <= cfg.lr_min
             )
             if move and part < len(parts) - 1:
@@ -176,12 +203,38 @@ class InverseKinematics(Saveable):
             elif stalled >= cfg.patience:
                 if lr <= cfg.lr_min:
                     break  # stalled at the smallest rate, on the last part: done
-                lr, stalled = max(lr / 10, cfg.lr_min), 0
+                lr, stalled = max(lr * cfg.lr_factor, cfg.lr_min), 0
             for group in optimiser.param_groups:
                 group["lr"] = lr
+        del self._objective, self._objective_val
         if log is not None:
             self._write_log(Path(log))
         return self
+
+    def _make_objective(self, pose: np.ndarray) -> Callable[[Any, Any, Any], Any]:
+        """The training loss of network outputs against targets, rows ``batch`` of ``pose``."""
+        import torch
+
+        cfg = self.config
+        if cfg.loss == "joint":
+            return lambda out, y, batch: torch.nn.functional.mse_loss(out, y)
+        from robomodel.robots.torch_kinematics import TorchKinematics
+
+        fk = TorchKinematics(self.robot_)
+        centre, half = (torch.as_tensor(a, dtype=torch.float32) for a in self._joint_scale())
+        p_star = torch.as_tensor(pose[:, :3], dtype=torch.float32)
+        R_star = torch.as_tensor(Rotation.from_quat(pose[:, 3:7]).as_matrix(), dtype=torch.float32)
+        rho2, w = cfg.rho**2, cfg.joint_weight if cfg.loss == "joint+pose" else 0.0
+
+        def objective(out: Any, y: Any, batch: Any) -> Any:
+            p, R = fk.fk(out * half + centre)
+            sq = ((p - p_star[batch]) ** 2).sum(1) + rho2 / 2 * ((R - R_star[batch]) ** 2).sum(
+                (1, 2)
+            )
+            loss = torch.sqrt(sq + 1e-12).mean()
+            return loss + w * torch.nn.functional.mse_loss(out, y) if w else loss
+
+        return objective
 
     def _validate(self, xv: Any, yv: Any, pose_val: np.ndarray) -> dict[str, float]:
         import torch
@@ -190,10 +243,12 @@ class InverseKinematics(Saveable):
         with torch.no_grad():
             out = self.net_(xv)
             mse = float(torch.nn.functional.mse_loss(out, yv))
+            loss = float(self._objective_val(out, yv, slice(None)))
         centre, half = self._joint_scale()
         q = out.numpy().astype(np.float64) * half + centre
         position, angle = self.pose_errors(q, pose_val)
         return {
+            "loss": loss,
             "mse": mse,
             "position_error_m": float(np.mean(position)),
             "orientation_error_rad": float(np.mean(angle)),

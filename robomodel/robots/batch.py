@@ -70,34 +70,69 @@ class BatchKinematics:
         if model.frames[frame_id].parentJoint != chain[-1]:
             raise ConfigError(f"{robot.name}: the frame must hang from the last joint")
         self._tip = model.frames[frame_id].placement.homogeneous
+        # (i, sign) for a rotation about +-e_{(i + 2) % 3}: the columns it mixes start at i.
+        self._principal: list[tuple[int, float] | None] = []
+        for axis in self._axes:
+            hit = np.flatnonzero(np.isclose(np.abs(axis), 1.0))
+            if hit.size == 1:
+                self._principal.append(((int(hit[0]) + 1) % 3, float(np.sign(axis[hit[0]]))))
+            else:
+                self._principal.append(None)
 
-    def _chain(self, q: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-        """Base-frame transforms of the tip (N, 4, 4), joint origins and axes (N, n, 3)."""
+    def _chain(self, q: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+        """Tip positions (N, 3) and rotations (N, 3, 3); joint origins and axes (N, n, 3).
+
+        Rotations and translations are kept apart, and a rotation about a
+        principal axis e_i only mixes columns i and j = i + 1 (mod 3) of the
+        running rotation (col_i <- c col_i + s col_j, col_j <- c col_j - s col_i),
+        which is several times cheaper than building and multiplying 3 x 3 matrices.
+        """
         q = np.asarray(q, dtype=np.float64)
         if q.ndim != 2 or q.shape[1] != self.robot.n_joints:
             raise ConfigError(f"batch kinematics expects (N, {self.robot.n_joints}) joint values")
         N = len(q)
-        T = np.broadcast_to(np.eye(4), (N, 4, 4)).copy()
+        R = np.broadcast_to(np.eye(3), (N, 3, 3))
+        p = np.zeros((N, 3))
+        # (N, 3, 3) @ (3, 3) as one (3N, 3) @ (3, 3) product: numpy's stacked matmul is slow
+        # for small matrices, BLAS is not.
+        times = lambda R, M: (R.reshape(-1, 3) @ M).reshape(N, 3, -1)  # noqa: E731
         origins = np.empty((N, len(self._axes), 3))
         axes = np.empty((N, len(self._axes), 3))
+        angles = q[:, self._columns]
+        c, s = np.cos(angles), np.sin(angles)
         for k, (P, axis) in enumerate(zip(self._placements, self._axes, strict=True)):
-            T = T @ P
-            origins[:, k] = T[:, :3, 3]
-            axes[:, k] = T[:, :3, :3] @ axis
-            R = _rodrigues(axis, q[:, self._columns[k]])
-            T[:, :3, :3] = T[:, :3, :3] @ R
-        return T @ self._tip, origins, axes
+            p = p + times(R, P[:3, 3])[..., 0]
+            R = times(R, P[:3, :3])
+            origins[:, k] = p
+            principal = self._principal[k]
+            if principal is None:
+                axes[:, k] = R @ axis
+                R = R @ _rodrigues(axis, angles[:, k])
+                continue
+            i, sign = principal
+            j = (i + 1) % 3
+            axes[:, k] = sign * R[:, :, (i + 2) % 3]
+            ck, sk = c[:, k, None], sign * s[:, k, None]
+            col_i, col_j = R[:, :, i].copy(), R[:, :, j].copy()
+            R[:, :, i] = ck * col_i + sk * col_j
+            R[:, :, j] = ck * col_j - sk * col_i
+        return p + times(R, self._tip[:3, 3])[..., 0], times(R, self._tip[:3, :3]), origins, axes
 
     def fk(self, q: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """Positions (N, 3) and rotation matrices (N, 3, 3) of the frame."""
-        T, _, _ = self._chain(q)
-        return T[:, :3, 3], T[:, :3, :3]
+        p, R, _, _ = self._chain(q)
+        return p, R
 
     def jacobian(self, q: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """(N, 6, n) Jacobians (linear; angular, base axes), with the positions and rotations."""
-        T, origins, axes = self._chain(q)
-        p = T[:, None, :3, 3]
-        J = np.empty((len(T), 6, self.robot.n_joints))
-        J[:, :3, self._columns] = np.cross(axes, p - origins).transpose(0, 2, 1)
-        J[:, 3:, self._columns] = axes.transpose(0, 2, 1)
-        return J, T[:, :3, 3], T[:, :3, :3]
+        p, R, origins, axes = self._chain(q)
+        r = p[:, None, :] - origins
+        J = np.empty((len(p), 6, self.robot.n_joints))
+        cols = self._columns
+        a0, a1, a2 = axes[..., 0], axes[..., 1], axes[..., 2]
+        r0, r1, r2 = r[..., 0], r[..., 1], r[..., 2]
+        J[:, 0, cols] = a1 * r2 - a2 * r1
+        J[:, 1, cols] = a2 * r0 - a0 * r2
+        J[:, 2, cols] = a0 * r1 - a1 * r0
+        J[:, 3:, cols] = axes.transpose(0, 2, 1)
+        return J, p, R

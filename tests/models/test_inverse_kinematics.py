@@ -56,3 +56,25 @@ def test_bad_settings_are_config_errors():
         TrainingConfig(lr_min=1.0, lr_start=0.1)
     with pytest.raises(ConfigError):
         TrainingConfig(curriculum="sometimes")
+
+
+def test_the_pose_loss_reaches_poses_that_the_joint_mse_averages_away(data):
+    (q, pose), (qv, posev) = data["train"], data["validation"]
+    errors = {}
+    for loss in ("joint", "pose", "joint+pose"):
+        config = TrainingConfig(lr_start=3e-3, max_epochs=25, patience=5, batch_size=128, loss=loss)
+        model = InverseKinematics(network=_mlp, config=config, seed=0).fit(q, pose, (qv, posev))
+        position, _ = model.pose_errors(model.predict(posev), posev)
+        errors[loss] = position.mean()
+        assert {"loss", "mse", "position_error_m"} <= set(model.history_[-1])
+    assert errors["pose"] < 0.8 * errors["joint"]
+    assert errors["joint+pose"] < 0.8 * errors["joint"]
+
+
+def test_bad_loss_settings_are_config_errors():
+    with pytest.raises(ConfigError):
+        TrainingConfig(loss="cartesian")
+    with pytest.raises(ConfigError):
+        TrainingConfig(lr_factor=1.5)
+    with pytest.raises(ConfigError):
+        TrainingConfig(rho=-1.0)
