@@ -5,12 +5,21 @@ limits (seeded), so every one is reachable. Solvers:
 
 - ``nr`` and ``lm``: Newton-Raphson and Levenberg-Marquardt from all joints 0
   (the KDL baselines of the TIAGo study), one pose at a time;
+- ``nr:learned:MODEL``, ``lm:learned:MODEL``: the same, started at the network's guess;
 - ``batch``: :func:`robomodel.ik.solve_batch` from the middle of the limits;
 - ``learned:MODEL``: a saved :class:`~robomodel.models.InverseKinematics` alone;
 - ``hybrid:MODEL``: its seeds refined by ``solve_batch``;
 - ``tracik``: TRAC-IK through pytracik (a peer, when installed), seeded at the
   middle of the limits, 5 ms timeout, its limits set from the Robot (it reads
-  TIAGo's as zero from the URDF's safety_controller tags).
+  TIAGo's as zero from the URDF's safety_controller tags);
+- ``ikpy``: ikpy's scipy least-squares solver (a peer, when installed), its
+  chain from ``torso_lift_link`` through ``arm_1_link`` to the end effector,
+  seeded at the middle of the limits; it takes some 10 ms a pose, so it runs
+  on the first ``ikpy_poses`` poses only (its records say how many).
+
+``batch`` and ``hybrid`` split the poses across ``workers`` processes (each on
+one thread) when asked; the pool is started and the model loaded before the
+clock starts, as for every solver.
 
 Success is TRAC-IK's test: position error <= 1e-5 m and rotation angle
 <= 1e-5 rad; the looser 1 mm / 0.01 rad is reported too.
@@ -31,9 +40,19 @@ from robomodel.errors import ConfigError
 from robomodel.robots import Robot
 from robomodel.robots import load as load_robot
 
-__all__ = ["SOLVERS", "run_ik_bench"]
+__all__ = ["SOLVERS", "make_solver", "run_ik_bench"]
 
-SOLVERS = ("nr", "lm", "batch", "learned:MODEL", "hybrid:MODEL", "tracik")
+SOLVERS = (
+    "nr",
+    "lm",
+    "nr:learned:MODEL",
+    "lm:learned:MODEL",
+    "batch",
+    "learned:MODEL",
+    "hybrid:MODEL",
+    "tracik",
+    "ikpy",
+)
 # The link TRAC-IK's chain starts from, per robot (the parent of the first moving joint).
 TRACIK_BASE = {
     "tiago-arm": "torso_lift_link",
@@ -72,40 +91,156 @@ def _tracik(robot: Robot) -> Any:
     return solve
 
 
-def _one_by_one(solver: Any, robot: Robot, positions, rotations) -> np.ndarray:
-    return np.array([solver(robot, p, R).q for p, R in zip(positions, rotations, strict=True)])
+def _ikpy(robot: Robot) -> Any:
+    try:
+        import warnings
+
+        from ikpy.chain import Chain
+    except ImportError as err:
+        raise ConfigError("the ikpy solver needs ikpy: pip install ikpy") from err
+    if robot.name not in TRACIK_BASE or not robot.source:
+        raise ConfigError(f"no ikpy chain known for {robot.name}; known: {sorted(TRACIK_BASE)}")
+    base = TRACIK_BASE[robot.name]
+    import pinocchio as pin
+
+    first = robot.joint_names[0]
+    jid = robot.model.getJointId(first)
+    child = next(
+        f.name for f in robot.model.frames if f.parentJoint == jid and f.type == pin.FrameType.BODY
+    )
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")  # ikpy warns about every fixed link it meets
+        full = Chain.from_urdf_file(robot.source, [base, first, child], symbolic=False)
+    names = [link.name for link in full.links]
+    # The chain follows first children past the end effector: cut it at the end effector's joint.
+    tip_joint = robot.model.frames[robot.model.frames[robot._frame(None)].parentFrame].name
+    if tip_joint not in names:
+        raise ConfigError(f"ikpy's chain from {base} misses {tip_joint}: {names}")
+    links = full.links[: names.index(tip_joint) + 1]
+    mask = np.array([link.name in robot.joint_names for link in links])
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        chain = Chain(links, active_links_mask=mask)
+    order = [robot.joint_names.index(link.name) for link in links if link.name in robot.joint_names]
+    frame = robot.fk(robot.neutral(), frame=base)
+    limits = robot.limits
+    start = np.zeros(len(links))
+    start[mask] = ((limits.lower + limits.upper) / 2)[order]
+
+    def solve(pose: np.ndarray, rotations: np.ndarray) -> np.ndarray:
+        out = np.empty((len(pose), robot.n_joints))
+        for i, (p, R) in enumerate(zip(pose[:, :3], rotations, strict=True)):
+            local_p = frame.rotation.T @ (p - frame.position)
+            x = chain.inverse_kinematics(
+                local_p, frame.rotation.T @ R, orientation_mode="all", initial_position=start
+            )
+            out[i, order] = x[mask]
+        return out
+
+    return solve
 
 
-def _solver(name: str, robot: Robot) -> Any:
-    """A function pose (N, 7), rotations (N, 3, 3) -> q (N, n); models are loaded here, untimed."""
+def _one_by_one(solver: Any, robot: Robot, positions, rotations, seeds=None) -> np.ndarray:
+    seeds = [None] * len(positions) if seeds is None else seeds
+    return np.array(
+        [solver(robot, p, R, q0).q for p, R, q0 in zip(positions, rotations, seeds, strict=True)]
+    )
+
+
+def _model(path: str, robot: Robot) -> Any:
     import robomodel
 
+    model = robomodel.load(path)
+    if model.robot != robot.name:
+        raise ConfigError(f"{path} was trained for {model.robot}, not {robot.name}")
+    return model
+
+
+_POOL: dict[str, Any] = {}
+
+
+def _pool_start(robot_name: str, name: str) -> None:
+    import torch
+
+    torch.set_num_threads(1)
+    _POOL["solve"] = make_solver(name, load_robot(robot_name))
+
+
+def _pool_solve(chunk: tuple[np.ndarray, np.ndarray, int]) -> np.ndarray:
+    pose, rotations, seed = chunk
+    return _POOL["solve"](pose, rotations, seed)
+
+
+def _parallel(name: str, robot: Robot, workers: int) -> tuple[Any, Any]:
+    """A solver that splits the poses across ``workers`` processes, and the pool to close."""
+    import multiprocessing as mp
+    from concurrent.futures import ProcessPoolExecutor
+
+    pool = ProcessPoolExecutor(
+        workers, mp.get_context("spawn"), initializer=_pool_start, initargs=(robot.name, name)
+    )
+    list(pool.map(_pool_solve, [(np.zeros((0, 7)), np.zeros((0, 3, 3)), 0)] * workers))  # warm
+
+    def solve(pose: np.ndarray, rotations: np.ndarray) -> np.ndarray:
+        chunks = np.array_split(np.arange(len(pose)), workers)
+        jobs = [(pose[c], rotations[c], k) for k, c in enumerate(chunks)]
+        return np.vstack(list(pool.map(_pool_solve, jobs)))
+
+    return solve, pool
+
+
+def make_solver(name: str, robot: Robot) -> Any:
+    """A function pose (N, 7), rotations (N, 3, 3)[, seed] -> q (N, n), by solver ``name``.
+
+    Models are loaded here, so that loading is not timed. ``seed`` (default 0)
+    seeds the random restarts of ``batch`` and ``hybrid``.
+    """
+    kind, _, path = name.partition(":")
     if name == "nr":
-        return lambda pose, R: _one_by_one(ik.newton_raphson, robot, pose[:, :3], R)
+        return lambda pose, R, seed=0: _one_by_one(ik.newton_raphson, robot, pose[:, :3], R)
     if name == "lm":
-        return lambda pose, R: _one_by_one(ik.levenberg_marquardt, robot, pose[:, :3], R)
+        return lambda pose, R, seed=0: _one_by_one(ik.levenberg_marquardt, robot, pose[:, :3], R)
     if name == "batch":
-        return lambda pose, R: ik.solve_batch(robot, pose[:, :3], R).q
+
+        def batch(pose: np.ndarray, R: np.ndarray, seed: int = 0) -> np.ndarray:
+            return ik.solve_batch(robot, pose[:, :3], R, seed=seed).q if len(pose) else pose[:, :0]
+
+        return batch
     if name == "tracik":
         return _tracik(robot)
-    kind, _, path = name.partition(":")
+    if name == "ikpy":
+        return _ikpy(robot)
+    if kind in ("nr", "lm") and path.startswith("learned:") and len(path) > len("learned:"):
+        model = _model(path.partition(":")[2], robot)
+        method = ik.newton_raphson if kind == "nr" else ik.levenberg_marquardt
+        return lambda pose, R, seed=0: _one_by_one(
+            method, robot, pose[:, :3], R, model.predict(pose)
+        )
     if kind in ("learned", "hybrid") and path:
-        model = robomodel.load(path)
-        if model.robot != robot.name:
-            raise ConfigError(f"{path} was trained for {model.robot}, not {robot.name}")
+        model = _model(path, robot)
         if kind == "learned":
-            return lambda pose, R: model.predict(pose)
-        return lambda pose, R: ik.hybrid_solve(model, pose).q
+            return lambda pose, R, seed=0: model.predict(pose)
+
+        def hybrid(pose: np.ndarray, R: np.ndarray, seed: int = 0) -> np.ndarray:
+            if not len(pose):
+                return np.zeros((0, robot.n_joints))
+            return ik.hybrid_solve(model, pose, seed=seed).q
+
+        return hybrid
     raise ConfigError(f"unknown solver {name!r}; choose from {', '.join(SOLVERS)}")
 
 
-def _records(name: str, robot: Robot, q_true, q, pose, rotations, seconds) -> list[dict]:
+def _records(
+    name: str, robot: Robot, q_true, q, pose, rotations, seconds, workers: int = 1
+) -> list[dict]:
     reached = robot.fk(q)
     position = np.linalg.norm(reached.position - pose[:, :3], axis=1)
     angle = Rotation.from_matrix(rotations @ np.swapaxes(reached.rotation, 1, 2)).magnitude()
-    base = {"solver": name, "robot": robot.name, "n_poses": len(pose)}
+    base = {"solver": name, "robot": robot.name, "n_poses": len(pose), "workers": workers}
+    solved = (position <= 1e-5) & (angle <= 1e-5)
     values = {
-        "success_rate": float(np.mean((position <= 1e-5) & (angle <= 1e-5))),
+        "success_rate": float(np.mean(solved)),
+        "failures": int(np.sum(~solved)),
         "success_rate_1mm": float(np.mean((position <= 1e-3) & (angle <= 1e-2))),
         "position_error_m_mean": float(np.mean(position)),
         "position_error_m_median": float(np.median(position)),
@@ -119,25 +254,53 @@ def _records(name: str, robot: Robot, q_true, q, pose, rotations, seconds) -> li
 
 
 def run_ik_bench(
-    robot_name: str, n_poses: int, seed: int, solvers: list[str], out: Path
+    robot_name: str,
+    n_poses: int,
+    seed: int,
+    solvers: list[str],
+    out: Path,
+    *,
+    workers: int = 1,
+    ikpy_poses: int = 500,
 ) -> list[dict[str, Any]]:
-    """Run every solver on the same poses; write results.json and results.md to ``out``."""
+    """Run every solver on the same poses; write results.json and results.md to ``out``.
+
+    ``workers``: processes for ``batch`` and ``hybrid:MODEL``; ``ikpy_poses``:
+    how many of the poses ikpy gets.
+    """
     if n_poses < 1:
         raise ConfigError("need at least one pose")
+    if workers < 1 or ikpy_poses < 1:
+        raise ConfigError("workers and ikpy_poses must be >= 1")
     robot = load_robot(robot_name)
     q_true = robot.limits.sample(np.random.default_rng(seed), n_poses, margin=0.0)
     pose = robot.fk(q_true).as_array()
     rotations = Rotation.from_quat(pose[:, 3:7]).as_matrix()
     records = []
     for name in solvers:
-        solve = _solver(name, robot)
-        start = time.perf_counter()
-        q = solve(pose, rotations)
-        records += _records(name, robot, q_true, q, pose, rotations, time.perf_counter() - start)
+        n = min(n_poses, ikpy_poses) if name == "ikpy" else n_poses
+        parallel = workers > 1 and (name == "batch" or name.startswith("hybrid:"))
+        pool = None
+        if parallel:
+            solve, pool = _parallel(name, robot, workers)
+        else:
+            solve = make_solver(name, robot)
+        try:
+            start = time.perf_counter()
+            q = solve(pose[:n], rotations[:n])
+            seconds = time.perf_counter() - start
+        finally:
+            if pool is not None:
+                pool.shutdown()
+        records += _records(
+            name, robot, q_true[:n], q, pose[:n], rotations[:n], seconds, workers if parallel else 1
+        )
     out = Path(out)
     write_json_atomic(out / "results.json", records)
     columns = (
+        "n_poses",
         "success_rate",
+        "failures",
         "success_rate_1mm",
         "position_error_m_median",
         "orientation_error_rad_mean",
@@ -147,16 +310,21 @@ def run_ik_bench(
     lines = [
         f"# IK solvers on {n_poses} random reachable {robot_name} poses (seed {seed})",
         "",
-        "| solver | " + " | ".join(columns) + " |",
-        "|---" * (len(columns) + 1) + "|",
+        "| solver | workers | " + " | ".join(columns) + " |",
+        "|---" * (len(columns) + 2) + "|",
     ]
     for name in solvers:
-        row = {r["metric"]: r["value"] for r in records if r["solver"] == name}
-        lines.append(f"| {name} | " + " | ".join(f"{row[c]:.4g}" for c in columns) + " |")
+        rows = [r for r in records if r["solver"] == name]
+        row = {r["metric"]: r["value"] for r in rows} | {"n_poses": rows[0]["n_poses"]}
+        lines.append(
+            f"| {name} | {rows[0]['workers']} | "
+            + " | ".join(f"{row[c]:.4g}" for c in columns)
+            + " |"
+        )
     lines += [
         "",
         "Success: position error <= 1e-5 m and rotation angle <= 1e-5 rad (TRAC-IK's "
-        "test); success_rate_1mm: 1 mm and 0.01 rad.",
+        "test); success_rate_1mm: 1 mm and 0.01 rad. Poses: joints uniform within the limits.",
     ]
     (out / "results.md").write_text("\n".join(lines) + "\n")
     return records

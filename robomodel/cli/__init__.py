@@ -48,10 +48,6 @@ data_app = typer.Typer(
     no_args_is_help=True,
 )
 app.add_typer(data_app, name="data")
-ik_app = typer.Typer(
-    help="Inverse kinematics: train the study's networks, compare solvers.", no_args_is_help=True
-)
-app.add_typer(ik_app, name="ik")
 
 
 class EngineChoice(StrEnum):
@@ -745,88 +741,12 @@ def regression_cmd(
         raise typer.Exit(code=1)
 
 
-@ik_app.command("train")
-def ik_train_cmd(
-    save: Path = typer.Option(..., "--save", help="Where to write the trained model (.npz)."),
-    robot: str = typer.Option("tiago-arm", "--robot", help="A robot of `robomodel robots list`."),
-    samples: int = typer.Option(100_000, "--samples", min=10, help="FK samples to learn from."),
-    network: str = typer.Option(
-        "simple-mlp", "--network", help="simple-mlp, deep-mlp, subnet-mlp, cnn, simple-rnn or lstm."
-    ),
-    encoding: str = typer.Option("quaternion", "--encoding", help="none, quaternion, matrix, 6d."),
-    scaler: str = typer.Option(
-        "robust", "--scaler", help="none, standard, minmax, maxabs, robust."
-    ),
-    epochs: int = typer.Option(500, "--epochs", min=1, help="At most this many epochs."),
-    lr: float = typer.Option(0.1, "--lr", min=0.0, help="Starting learning rate."),
-    log: Path | None = typer.Option(None, "--log", help="A CSV of the per-epoch history."),
-    seed: int = typer.Option(0, "--seed", help="Seed of the samples, split and network."),
-) -> None:
-    """Generate FK samples (the study's filters), split 70/20/10, train a network, save it.
-
-    Example: robomodel ik train --samples 100000 --network simple-mlp --save tiago-ik.npz
-    """
-    from robomodel import collect
-    from robomodel.data.preprocess import split
-    from robomodel.models.inverse_kinematics import InverseKinematics, TrainingConfig
-
-    try:
-        first = "arm_1_link" if robot == "tiago-arm" else None
-        with console.status(f"sampling {samples} poses of {robot}"):
-            traj = collect.fk_samples(
-                robot,
-                samples,
-                seed,
-                min_height=0.3 if first else None,
-                max_distance=0.8 if first else None,
-                distance_from=first,
-            )[0]
-        parts = split(np.asarray(traj.q), np.asarray(traj.pose), seed=seed)
-        config = TrainingConfig(lr_start=lr, lr_min=min(1e-4, lr), max_epochs=epochs)
-        model = InverseKinematics(robot, network, encoding, scaler, config=config, seed=seed)
-        with console.status(f"training {network} on {len(parts['train'][0])} poses"):
-            model.fit(*parts["train"], parts["validation"], log=log)
-        _, pose_test = parts["test"]
-        position, angle = model.pose_errors(model.predict(pose_test), pose_test)
-        model.save(save, meta={"samples": samples, "seed": seed, "epochs_run": len(model.history_)})
-    except RobomodelError as error:
-        _fail(error)
-    console.print(
-        f"[green]saved[/] {save}: test mean position error {np.mean(position):.4f} m, "
-        f"orientation {np.mean(angle):.3f} rad after {len(model.history_)} epochs"
-    )
-
-
-@ik_app.command("bench")
-def ik_bench_cmd(
-    out: Path = typer.Option(..., "--out", help="Output folder."),
-    robot: str = typer.Option("tiago-arm", "--robot", help="A robot of `robomodel robots list`."),
-    poses: int = typer.Option(1000, "--poses", min=1, help="Random reachable poses."),
-    solvers: str = typer.Option(
-        "nr,lm,batch",
-        "--solvers",
-        help="Comma-separated: nr, lm, batch, learned:MODEL, hybrid:MODEL (MODEL: a file of "
-        "`robomodel ik train`).",
-    ),
-    seed: int = typer.Option(0, "--seed", help="Seed of the poses."),
-) -> None:
-    """Compare IK solvers on the same random reachable poses (TRAC-IK's 1e-5 tolerance).
-
-    Example: robomodel ik bench --poses 1000 --solvers nr,lm,batch,hybrid:tiago-ik.npz --out out/ik
-    """
-    from robomodel.bench.ik import run_ik_bench
-
-    try:
-        run_ik_bench(robot, poses, seed, list(_split(solvers)), out)
-    except RobomodelError as error:
-        _fail(error)
-    console.print((out / "results.md").read_text(), markup=False, highlight=False)
-
-
 # Command groups that live in their own modules.
 from robomodel.cli.control import control_app  # noqa: E402
+from robomodel.cli.ik import ik_app  # noqa: E402
 
 app.add_typer(control_app, name="control")
+app.add_typer(ik_app, name="ik")
 
 
 def main() -> None:  # pragma: no cover - console entry point

@@ -148,11 +148,13 @@ class InverseKinematics(Saveable):
         validation: tuple[np.ndarray, np.ndarray],
         parts: Sequence[np.ndarray] | None = None,
         log: str | Path | None = None,
+        progress: Callable[[dict[str, float]], None] | None = None,
     ) -> InverseKinematics:
         """Train on joints ``q`` (N, n) and their poses (N, 7); validate on ``validation``.
 
         ``parts``: nested index arrays into the training set (a curriculum),
-        easiest first; ``log``: a CSV file of the per-epoch history.
+        easiest first; ``log``: a CSV file of the per-epoch history;
+        ``progress``: called with each epoch's history row.
         """
         import torch
 
@@ -190,6 +192,8 @@ class InverseKinematics(Saveable):
                 optimiser.step()
             val = self._validate(xv, yv, pose_val)
             self.history_.append({"epoch": epoch, "part": part, "lr": lr, **val})
+            if progress is not None:
+                progress(self.history_[-1])
             if val["loss"] < best - 1e-12:
                 best, stalled = val["loss"], 0
             else:

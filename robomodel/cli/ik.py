@@ -1,0 +1,463 @@
+"""``robomodel ik``: the learned inverse-kinematics pipeline and the solvers.
+
+generate (FK samples to CSV) -> preprocess (statistics, duplicates, scaler,
+split, curricula) -> train (a network, saved as .npz) -> bench / solve.
+"""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import typer
+from rich.table import Table
+
+from robomodel.cli._common import console, err_console, fail, split
+from robomodel.errors import ConfigError, DataError, RobomodelError
+
+ik_app = typer.Typer(
+    help=(
+        "Inverse kinematics: generate FK samples, preprocess them, train the study's networks, "
+        "compare solvers, solve poses.\n\n"
+        "  robomodel ik generate --samples 100000 --out tiago.csv\n\n"
+        "  robomodel ik preprocess tiago.csv --out tiago-data --curriculum 5\n\n"
+        "  robomodel ik train --data tiago-data --save tiago-ik.npz\n\n"
+        "  robomodel ik bench --poses 10000 --solvers hybrid:tiago-ik.npz,tracik --out out/ik\n\n"
+        "  robomodel ik solve --pose 0.6,0.1,0.8,0,0,0,1 --solver hybrid:tiago-ik.npz"
+    ),
+    no_args_is_help=True,
+)
+
+POSE_COLUMNS = ("x", "y", "z", "qx", "qy", "qz", "qw")
+# The study's filters for TIAGo: 0.3 m above the base, within 0.8 m of the shoulder.
+_STUDY_FILTERS = {"tiago-arm": (0.3, 0.8, "arm_1_link")}
+
+
+def _filters(
+    robot: str, min_height: float | None, max_distance: float | None, distance_from: str | None
+) -> tuple[float | None, float | None, str | None]:
+    """The study's filters for its robot unless given; negative values switch one off."""
+    height, distance, anchor = _STUDY_FILTERS.get(robot, (None, None, None))
+    height = height if min_height is None else (None if min_height < 0 else min_height)
+    distance = distance if max_distance is None else (None if max_distance < 0 else max_distance)
+    return height, distance, distance_from or anchor
+
+
+def _samples(
+    robot: str,
+    n: int,
+    seed: int,
+    margin: float,
+    min_height: float | None,
+    max_distance: float | None,
+    distance_from: str | None,
+) -> tuple[np.ndarray, np.ndarray, tuple[str, ...]]:
+    from robomodel import collect
+
+    height, distance, anchor = _filters(robot, min_height, max_distance, distance_from)
+    traj = collect.fk_samples(
+        robot,
+        n,
+        seed,
+        margin=margin,
+        min_height=height,
+        max_distance=distance,
+        distance_from=anchor,
+    )[0]
+    return np.asarray(traj.q), np.asarray(traj.pose), tuple(traj.joint_names)
+
+
+def read_samples(path: Path) -> tuple[np.ndarray, np.ndarray, tuple[str, ...]]:
+    """Joints (N, n), poses (N, 7) and joint names of a CSV of ``robomodel ik generate``."""
+    try:
+        header = path.read_text().split("\n", 1)[0].strip().split(",")
+        data = np.loadtxt(path, delimiter=",", skiprows=1, ndmin=2)
+    except (OSError, ValueError) as error:
+        raise DataError(f"not a CSV of numbers with a header: {error}", file=path) from None
+    missing = [c for c in POSE_COLUMNS if c not in header]
+    if missing:
+        raise DataError(f"missing pose columns {missing}", file=path)
+    joints = tuple(c for c in header if c not in POSE_COLUMNS)
+    pose = data[:, [header.index(c) for c in POSE_COLUMNS]]
+    q = data[:, [header.index(c) for c in joints]]
+    return q, pose, joints
+
+
+_GENERATE_HELP = (
+    "Sample joint values uniformly within the limits shrunk by --margin, keep the poses that "
+    "pass the filters (end effector at least --min-height above the base, at most "
+    "--max-distance from --distance-from; for tiago-arm the study's 0.3 m and 0.8 m from "
+    "arm_1_link by default, a negative value switches a filter off), and write joints and "
+    "poses (x, y, z, qx, qy, qz, qw) as a CSV with a header.\n\n"
+    "Example: robomodel ik generate --samples 100000 --seed 0 --out tiago.csv"
+)
+
+
+@ik_app.command("generate", help=_GENERATE_HELP)
+def generate_cmd(
+    out: Path = typer.Option(..., "--out", help="The CSV file to write."),
+    robot: str = typer.Option("tiago-arm", "--robot", help="A robot of `robomodel robots list`."),
+    samples: int = typer.Option(100_000, "--samples", min=1, help="How many poses to keep."),
+    margin: float = typer.Option(0.2, "--margin", min=0.0, help="Keep this far (rad) from limits."),
+    min_height: float | None = typer.Option(None, "--min-height", help="Lowest z (m)."),
+    max_distance: float | None = typer.Option(None, "--max-distance", help="Farthest reach (m)."),
+    distance_from: str | None = typer.Option(None, "--distance-from", help="Frame of the reach."),
+    seed: int = typer.Option(0, "--seed", help="Seed of the samples."),
+) -> None:
+    import time
+
+    try:
+        start = time.perf_counter()
+        with console.status(f"sampling {samples} poses of {robot}"):
+            q, pose, joints = _samples(
+                robot, samples, seed, margin, min_height, max_distance, distance_from
+            )
+        out.parent.mkdir(parents=True, exist_ok=True)
+        np.savetxt(
+            out,
+            np.hstack([q, pose]),
+            delimiter=",",
+            header=",".join(joints + POSE_COLUMNS),
+            comments="",
+            fmt="%.17g",
+        )
+    except RobomodelError as error:
+        fail(error)
+    console.print(f"[green]wrote[/] {out}: {len(q)} poses in {time.perf_counter() - start:.1f} s")
+
+
+_PREPROCESS_HELP = (
+    "Prepare a CSV of `robomodel ik generate` for training, as the study does: remove input "
+    "duplicates, encode the orientation (none, quaternion, matrix, 6d), split 70/20/10 "
+    "(seeded), fit the scaler (none, standard, minmax, maxabs, robust) on the training part, "
+    "and cut the training part into --curriculum K nested parts by distance from the "
+    "shoulder.\n\n"
+    "Writes to --out: statistics.yaml (min, max, abs max, mean, median, std, quartiles of every "
+    "column of the training part, so the scaling can be inverted), X_{train,validation,test}.npy "
+    "(scaled inputs), Y_*.npy (joints, rad), pose_*.npy (raw poses), curriculum_K.npy (index "
+    "arrays into the training part) and preprocess.json (the settings and counts).\n\n"
+    "Example: robomodel ik preprocess tiago.csv --scaler robust --curriculum 5 --out tiago-data"
+)
+
+
+@ik_app.command("preprocess", help=_PREPROCESS_HELP)
+def preprocess_cmd(
+    file: Path = typer.Argument(..., exists=True, dir_okay=False, help="A CSV of ik generate."),
+    out: Path = typer.Option(..., "--out", help="Output folder."),
+    encoding: str = typer.Option("quaternion", "--encoding", help="none, quaternion, matrix, 6d."),
+    scaler: str = typer.Option(
+        "robust", "--scaler", help="none, standard, minmax, maxabs, robust."
+    ),
+    curriculum: int = typer.Option(0, "--curriculum", min=0, help="K nested parts (0: none)."),
+    curriculum_mode: str = typer.Option(
+        "distance", "--curriculum-mode", help="distance (equal steps) or count (equal counts)."
+    ),
+    robot: str = typer.Option("tiago-arm", "--robot", help="The robot (for the shoulder)."),
+    seed: int = typer.Option(0, "--seed", help="Seed of the split."),
+) -> None:
+    from robomodel.data import preprocess as pp
+    from robomodel.data.encodings import encode
+    from robomodel.robots import load
+
+    try:
+        q, pose, joints = read_samples(file)
+        if len(joints) == 0:
+            raise DataError("no joint columns", file=file)
+        kept_pose, kept_q, removed = pp.remove_input_duplicates(pose, q)
+        parts = pp.split(kept_pose, kept_q, seed=seed)
+        width = encode(kept_pose[:1], encoding).shape[1]
+        names = [f"in_{i}" for i in range(width)]
+        train_x = encode(parts["train"][0], encoding)
+        stats = pp.column_statistics(np.hstack([train_x, parts["train"][1]]), names + list(joints))
+        center, scale = pp.affine_from_statistics(scaler, stats, names)
+        out.mkdir(parents=True, exist_ok=True)
+        pp.write_statistics(stats, out / "statistics.yaml")
+        pp.save_split(
+            {k: ((encode(p, encoding) - center) / scale, y) for k, (p, y) in parts.items()}, out
+        )
+        for name, (p, _) in parts.items():
+            np.save(out / f"pose_{name}.npy", p)
+        n_parts = 0
+        if curriculum:
+            model = load(robot)
+            frame = _filters(robot, None, None, None)[2] or model.model.names[1]
+            anchor = model.position(model.neutral(), frame)
+            for i, idx in enumerate(
+                pp.curriculum(parts["train"][0], anchor, curriculum, curriculum_mode)
+            ):
+                np.save(out / f"curriculum_{i}.npy", idx)
+            n_parts = curriculum
+        settings = {
+            "source": str(file),
+            "encoding": encoding,
+            "scaler": scaler,
+            "input_columns": names,
+            "joints": list(joints),
+            "seed": seed,
+            "rows": len(q),
+            "duplicates_removed": removed,
+            "sizes": {k: len(v[0]) for k, v in parts.items()},
+            "curriculum": n_parts,
+            "curriculum_mode": curriculum_mode if n_parts else None,
+        }
+        (out / "preprocess.json").write_text(json.dumps(settings, indent=2) + "\n")
+    except RobomodelError as error:
+        fail(error)
+    sizes = settings["sizes"]
+    console.print(
+        f"[green]wrote[/] {out}: {removed} duplicates removed; train {sizes['train']}, "
+        f"validation {sizes['validation']}, test {sizes['test']}"
+        + (f"; {n_parts} curriculum parts" if n_parts else "")
+    )
+
+
+def _load_prepared(folder: Path) -> tuple[dict[str, tuple[np.ndarray, np.ndarray]], list, dict]:
+    """The split (q, pose) of a preprocess folder, its curriculum parts and settings."""
+    settings_file = folder / "preprocess.json"
+    if not settings_file.exists():
+        raise DataError("not a folder of `robomodel ik preprocess`", file=settings_file)
+    settings = json.loads(settings_file.read_text())
+    parts = {}
+    for name in ("train", "validation", "test"):
+        try:
+            parts[name] = (np.load(folder / f"Y_{name}.npy"), np.load(folder / f"pose_{name}.npy"))
+        except FileNotFoundError as error:
+            raise DataError("split file not found", file=Path(error.filename)) from None
+    curricula = [np.load(folder / f"curriculum_{i}.npy") for i in range(settings["curriculum"])]
+    return parts, curricula, settings
+
+
+def _params(value: str | None) -> dict[str, Any]:
+    """Network hyperparameters: a YAML file, or inline YAML / JSON."""
+    import yaml
+
+    if not value:
+        return {}
+    text = Path(value).read_text() if Path(value).is_file() else value
+    try:
+        params = yaml.safe_load(text)
+    except yaml.YAMLError as error:
+        raise ConfigError(f"--params is neither a YAML file nor YAML: {error}") from None
+    if not isinstance(params, dict):
+        raise ConfigError("--params must be a mapping, e.g. '{units: 256}'")
+    return params
+
+
+_TRAIN_HELP = (
+    "Train a network from target poses to joints, and save it (.npz, no pickle).\n\n"
+    "Data: --data DIR (a folder of `robomodel ik preprocess`, with its encoding, scaler and "
+    "curriculum), or FK samples generated here (--samples, --margin, filters as in "
+    "`ik generate`), split 70/20/10.\n\n"
+    "--loss joint is the study's joint-space MSE; pose trains through a differentiable forward "
+    "kinematics on the pose distance (what a redundant arm needs); joint+pose adds a small "
+    "joint term. --params sets the network's hyperparameters (YAML file or inline).\n\n"
+    "Example (the study): robomodel ik train --samples 100000 --network simple-mlp "
+    "--save simple.npz\n\n"
+    "Example (ours): robomodel ik train --samples 400000 --network deep-mlp "
+    "--params '{num_layers: [4], units: [256], activation: silu}' --loss pose --lr 1e-3 "
+    "--lr-min 1e-6 --lr-factor 0.3 --patience 3 --batch-size 512 --scaler standard "
+    "--epochs 60 --save tiago-ik.npz"
+)
+
+
+@ik_app.command("train", help=_TRAIN_HELP)
+def train_cmd(
+    save: Path = typer.Option(..., "--save", help="Where to write the trained model (.npz)."),
+    data: Path | None = typer.Option(None, "--data", help="A folder of `ik preprocess`."),
+    robot: str = typer.Option("tiago-arm", "--robot", help="A robot of `robomodel robots list`."),
+    samples: int = typer.Option(100_000, "--samples", min=10, help="FK samples to learn from."),
+    margin: float = typer.Option(0.2, "--margin", min=0.0, help="Samples: margin (rad)."),
+    min_height: float | None = typer.Option(None, "--min-height", help="Samples: lowest z."),
+    max_distance: float | None = typer.Option(None, "--max-distance", help="Samples: reach."),
+    network: str = typer.Option(
+        "simple-mlp", "--network", help="simple-mlp, deep-mlp, subnet-mlp, cnn, simple-rnn or lstm."
+    ),
+    params: str | None = typer.Option(None, "--params", help="Network hyperparameters (YAML)."),
+    encoding: str = typer.Option("quaternion", "--encoding", help="none, quaternion, matrix, 6d."),
+    scaler: str = typer.Option(
+        "robust", "--scaler", help="none, standard, minmax, maxabs, robust."
+    ),
+    loss: str = typer.Option("joint", "--loss", help="joint (the study), pose or joint+pose."),
+    epochs: int = typer.Option(500, "--epochs", min=1, help="At most this many epochs."),
+    lr: float = typer.Option(0.1, "--lr", min=0.0, help="Starting learning rate."),
+    lr_min: float = typer.Option(1e-4, "--lr-min", min=0.0, help="Smallest learning rate."),
+    lr_factor: float = typer.Option(0.1, "--lr-factor", help="Rate factor at each stall."),
+    patience: int = typer.Option(10, "--patience", min=1, help="Epochs of stall before a drop."),
+    batch_size: int = typer.Option(256, "--batch-size", min=1, help="Minibatch size."),
+    curriculum: str = typer.Option(
+        "none", "--curriculum", help="With --data: none, plateau or threshold."
+    ),
+    threads: int = typer.Option(1, "--threads", min=1, help="Torch CPU threads."),
+    log: Path | None = typer.Option(None, "--log", help="A CSV of the per-epoch history."),
+    seed: int = typer.Option(0, "--seed", help="Seed of the samples, split and network."),
+    quiet: bool = typer.Option(False, "--quiet", help="No progress bar."),
+) -> None:
+    import time
+
+    import torch
+    from rich.progress import Progress
+
+    from robomodel.data.preprocess import split as split_data
+    from robomodel.models.inverse_kinematics import InverseKinematics, TrainingConfig
+
+    torch.set_num_threads(threads)
+    try:
+        curricula: list = []
+        if data is not None:
+            parts, curricula, settings = _load_prepared(data)
+            encoding, scaler = settings["encoding"], settings["scaler"]
+        else:
+            with console.status(f"sampling {samples} poses of {robot}"):
+                q, pose, _ = _samples(robot, samples, seed, margin, min_height, max_distance, None)
+            parts = {k: (y, x) for k, (x, y) in split_data(pose, q, seed=seed).items()}
+        config = TrainingConfig(
+            lr_start=lr,
+            lr_min=min(lr_min, lr),
+            lr_factor=lr_factor,
+            patience=patience,
+            max_epochs=epochs,
+            batch_size=batch_size,
+            loss=loss,
+            curriculum=curriculum if curricula else "none",
+        )
+        model = InverseKinematics(
+            robot, network, encoding, scaler, _params(params), config=config, seed=seed
+        )
+        start = time.perf_counter()
+        with Progress(console=err_console, disable=quiet, transient=True) as bar:
+            task = bar.add_task(
+                f"training {network} on {len(parts['train'][0])} poses", total=epochs
+            )
+
+            def show(row: dict[str, float]) -> None:
+                bar.update(
+                    task,
+                    completed=row["epoch"] + 1,
+                    description=f"epoch {row['epoch'] + 1}: {row['position_error_m']:.4f} m, "
+                    f"{row['orientation_error_rad']:.3f} rad",
+                )
+
+            model.fit(*parts["train"], parts["validation"], curricula or None, log, show)
+        seconds = time.perf_counter() - start
+        _, pose_test = parts["test"]
+        position, angle = model.pose_errors(model.predict(pose_test), pose_test)
+        meta = {
+            "samples": len(parts["train"][0]) + len(parts["validation"][0]) + len(pose_test),
+            "seed": seed,
+            "epochs_run": len(model.history_),
+            "train_seconds": seconds,
+            "test_position_error_m_mean": float(np.mean(position)),
+            "test_orientation_error_rad_mean": float(np.mean(angle)),
+        }
+        model.save(save, meta=meta)
+    except RobomodelError as error:
+        fail(error)
+    console.print(
+        f"[green]saved[/] {save}: test ({len(pose_test)} poses) mean position error "
+        f"{np.mean(position):.4f} m (median {np.median(position):.4f}), orientation "
+        f"{np.mean(angle):.3f} rad after {len(model.history_)} epochs, {seconds:.0f} s"
+    )
+
+
+_BENCH_HELP = (
+    "Compare IK solvers on the same random reachable poses (joints uniform within the "
+    "limits; success at TRAC-IK's 1e-5 m and 1e-5 rad, and at 1 mm / 0.01 rad).\n\n"
+    "Solvers: nr, lm (KDL's, from all joints 0), nr:learned:MODEL, lm:learned:MODEL (from the "
+    "network's guess), batch, learned:MODEL, hybrid:MODEL (MODEL: a file of `ik train`), "
+    "tracik (pytracik), ikpy.\n\n"
+    "Example: robomodel ik bench --poses 10000 --solvers hybrid:tiago-ik.npz,tracik "
+    "--workers 2 --out out/ik"
+)
+
+
+@ik_app.command("bench", help=_BENCH_HELP)
+def bench_cmd(
+    out: Path = typer.Option(..., "--out", help="Output folder."),
+    robot: str = typer.Option("tiago-arm", "--robot", help="A robot of `robomodel robots list`."),
+    poses: int = typer.Option(1000, "--poses", min=1, help="Random reachable poses."),
+    solvers: str = typer.Option("nr,lm,batch", "--solvers", help="Comma-separated solvers."),
+    workers: int = typer.Option(
+        1, "--workers", min=1, help="batch and hybrid: processes the poses are split across."
+    ),
+    seed: int = typer.Option(0, "--seed", help="Seed of the poses."),
+) -> None:
+    from robomodel.bench.ik import run_ik_bench
+
+    try:
+        run_ik_bench(robot, poses, seed, list(split(solvers)), out, workers=workers)
+    except RobomodelError as error:
+        fail(error)
+    console.print((out / "results.md").read_text(), markup=False, highlight=False)
+
+
+_SOLVE_HELP = (
+    "Joint values for one target pose (--pose x,y,z,qx,qy,qz,qw; m, unit quaternion) or for "
+    "every row of a CSV (--poses FILE with columns x, y, z, qx, qy, qz, qw), by --solver "
+    "(hybrid:MODEL, learned:MODEL, batch, nr, lm, nr:learned:MODEL, lm:learned:MODEL, tracik, "
+    "ikpy). Prints the joints with the position and orientation errors reached; --out writes "
+    "them as a CSV.\n\n"
+    "Example: robomodel ik solve --pose 0.6,0.1,0.8,0,0,0,1 --solver hybrid:tiago-ik.npz"
+)
+
+
+@ik_app.command("solve", help=_SOLVE_HELP)
+def solve_cmd(
+    pose: str | None = typer.Option(None, "--pose", help="x,y,z,qx,qy,qz,qw"),
+    poses: Path | None = typer.Option(None, "--poses", exists=True, help="A CSV of poses."),
+    solver: str = typer.Option("batch", "--solver", help="Which solver."),
+    robot: str = typer.Option("tiago-arm", "--robot", help="A robot of `robomodel robots list`."),
+    out: Path | None = typer.Option(None, "--out", help="A CSV of the joints and errors."),
+) -> None:
+    from scipy.spatial.transform import Rotation
+
+    from robomodel.bench.ik import make_solver
+    from robomodel.robots import load
+
+    try:
+        if (pose is None) == (poses is None):
+            raise ConfigError("give one of --pose and --poses")
+        if pose is not None:
+            values = [float(v) for v in split(pose)]
+            if len(values) != 7:
+                raise ConfigError(f"--pose needs 7 numbers x,y,z,qx,qy,qz,qw, got {len(values)}")
+            target = np.array([values])
+        else:
+            header = poses.read_text().split("\n", 1)[0].strip().split(",")
+            missing = [c for c in POSE_COLUMNS if c not in header]
+            if missing:
+                raise DataError(f"missing pose columns {missing}", file=poses)
+            table_data = np.loadtxt(poses, delimiter=",", skiprows=1, ndmin=2)
+            target = table_data[:, [header.index(c) for c in POSE_COLUMNS]]
+        norm = np.linalg.norm(target[:, 3:], axis=1)
+        if np.any(norm < 1e-9):
+            raise DataError("a quaternion of zero norm", row=int(np.argmin(norm)))
+        target[:, 3:] /= norm[:, None]
+        model = load(robot)
+        rotations = Rotation.from_quat(target[:, 3:]).as_matrix()
+        q = make_solver(solver, model)(target, rotations)
+        reached = model.fk(q)
+        position = np.linalg.norm(reached.position - target[:, :3], axis=1)
+        angle = Rotation.from_matrix(rotations @ np.swapaxes(reached.rotation, 1, 2)).magnitude()
+    except (RobomodelError, ValueError) as error:
+        fail(error if isinstance(error, RobomodelError) else DataError(str(error)))
+    if out is not None:
+        names = ",".join((*model.joint_names, "position_error_m", "orientation_error_rad"))
+        np.savetxt(
+            out, np.hstack([q, position[:, None], angle[:, None]]), delimiter=",",
+            header=names, comments="", fmt="%.12g",
+        )  # fmt: skip
+        console.print(f"[green]wrote[/] {out}: {len(q)} solutions")
+    if len(q) <= 20:
+        table = Table(title=f"{solver} on {len(q)} pose(s)")
+        for name in (*model.joint_names, "pos err (m)", "rot err (rad)"):
+            table.add_column(name, justify="right")
+        for row, p, a in zip(q, position, angle, strict=True):
+            table.add_row(*(f"{v:.5f}" for v in row), f"{p:.2e}", f"{a:.2e}")
+        console.print(table)
+    else:
+        console.print(
+            f"{len(q)} poses: {np.mean((position <= 1e-5) & (angle <= 1e-5)):.2%} within "
+            f"1e-5 m / 1e-5 rad; mean position error {position.mean():.2e} m"
+        )
