@@ -743,10 +743,11 @@ def regression_cmd(
 
 # Command groups that live in their own modules.
 from robomodel.cli.control import control_app  # noqa: E402
-from robomodel.cli.ik import ik_app  # noqa: E402
+from robomodel.cli.ik import _STUDY_HELP, ik_app, ik_study_cmd  # noqa: E402
 
 app.add_typer(control_app, name="control")
 app.add_typer(ik_app, name="ik")
+bench_app.command("ik-study", help=_STUDY_HELP)(ik_study_cmd)
 
 
 def main() -> None:  # pragma: no cover - console entry point

@@ -461,3 +461,60 @@ def solve_cmd(
             f"{len(q)} poses: {np.mean((position <= 1e-5) & (angle <= 1e-5)):.2%} within "
             f"1e-5 m / 1e-5 rad; mean position error {position.mean():.2e} m"
         )
+
+
+_STUDY_HELP = (
+    "Reproduce the TIAGo deep-learning IK study's tables: orientation encodings (Table 2), "
+    "normalisations (3), the six networks (4), curricula (5), and networks against Newton-"
+    "Raphson and Levenberg-Marquardt (6, with ours beside them: a pose-loss MLP, NR/LM from "
+    "its guess, the hybrid solver), the study's numbers in a column beside ours.\n\n"
+    "Scale (defaults): 10,000 samples for Tables 2-3 (as the study), 20,000 for 4-6 (the "
+    "study: 100,000), at most 200 epochs (the study: 500), DeepMlp and CNN 15 epochs, the "
+    "LSTM 3 epochs on 2,000 samples; about 15 minutes with --jobs 2 on a 2-core CPU. Cells "
+    "are stored as they finish: a rerun resumes.\n\n"
+    "Writes results.json, results.parquet, results.md, ik_study.png and spec.json to --out.\n\n"
+    "Example: robomodel bench ik-study --jobs 2 --out out/ik-study"
+)
+
+
+def ik_study_cmd(
+    out: Path = typer.Option(..., "--out", help="Output folder."),
+    samples: int = typer.Option(20_000, "--samples", min=100, help="Tables 4-6: FK samples."),
+    samples_small: int = typer.Option(
+        10_000, "--samples-small", min=100, help="Tables 2-3: FK samples."
+    ),
+    max_epochs: int = typer.Option(200, "--max-epochs", min=1, help="At most this many epochs."),
+    tables: str = typer.Option(
+        "encoding,scaler,network,curriculum,classic", "--tables", help="Which tables to run."
+    ),
+    jobs: int = typer.Option(1, "--jobs", min=1, help="Worker processes."),
+    seed: int = typer.Option(0, "--seed", help="Seed of the samples, splits and networks."),
+    resume: bool = typer.Option(True, "--resume/--no-resume", help="Skip finished cells."),
+    quiet: bool = typer.Option(False, "--quiet", help="No progress bar."),
+) -> None:
+    from robomodel.bench.engine import run
+    from robomodel.bench.ik_study import IkStudy, IkStudySpec
+    from robomodel.bench.runner import machine_info
+
+    try:
+        spec = IkStudySpec(
+            samples=samples,
+            samples_small=samples_small,
+            max_epochs=max_epochs,
+            seed=seed,
+            tables=split(tables),
+        )
+        summary = run(
+            IkStudy(spec),
+            out,
+            jobs=jobs,
+            resume=resume,
+            show_progress=not quiet,
+            machine=machine_info(),
+        )
+    except RobomodelError as error:
+        fail(error)
+    console.print((out / "results.md").read_text(), markup=False, highlight=False)
+    if summary.failed:
+        err_console.print(f"[bold red]{len(summary.failed)} cells failed[/]: see {out}/cells")
+        raise typer.Exit(code=1)

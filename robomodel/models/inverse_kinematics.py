@@ -279,7 +279,8 @@ class InverseKinematics(Saveable):
         if callable(self.network):
             raise ModelError("a network given as a callable cannot be saved: name one of NETWORKS")
         skip = ("net_", "robot_", "kinematics_")
-        state = {k: v for k, v in vars(self).items() if k not in skip}
+        # Private attributes (the training objectives while fitting) are not part of the model.
+        state = {k: v for k, v in vars(self).items() if k not in skip and not k.startswith("_")}
         if "net_" in vars(self):
             weights = self.net_.state_dict()
             state["net_weights_"] = [weights[k].detach().numpy().copy() for k in weights]
