@@ -6,8 +6,12 @@ Every pose runs the Levenberg-Marquardt iteration of
 
     dq = (J^T J + lambda I)^-1 J^T e,   q <- clip(q + dq) if |e| drops, else lambda *= 10
 
+(joints at a limit that dq pushes outward are held: their columns of J are dropped
+and dq solved again, an active-set projection).
+
 Poses still unsolved after ``max_iterations`` start again from seeded random
-configurations, ``parallel`` candidates per pose at once (the first that meets
+configurations (half of them near the pose's seed, when one is given),
+``parallel`` candidates per pose at once (the first that meets
 the tolerance wins, else the one nearest to it), until ``restarts`` random starts
 per pose are spent. Starting candidates side by side rather than one after the
 other keeps the number of (fixed-cost) vectorised iterations small when only a
@@ -81,8 +85,13 @@ def _levenberg_marquardt(
     tolerance: float,
     max_iterations: int,
     damping: float,
+    groups: np.ndarray | None = None,
 ) -> tuple[np.ndarray, np.ndarray]:
-    """Run the damped iteration on every row; returns the joints and the final errors (M, 6)."""
+    """Run the damped iteration on every row; returns the joints and the final errors (M, 6).
+
+    ``groups`` (M,): candidates of one pose share a label, and all of them stop
+    as soon as one meets the tolerance.
+    """
     q = q.copy()
     e, J = _errors(kin, q, positions, rotations)
     cost = np.einsum("ij,ij->i", e, e)
@@ -95,14 +104,28 @@ def _levenberg_marquardt(
             np.einsum("ij,ij->i", e[:, 3:], e[:, 3:]) <= tol2
         )
         active &= ~ok
+        if groups is not None and ok.any():
+            solved = np.zeros(groups.max() + 1, dtype=bool)
+            solved[groups[ok]] = True
+            active &= ~solved[groups]
         a = np.flatnonzero(active)
         if a.size == 0:
             break
-        Ja = J[a]
+        Ja, qa, ea = J[a], q[a], e[a][..., None]
         JT = np.swapaxes(Ja, 1, 2)
         A = JT @ Ja + lam[a, None, None] * eye
-        step = np.linalg.solve(A, JT @ e[a][..., None])[..., 0]
-        trial = np.clip(q[a] + step, *bounds)
+        step = np.linalg.solve(A, JT @ ea)[..., 0]
+        # A joint at a limit that the step pushes outward is held there (its column
+        # dropped), and the step solved again, so the other joints move instead of the
+        # clipped step stalling the iteration.
+        blocked = ((qa <= bounds[0]) & (step < 0)) | ((qa >= bounds[1]) & (step > 0))
+        again = np.flatnonzero(blocked.any(axis=1))
+        if again.size:
+            Jb = Ja[again] * ~blocked[again, None, :]
+            JbT = np.swapaxes(Jb, 1, 2)
+            Ab = JbT @ Jb + lam[a[again], None, None] * eye
+            step[again] = np.linalg.solve(Ab, JbT @ ea[again])[..., 0]
+        trial = np.clip(qa + step, *bounds)
         te, tJ = _errors(kin, trial, positions[a], rotations[a])
         tcost = np.einsum("ij,ij->i", te, te)
         better = tcost < cost[a]
@@ -130,16 +153,19 @@ def solve_batch(
     *,
     tolerance: float = 1e-5,
     max_iterations: int = 60,
-    restarts: int = 32,
+    restarts: int = 64,
     parallel: int = 8,
     damping: float = 1e-3,
+    spread: float = 0.3,
     seed: int = 0,
 ) -> BatchIKResult:
     """Solve every pose (positions (N, 3), rotations (N, 3, 3)) to ``tolerance`` (m and rad).
 
     ``restarts``: random starts at most per unsolved pose, ``parallel`` of them
-    at a time; ``seed`` seeds them. The result's ``restarts`` counts the random
-    starts each pose used (0: solved from its seed).
+    at a time; with ``seeds``, half of them are the seed plus Gaussian noise of
+    ``spread`` half-ranges of each joint (0: all uniform); ``seed`` seeds them.
+    The result's ``restarts`` counts the random starts each pose used (0: solved
+    from its seed).
     """
     positions = np.asarray(positions, dtype=np.float64)
     rotations = np.asarray(rotations, dtype=np.float64)
@@ -160,6 +186,7 @@ def solve_batch(
     )
     if q.shape != (N, n):
         raise ConfigError(f"solve_batch: seeds must be ({N}, {n})")
+    q0 = q.copy()
     options = ((lower, upper), tolerance, max_iterations, damping)
     q, e = _levenberg_marquardt(kin, q, positions, rotations, *options)
     score = _score(e, tolerance)
@@ -171,7 +198,20 @@ def solve_batch(
         k = min(parallel, restarts - int(used[idx].min()))
         rows = np.repeat(idx, k)
         start = rng.uniform(lower, upper, size=(rows.size, n))
-        cq, ce = _levenberg_marquardt(kin, start, positions[rows], rotations[rows], *options)
+        if seeds is not None and spread > 0:
+            # Half the candidates near the seed (a learned guess is on the right branch more
+            # often than a random start), half uniform within the limits.
+            near = np.arange(rows.size) % 2 == 0
+            noise = rng.normal(scale=spread, size=(int(near.sum()), n)) * (upper - lower) / 2
+            start[near] = np.clip(q0[rows[near]] + noise, lower, upper)
+        cq, ce = _levenberg_marquardt(
+            kin,
+            start,
+            positions[rows],
+            rotations[rows],
+            *options,
+            np.repeat(np.arange(idx.size), k),
+        )
         cscore = _score(ce, tolerance).reshape(idx.size, k)
         best = np.argmin(cscore, axis=1)  # the first success, else the nearest miss
         pick = np.arange(idx.size) * k + best

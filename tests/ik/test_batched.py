@@ -36,3 +36,22 @@ def test_shapes_are_checked(tiago_poses):
         solve_batch(robot, pose.position[:, :2], pose.rotation)
     with pytest.raises(ConfigError):
         solve_batch(robot, pose.position, pose.rotation, seeds=np.zeros((2, 7)))
+
+
+def test_restart_candidates_finish_what_bad_seeds_start(tiago_poses):
+    robot, q, pose = tiago_poses
+    bad = robot.limits.sample(np.random.default_rng(7), len(q), margin=0.0)  # unrelated seeds
+    alone = solve_batch(robot, pose.position, pose.rotation, bad, restarts=0)
+    result = solve_batch(robot, pose.position, pose.rotation, bad, restarts=16, parallel=4)
+    assert result.success.mean() >= 0.99 > alone.success.mean()
+    assert result.restarts.max() <= 16 and np.all(result.restarts[alone.success] == 0)
+    again = solve_batch(robot, pose.position, pose.rotation, bad, restarts=16, parallel=4)
+    np.testing.assert_array_equal(result.q, again.q)  # seeded
+
+
+def test_bad_restart_options_are_config_errors(tiago_poses):
+    robot, _, pose = tiago_poses
+    with pytest.raises(ConfigError):
+        solve_batch(robot, pose.position, pose.rotation, restarts=-1)
+    with pytest.raises(ConfigError):
+        solve_batch(robot, pose.position, pose.rotation, parallel=0)
