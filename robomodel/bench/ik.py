@@ -63,7 +63,7 @@ TRACIK_BASE = {
 }
 
 
-def _tracik(robot: Robot) -> Any:
+def _tracik(robot: Robot, timeout: float = 0.005) -> Any:
     try:
         import pytracik
     except ImportError as err:
@@ -72,7 +72,9 @@ def _tracik(robot: Robot) -> Any:
         raise ConfigError(f"no TRAC-IK chain known for {robot.name}; known: {sorted(TRACIK_BASE)}")
     base = TRACIK_BASE[robot.name]
     urdf = Path(robot.source).read_text()
-    solver = pytracik.TRAC_IK(base, robot.end_effector, urdf, 0.005, 1e-5, pytracik.SolveType.Speed)
+    solver = pytracik.TRAC_IK(
+        base, robot.end_effector, urdf, timeout, 1e-5, pytracik.SolveType.Speed
+    )
     limits = robot.limits
     pytracik.set_joint_limits(solver, list(limits.lower), list(limits.upper))
     frame = robot.fk(robot.neutral(), frame=base)  # the chain's base in ours (fixed joints only)
@@ -189,11 +191,13 @@ def _parallel(name: str, robot: Robot, workers: int) -> tuple[Any, Any]:
     return solve, pool
 
 
-def make_solver(name: str, robot: Robot) -> Any:
+def make_solver(name: str, robot: Robot, tracik_timeout: float = 0.005) -> Any:
     """A function pose (N, 7), rotations (N, 3, 3)[, seed] -> q (N, n), by solver ``name``.
 
     Models are loaded here, so that loading is not timed. ``seed`` (default 0)
-    seeds the random restarts of ``batch`` and ``hybrid``.
+    seeds the random restarts of ``batch`` and ``hybrid``. ``tracik_timeout``:
+    TRAC-IK's wall-clock budget a pose (s; 5 ms in its own benchmark), which a
+    loaded machine eats into.
     """
     kind, _, path = name.partition(":")
     if name == "nr":
@@ -207,7 +211,7 @@ def make_solver(name: str, robot: Robot) -> Any:
 
         return batch
     if name == "tracik":
-        return _tracik(robot)
+        return _tracik(robot, tracik_timeout)
     if name == "ikpy":
         return _ikpy(robot)
     if kind in ("nr", "lm") and path.startswith("learned:") and len(path) > len("learned:"):
@@ -262,11 +266,12 @@ def run_ik_bench(
     *,
     workers: int = 1,
     ikpy_poses: int = 500,
+    tracik_timeout: float = 0.005,
 ) -> list[dict[str, Any]]:
     """Run every solver on the same poses; write results.json and results.md to ``out``.
 
     ``workers``: processes for ``batch`` and ``hybrid:MODEL``; ``ikpy_poses``:
-    how many of the poses ikpy gets.
+    how many of the poses ikpy gets; ``tracik_timeout``: TRAC-IK's budget a pose (s).
     """
     if n_poses < 1:
         raise ConfigError("need at least one pose")
@@ -284,17 +289,23 @@ def run_ik_bench(
         if parallel:
             solve, pool = _parallel(name, robot, workers)
         else:
-            solve = make_solver(name, robot)
+            solve = make_solver(name, robot, tracik_timeout)
         try:
-            start = time.perf_counter()
+            start, cpu = time.perf_counter(), time.process_time()
             q = solve(pose[:n], rotations[:n])
-            seconds = time.perf_counter() - start
+            seconds, cpu = time.perf_counter() - start, time.process_time() - cpu
         finally:
             if pool is not None:
                 pool.shutdown()
         records += _records(
             name, robot, q_true[:n], q, pose[:n], rotations[:n], seconds, workers if parallel else 1
         )
+        if not parallel:  # in-process: the CPU time is this process's, whatever else runs
+            base = {k: v for k, v in records[-1].items() if k not in ("metric", "value")}
+            records += [
+                {**base, "metric": "cpu_seconds", "value": cpu},
+                {**base, "metric": "solves_per_cpu_second", "value": n / max(cpu, 1e-9)},
+            ]
     out = Path(out)
     write_json_atomic(out / "results.json", records)
     columns = (
@@ -306,6 +317,7 @@ def run_ik_bench(
         "orientation_error_rad_mean",
         "joint_mse",
         "solves_per_second",
+        "solves_per_cpu_second",
     )
     lines = [
         f"# IK solvers on {n_poses} random reachable {robot_name} poses (seed {seed})",
@@ -318,13 +330,15 @@ def run_ik_bench(
         row = {r["metric"]: r["value"] for r in rows} | {"n_poses": rows[0]["n_poses"]}
         lines.append(
             f"| {name} | {rows[0]['workers']} | "
-            + " | ".join(f"{row[c]:.4g}" for c in columns)
+            + " | ".join(f"{row[c]:.4g}" if c in row else "-" for c in columns)
             + " |"
         )
     lines += [
         "",
         "Success: position error <= 1e-5 m and rotation angle <= 1e-5 rad (TRAC-IK's "
-        "test); success_rate_1mm: 1 mm and 0.01 rad. Poses: joints uniform within the limits.",
+        "test); success_rate_1mm: 1 mm and 0.01 rad. Poses: joints uniform within the limits. "
+        "solves_per_second: wall clock; solves_per_cpu_second: per second of this process's "
+        "CPU time (in-process solvers only), which a loaded machine does not inflate.",
     ]
     (out / "results.md").write_text("\n".join(lines) + "\n")
     return records

@@ -61,9 +61,9 @@ class IkStudySpec:
     patience: int = 10
     max_epochs: int = 200  # the study: 500
     epoch_caps: dict[str, int] = field(
-        default_factory=lambda: {"deep-mlp": 15, "cnn": 15, "lstm": 3}
+        default_factory=lambda: {"deep-mlp": 10, "cnn": 10, "lstm": 2}
     )
-    train_caps: dict[str, int] = field(default_factory=lambda: {"lstm": 2000})
+    train_caps: dict[str, int] = field(default_factory=lambda: {"lstm": 1000})
     curriculum_parts: int = 4
     # Ours: a 4 x 256 SiLU MLP trained on the pose distance (rho = 0.2 m/rad).
     ours_params: dict[str, Any] = field(

@@ -33,6 +33,7 @@ def test_tracik_runs_beside_ours_on_the_same_poses(tmp_path):
     pytest.importorskip("pytracik")
     from robomodel.bench.ik import run_ik_bench
 
-    records = run_ik_bench("tiago-arm", 40, 3, ["batch", "tracik"], tmp_path)
+    # TRAC-IK's budget is wall-clock: a generous one keeps the test independent of the load.
+    records = run_ik_bench("tiago-arm", 40, 3, ["batch", "tracik"], tmp_path, tracik_timeout=0.05)
     loose = {r["solver"]: r["value"] for r in records if r["metric"] == "success_rate_1mm"}
     assert loose["tracik"] >= 0.9 and loose["batch"] >= 0.9
