@@ -281,7 +281,7 @@ def run_ik_bench(
     q_true = robot.limits.sample(np.random.default_rng(seed), n_poses, margin=0.0)
     pose = robot.fk(q_true).as_array()
     rotations = Rotation.from_quat(pose[:, 3:7]).as_matrix()
-    records = []
+    records, errors = [], {}
     for name in solvers:
         n = min(n_poses, ikpy_poses) if name == "ikpy" else n_poses
         parallel = workers > 1 and (name == "batch" or name.startswith("hybrid:"))
@@ -299,6 +299,11 @@ def run_ik_bench(
                 pool.shutdown()
         records += _records(
             name, robot, q_true[:n], q, pose[:n], rotations[:n], seconds, workers if parallel else 1
+        )
+        reached = robot.fk(q)
+        angle = Rotation.from_matrix(rotations[:n] @ np.swapaxes(reached.rotation, 1, 2))
+        errors[name] = np.maximum(
+            np.linalg.norm(reached.position - pose[:n, :3], axis=1), angle.magnitude()
         )
         if not parallel:  # in-process: the CPU time is this process's, whatever else runs
             base = {k: v for k, v in records[-1].items() if k not in ("metric", "value")}
@@ -341,4 +346,28 @@ def run_ik_bench(
         "CPU time (in-process solvers only), which a loaded machine does not inflate.",
     ]
     (out / "results.md").write_text("\n".join(lines) + "\n")
+    _error_figure(errors, out / "ik_errors.png", robot_name)
     return records
+
+
+def _error_figure(errors: dict[str, np.ndarray], path: Path, robot_name: str) -> None:
+    """Fraction of poses solved against the tolerance (max of m and rad), per solver."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    fig, ax = plt.subplots(figsize=(6.4, 4.0))
+    grid = np.logspace(-9, 0, 200)
+    for name, err in errors.items():
+        label = ":".join(part.rsplit("/", 1)[-1] for part in name.split(":"))  # no folders
+        ax.plot(grid, [np.mean(err <= g) for g in grid], label=f"{label} ({len(err)})")
+    ax.axvline(1e-5, color="grey", ls="--", lw=0.8)
+    ax.set_xscale("log")
+    ax.set_xlabel("tolerance: max(position error (m), rotation angle (rad))")
+    ax.set_ylabel("fraction of poses within")
+    ax.set_title(f"IK solvers on random reachable {robot_name} poses")
+    ax.legend(fontsize=7)
+    fig.tight_layout()
+    fig.savefig(path, dpi=120)
+    plt.close(fig)

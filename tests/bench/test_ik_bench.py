@@ -23,6 +23,7 @@ def test_train_then_bench_every_solver(tmp_path):
     assert rate["lm"] > rate["nr"] or rate["nr"] < 0.5  # KDL's baselines fail from zeros
     assert rate["learned"] < 0.5  # a network alone is far from 1e-5 m
     assert np.isfinite([r["value"] for r in records]).all()
+    assert (tmp_path / "b" / "ik_errors.png").stat().st_size > 1000
     bad = runner.invoke(app, ["ik", "bench", "--solvers", "magic", "--out", str(tmp_path / "x")])
     assert bad.exit_code == 1 and "unknown solver" in bad.output
 
