@@ -1,0 +1,460 @@
+r"""Resolved-motion-rate control (Whitney 1969) with learned or true models, and redundancy.
+
+A goal attractor in the operational space is resolved into joint velocities through the
+(pseudo-)inverse of the task Jacobian, a second task acts in the null space of the first
+(Nakamura, Hanafusa and Yoshikawa 1987; Siciliano and Slotine 1991), and an inverse-dynamics
+model turns the joint-velocity command into torques::
+
+    nu_1 = dx_ref + Kp (x_ref - x),                        |nu_1| <= v_max
+    qdot* = J_1^# nu_1 + (J_2 P_1)^# (nu_2 - J_2 J_1^# nu_1),  P_1 = I - J_1^+ J_1
+    ddq*  = Kv (qdot* - dq) + Ki \int (qdot* - dq) dt
+    tau   = ID(q, dq, ddq*)                                (+ a learned residual)
+
+``#`` is the damped pseudo-inverse of :func:`damped_pinv`: exact (undamped) while the smallest
+singular value of the Jacobian is above ``threshold``, damped below it with
+``lambda^2 = (1 - (s_min / threshold)^2) lambda_max^2`` (Maciejewski and Klein 1988; Chiaverini
+1997), so that the command stays bounded at a singularity. ``P_1`` is built from the exact
+pseudo-inverse (the primary rows found by the SVD), so the secondary term never moves the
+primary task, damped or not: ``J_1 (J_2 P_1)^# = 0``.
+
+The Jacobian may come from the true Robot or from a learned
+:class:`~robomodel.models.VelocityKinematics` (XCSF's or LWPR's local linear models give it);
+the task position from the true forward kinematics (a measured hand position, as a camera or
+a motion-capture system gives it) or from a learned
+:class:`~robomodel.models.ForwardKinematics`; the torques from the true Robot or a learned
+:class:`~robomodel.models.InverseDynamics`. The integral term of the velocity loop makes the
+arm come to rest only where ``qdot* = 0``, i.e. at the goal, even with a biased dynamics
+model.
+
+The reference of these controllers is an :class:`OperationalReference` (a desired task
+position and velocity), the operational counterpart of :class:`~robomodel.control.Reference`.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable, Sequence
+from dataclasses import dataclass
+from typing import Any, NamedTuple, Protocol
+
+import numpy as np
+from scipy.signal import savgol_coeffs
+
+from robomodel.errors import ConfigError, ModelError
+from robomodel.robots import Robot
+
+__all__ = [
+    "RMRC",
+    "AdaptiveRMRC",
+    "JointTask",
+    "LearnedKinematics",
+    "OperationalReference",
+    "RobotKinematics",
+    "TaskKinematics",
+    "damped_pinv",
+    "null_space_projector",
+    "prioritised_velocity",
+]
+
+
+class OperationalReference(NamedTuple):
+    """Desired task position ``x`` (d,) in m and task velocity ``dx`` (d,) in m/s.
+
+    A constant ``x`` with ``dx = 0`` is a goal (point-to-point reaching); a moving ``x`` with
+    its ``dx`` is a path to follow (``dx`` is fed forward).
+    """
+
+    x: np.ndarray
+    dx: np.ndarray
+
+    @classmethod
+    def goal(cls, x: Sequence[float]) -> OperationalReference:
+        x = np.asarray(x, dtype=np.float64)
+        return cls(x, np.zeros_like(x))
+
+
+# -- linear algebra ----------------------------------------------------------------------------
+
+
+def damped_pinv(
+    J: np.ndarray, threshold: float = 0.02, damping: float = 0.05
+) -> tuple[np.ndarray, np.ndarray]:
+    """The damped pseudo-inverse of J (m, n) and the row-space basis V_r (n, r) of J.
+
+    ``J^# = V diag(s / (s^2 + lambda^2)) U^T`` with ``lambda^2 = 0`` when the smallest
+    singular value ``s_min >= threshold``, else ``(1 - (s_min / threshold)^2) damping^2``.
+    The rank r counts the singular values above ``1e-10 max(1, s_max)``.
+    """
+    U, s, Vt = np.linalg.svd(J, full_matrices=False)
+    if s.size == 0:
+        return np.zeros(J.shape[::-1]), np.zeros((J.shape[1], 0))
+    s_min = s[-1]
+    lam2 = 0.0 if s_min >= threshold else (1.0 - (s_min / threshold) ** 2) * damping**2
+    keep = s > 1e-10 * max(1.0, s[0])
+    inv = np.where(keep | (lam2 > 0), s / np.maximum(s**2 + lam2, 1e-300), 0.0)
+    return (Vt.T * inv) @ U.T, Vt[keep].T
+
+
+def null_space_projector(J: np.ndarray) -> np.ndarray:
+    """P = I - J^+ J (n, n), with the exact pseudo-inverse: J P = 0 to rounding."""
+    _, V = damped_pinv(J, threshold=0.0)
+    return np.eye(J.shape[1]) - V @ V.T
+
+
+def prioritised_velocity(
+    J1: np.ndarray,
+    nu1: np.ndarray,
+    J2: np.ndarray | None = None,
+    nu2: np.ndarray | None = None,
+    threshold: float = 0.02,
+    damping: float = 0.05,
+) -> np.ndarray:
+    """qdot = J1^# nu1 + (J2 P1)^# (nu2 - J2 J1^# nu1), P1 = I - J1^+ J1 (see the module)."""
+    J1_pinv, V1 = damped_pinv(J1, threshold, damping)
+    qdot = J1_pinv @ nu1
+    if J2 is None or nu2 is None:
+        return qdot
+    P1 = np.eye(J1.shape[1]) - V1 @ V1.T
+    J2P1 = J2 @ P1
+    J2P1_pinv, _ = damped_pinv(J2P1, threshold, damping)
+    # The secondary correction, projected once more: rounding in the SVD of J2 P1 leaves
+    # components of size 1e-16 along the primary rows, which P1 removes.
+    return qdot + P1 @ (J2P1_pinv @ (nu2 - J2 @ qdot))
+
+
+# -- task models -------------------------------------------------------------------------------
+
+
+class TaskKinematics(Protocol):
+    """What RMRC needs of the primary task: its position x(q) (d,) and Jacobian J(q) (d, n)."""
+
+    axes: tuple[int, ...]
+
+    def position(self, q: np.ndarray) -> np.ndarray: ...
+
+    def jacobian(self, q: np.ndarray) -> np.ndarray: ...
+
+
+def _axes(axes: Sequence[int]) -> tuple[int, ...]:
+    out = tuple(int(a) for a in axes)
+    if not out or len(set(out)) != len(out) or any(a not in (0, 1, 2) for a in out):
+        raise ConfigError(f"task axes must be distinct indices among 0, 1, 2 (x, y, z), got {axes}")
+    return out
+
+
+class RobotKinematics:
+    """The true kinematics of ``robot``: end-effector position and linear Jacobian on ``axes``."""
+
+    def __init__(self, robot: Robot, axes: Sequence[int] = (0, 1, 2)) -> None:
+        self.robot = robot
+        self.axes = _axes(axes)
+        self._rows = list(self.axes)
+
+    def position(self, q: np.ndarray) -> np.ndarray:
+        return self.robot.position(q)[self._rows]
+
+    def jacobian(self, q: np.ndarray) -> np.ndarray:
+        return self.robot.jacobian(q)[self._rows]
+
+
+class LearnedKinematics:
+    """A learned Jacobian (``velocity``, a fitted VelocityKinematics) and task position.
+
+    The position is the learned ``forward`` model (a fitted ForwardKinematics) where given,
+    else the measured hand position, the forward kinematics of ``robot`` (a hand tracker).
+    For an XCSF whose conditions see q and whose linear models see dq, the Jacobian is read
+    off the classifiers directly (the fitness-weighted mean of the matching classifiers'
+    slopes, what ``VelocityKinematics.jacobian`` computes, about ten times faster); for any
+    other learner it is ``VelocityKinematics.jacobian``.
+    """
+
+    def __init__(
+        self,
+        velocity: Any,
+        *,
+        forward: Any | None = None,
+        robot: Robot | None = None,
+        axes: Sequence[int] = (0, 1, 2),
+    ) -> None:
+        if forward is None and robot is None:
+            raise ConfigError("LearnedKinematics needs a learned forward model or a robot")
+        if not hasattr(velocity, "learner_"):
+            raise ModelError("the velocity-kinematics model is not fitted")
+        self.velocity, self.forward, self.robot = velocity, forward, robot
+        self.axes = _axes(axes)
+        self._rows = list(self.axes)
+        self._xcsf = _xcsf_jacobian(velocity.learner_, velocity.n_joints_)
+
+    def position(self, q: np.ndarray) -> np.ndarray:
+        if self.forward is not None:
+            return self.forward.predict(q[None])[0][self._rows]
+        return self.robot.position(q)[self._rows]
+
+    def jacobian(self, q: np.ndarray) -> np.ndarray:
+        J = self._xcsf(q) if self._xcsf is not None else self.velocity.jacobian(q)
+        return J[self._rows]
+
+
+def _xcsf_jacobian(learner: Any, n: int) -> Callable[[np.ndarray], np.ndarray] | None:
+    """J(q) from an XCSF population with conditions on q and linear models on dq, else None."""
+    from robomodel.learners.xcsf import XCSF
+
+    if not isinstance(learner, XCSF):
+        return None
+    cond, pred = list(learner.condition_columns_), list(learner.prediction_columns_)
+    if cond != list(range(n)) or pred != list(range(n, 2 * n)):
+        return None
+    pop = learner.population_
+    centre, metric = pop["centre"], pop["metric"]
+    slopes = np.swapaxes(pop["slopes"], 1, 2)  # (E, m, n): each classifier's dx/ddq
+    fitness = pop["fitness"].astype(np.float64)
+    weighted = learner.activation_weighting
+
+    def jacobian(q: np.ndarray) -> np.ndarray:
+        d = q - centre
+        dist = np.einsum("ei,eij,ej->e", d, metric, d)
+        match = dist < 1.0
+        if not match.any():
+            return slopes[int(np.argmin(dist))]
+        w = fitness * match
+        if weighted:
+            w = w * np.exp(-0.5 * dist)
+        return np.tensordot(w / w.sum(), slopes, axes=1)
+
+    return jacobian
+
+
+@dataclass(frozen=True)
+class JointTask:
+    """A secondary task linear in the joints: value A q (k,), Jacobian A (k, n), goal (k,).
+
+    :meth:`joints` holds some joints at values; :meth:`planar_orientation` holds the hand
+    angle of a planar arm (the sum of its joint angles).
+    """
+
+    matrix: np.ndarray
+    goal: np.ndarray
+    name: str = "joint"
+
+    def __post_init__(self) -> None:
+        A, g = np.atleast_2d(np.asarray(self.matrix, float)), np.atleast_1d(np.asarray(self.goal))
+        if A.shape[0] != g.shape[0] or not (np.all(np.isfinite(A)) and np.all(np.isfinite(g))):
+            raise ConfigError(f"task {self.name!r}: matrix {A.shape} and goal {g.shape} disagree")
+        object.__setattr__(self, "matrix", A)
+        object.__setattr__(self, "goal", g.astype(np.float64))
+
+    @classmethod
+    def joints(cls, n: int, indices: Sequence[int], values: Sequence[float]) -> JointTask:
+        if any(not 0 <= i < n for i in indices):
+            raise ConfigError(f"joint indices {list(indices)} out of range for {n} joints")
+        return cls(np.eye(n)[list(indices)], np.asarray(values, float), f"joints{list(indices)}")
+
+    @classmethod
+    def planar_orientation(cls, n: int, angle: float) -> JointTask:
+        return cls(np.ones((1, n)), np.array([angle]), "hand-orientation")
+
+    def value(self, q: np.ndarray) -> np.ndarray:
+        return self.matrix @ q
+
+    def error(self, q: np.ndarray) -> np.ndarray:
+        return self.goal - self.matrix @ q
+
+
+# -- dynamics ----------------------------------------------------------------------------------
+
+
+def _dynamics(model: Any) -> Callable[[np.ndarray, np.ndarray, np.ndarray], np.ndarray]:
+    if isinstance(model, Robot):
+        return model.inverse_dynamics
+    if hasattr(model, "predict_arrays"):
+        return lambda q, dq, ddq: model.predict_arrays(q[None], dq[None], ddq[None])[0]
+    if callable(model):
+        return model
+    raise ConfigError(
+        "dynamics must be a Robot, an inverse-dynamics model (predict_arrays) or a callable "
+        f"(q, dq, ddq) -> tau, got {type(model).__name__}"
+    )
+
+
+def _positive(name: str, value: float, allow_zero: bool = False) -> float:
+    value = float(value)
+    if not np.isfinite(value) or value < 0 or (value == 0 and not allow_zero):
+        raise ConfigError(f"{name} must be {'>= 0' if allow_zero else 'positive'}, got {value}")
+    return value
+
+
+class RMRC:
+    """Resolved-motion-rate control with an optional secondary task (see the module).
+
+    Parameters
+    ----------
+    kinematics : the primary task (:class:`RobotKinematics` or :class:`LearnedKinematics`).
+    dynamics : a Robot, a fitted inverse-dynamics model or a callable (q, dq, ddq) -> tau.
+    secondary : a :class:`JointTask` in the null space of the primary, or None.
+    kp : gain of the operational attractor (1/s).
+    k_secondary : gain of the secondary attractor (1/s).
+    kv, ki : gains of the joint-velocity loop (1/s, 1/s^2); the defaults put its poles at
+        -10 and -30 1/s.
+    max_speed : the attractor's task speed is clipped to this norm (m/s).
+    max_joint_speed : qdot* is scaled down to at most this per joint (rad/s).
+    threshold, damping : of :func:`damped_pinv` (singular value below which damping starts,
+        and the largest damping lambda_max).
+
+    Attributes
+    ----------
+    last : dict of the last step's x, nu, qdot (for logging).
+    """
+
+    def __init__(
+        self,
+        kinematics: TaskKinematics,
+        dynamics: Any,
+        *,
+        secondary: JointTask | None = None,
+        kp: float = 5.0,
+        k_secondary: float = 5.0,
+        kv: float = 40.0,
+        ki: float = 300.0,
+        max_speed: float = 0.5,
+        max_joint_speed: float = 3.0,
+        threshold: float = 0.02,
+        damping: float = 0.05,
+    ) -> None:
+        self.kinematics = kinematics
+        self.dynamics = dynamics
+        self._id = _dynamics(dynamics)
+        self.secondary = secondary
+        self.kp = _positive("kp", kp)
+        self.k_secondary = _positive("k_secondary", k_secondary, allow_zero=True)
+        self.kv = _positive("kv", kv)
+        self.ki = _positive("ki", ki, allow_zero=True)
+        self.max_speed = _positive("max_speed", max_speed)
+        self.max_joint_speed = _positive("max_joint_speed", max_joint_speed)
+        self.threshold = _positive("threshold", threshold, allow_zero=True)
+        self.damping = _positive("damping", damping, allow_zero=True)
+        self.reset()
+
+    def reset(self) -> None:
+        """Clear the integral of the velocity loop."""
+        self._integral: np.ndarray | None = None
+        self._t_last: float | None = None
+        self.last: dict[str, np.ndarray] = {}
+
+    def joint_velocity(self, q: np.ndarray, reference: OperationalReference) -> np.ndarray:
+        """qdot* of the prioritised attractors at q."""
+        x = self.kinematics.position(q)
+        nu1 = np.asarray(reference.dx, float) + self.kp * (np.asarray(reference.x, float) - x)
+        speed = np.linalg.norm(nu1)
+        if speed > self.max_speed:
+            nu1 *= self.max_speed / speed
+        J1 = self.kinematics.jacobian(q)
+        if self.secondary is not None:
+            J2 = self.secondary.matrix
+            nu2 = self.k_secondary * self.secondary.error(q)
+            qdot = prioritised_velocity(J1, nu1, J2, nu2, self.threshold, self.damping)
+        else:
+            qdot = prioritised_velocity(J1, nu1, threshold=self.threshold, damping=self.damping)
+        peak = np.max(np.abs(qdot))
+        if peak > self.max_joint_speed:
+            qdot *= self.max_joint_speed / peak
+        self.last = {"x": x, "nu": nu1, "qdot": qdot}
+        return qdot
+
+    def command(self, t: float, q: np.ndarray, dq: np.ndarray, reference) -> np.ndarray:
+        """ddq* of the velocity loop (advances its integral)."""
+        error = self.joint_velocity(q, reference) - dq
+        if self._integral is None:
+            self._integral = np.zeros_like(q)
+        elif self._t_last is not None and t > self._t_last:
+            self._integral += error * (t - self._t_last)
+        self._t_last = t
+        return self.kv * error + self.ki * self._integral
+
+    def __call__(self, t: float, state: np.ndarray, reference: OperationalReference) -> np.ndarray:
+        n = state.size // 2
+        q, dq = state[:n], state[n:]
+        return np.asarray(self._id(q, dq, self.command(t, q, dq, reference)), dtype=np.float64)
+
+
+class AdaptiveRMRC(RMRC):
+    """RMRC whose torques add a residual r(q, dq) learned online from what ``dynamics`` misses.
+
+    ``observe(t, state, tau)`` records the measured state and the torque the motors applied;
+    every ``learn_every`` steps the sample at the centre of the last ``window`` records gets
+    its acceleration from a Savitzky-Golay derivative (order 2) of dq over the window
+    (sampling period ``dt``), and ``learner.partial_fit`` learns
+
+        r(q, dq) = tau - ID(q, dq, ddq)
+
+    (friction, a payload, a force field at the hand: whatever the nominal model ``dynamics``
+    does not know). Inputs are [q, dq] divided by ``input_scale`` (rad, rad/s). The torque is
+    ``ID(q, dq, ddq*) + r(q, dq)``: the residual learns the field over trials and, when the
+    field is switched off, keeps compensating for a while (the after-effect).
+    """
+
+    def __init__(
+        self,
+        kinematics: TaskKinematics,
+        dynamics: Any,
+        learner: Any,
+        *,
+        dt: float = 1e-3,
+        learn_every: int = 10,
+        window: int = 21,
+        input_scale: Sequence[float] | float = 1.0,
+        **rmrc: Any,
+    ) -> None:
+        if not hasattr(learner, "partial_fit"):
+            raise ConfigError(
+                f"{type(learner).__name__} has no partial_fit: it cannot learn online"
+            )
+        if int(learn_every) < 1:
+            raise ConfigError(f"learn_every must be >= 1, got {learn_every}")
+        if int(window) < 5 or int(window) % 2 == 0:
+            raise ConfigError(f"window must be odd and >= 5, got {window}")
+        self.learner = learner
+        self.dt = _positive("dt", dt)
+        self.learn_every = int(learn_every)
+        self.window = int(window)
+        self.input_scale = input_scale
+        self._coeffs = savgol_coeffs(self.window, 2, deriv=1, delta=self.dt, use="dot")
+        self._trained = False
+        self.n_updates = 0
+        super().__init__(kinematics, dynamics, **rmrc)
+
+    def reset(self) -> None:
+        """Clear the integral and the observation buffer (the learned residual stays)."""
+        super().reset()
+        self._buffer: list[tuple[np.ndarray, np.ndarray]] = []
+        self._steps = 0
+
+    def _features(self, q: np.ndarray, dq: np.ndarray) -> np.ndarray:
+        return (np.concatenate([q, dq]) / self.input_scale)[None]
+
+    def residual(self, q: np.ndarray, dq: np.ndarray) -> np.ndarray:
+        """The learned torque r(q, dq) (zero before the first update)."""
+        if not self._trained:
+            return np.zeros(q.size)
+        return np.asarray(self.learner.predict(self._features(q, dq)), float).reshape(-1)
+
+    def __call__(self, t: float, state: np.ndarray, reference: OperationalReference) -> np.ndarray:
+        n = state.size // 2
+        q, dq = state[:n], state[n:]
+        return super().__call__(t, state, reference) + self.residual(q, dq)
+
+    def observe(self, t: float, state: np.ndarray, tau: np.ndarray) -> None:
+        """Record one control step: the measured state and the applied torque."""
+        self._buffer.append((np.array(state, dtype=np.float64), np.array(tau, dtype=np.float64)))
+        if len(self._buffer) > self.window:
+            del self._buffer[0]
+        self._steps += 1
+        if len(self._buffer) < self.window or self._steps % self.learn_every:
+            return
+        n = state.size // 2
+        states = np.array([s for s, _ in self._buffer])
+        centre, tau_c = self._buffer[self.window // 2]
+        q, dq = centre[:n], centre[n:]
+        ddq = self._coeffs @ states[:, n:]
+        target = tau_c - self._id(q, dq, ddq)
+        self.learner.partial_fit(self._features(q, dq), target[None])
+        self._trained = True
+        self.n_updates += 1
