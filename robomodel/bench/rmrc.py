@@ -255,6 +255,7 @@ def run_trial(
     reference: Callable[[float], OperationalReference],
     *,
     goal: np.ndarray | None = None,
+    trial: int | None = None,
     learn: bool = False,
     seed: int | None = None,
 ) -> dict[str, np.ndarray]:
@@ -263,11 +264,13 @@ def run_trial(
     ``reference(t)`` gives the operational reference; ``learn`` calls
     ``controller.observe(t, state, applied_torque)`` after every step.
     """
-    options = {} if goal is None else {"goal": goal}
+    options: dict[str, Any] = {} if goal is None else {"goal": goal}
+    if trial is not None:
+        options["trial"] = trial
     obs, info = env.reset(seed=seed, options=options)
     controller.reset()
     n = env.robot.n_joints
-    steps = int(round(env.duration / env.dt))
+    steps = round(env.duration / env.dt)
     t_log, hand, qs, times = np.empty(steps + 1), np.empty((steps + 1, len(env.axes))), [], []
     t_log[0], hand[0] = 0.0, info["position"]
     qs.append(env.plant.q.copy())

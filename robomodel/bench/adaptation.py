@@ -1,0 +1,321 @@
+"""Motor adaptation to a force field: deviation, its decay over trials, and the after-effect.
+
+The protocol of Shadmehr and Mussa-Ivaldi (1994), on a simulated arm: centre-out reaches to
+``n_targets`` targets ``radius`` away, each along a minimum-jerk straight path of
+``movement_time`` s, tracked by RMRC (true Jacobian, nominal rigid-body inverse dynamics; the
+friction and the field are hidden). ``baseline`` trials without the field, ``field`` trials
+with a curl field ``F = B dx`` at the hand (``strength`` N s/m), then ``after`` trials without
+it again.
+
+Controllers:
+
+- ``fixed``: RMRC alone; its velocity loop (compliant gains, ``kv``, ``ki``) rejects the field
+  only as feedback, so the hand deviates on every field trial;
+- ``adaptive``: :class:`~robomodel.control.rmrc.AdaptiveRMRC`, whose residual torque model
+  (I-SSGPR by default, ``partial_fit`` at ``learn_rate_hz``) learns online what the nominal
+  model misses; the deviation decays over the field trials, and when the field is switched
+  off the learned compensation pushes the hand the other way (the after-effect), which then
+  washes out.
+
+Per trial: ``peak_deviation_m`` (the signed largest distance of the hand from the straight
+start-goal line during the movement; positive to the left of the motion), ``final_error_m``,
+``field_on``; per controller the compute time of a step and of a learning update.
+"""
+
+from __future__ import annotations
+
+import time
+from pathlib import Path
+from typing import Any
+
+import matplotlib
+
+matplotlib.use("Agg")
+import matplotlib.pyplot as plt
+import numpy as np
+
+from robomodel.bench.engine import write_json_atomic
+from robomodel.bench.rmrc import Progress, run_trial
+from robomodel.control.rmrc import RMRC, AdaptiveRMRC, OperationalReference, RobotKinematics
+from robomodel.envs import ReachingEnv
+from robomodel.errors import ConfigError
+from robomodel.robots import ViscousForceField
+
+__all__ = ["ADAPTATION_LEARNERS", "AdaptationSettings", "residual_learner", "run_adaptation_bench"]
+
+ADAPTATION_LEARNERS = ("issgpr", "lwpr", "rls")
+
+
+class AdaptationSettings:
+    """Every setting of the adaptation study; ``to_dict`` goes into results.json."""
+
+    def __init__(
+        self,
+        arm: str = "planar-2r",
+        seed: int = 0,
+        learner: str = "issgpr",
+        baseline: int = 16,
+        field: int = 48,
+        after: int = 24,
+        strength: float = 13.0,
+        n_targets: int = 8,
+        radius: float = 0.1,
+        movement_time: float = 0.6,
+        duration: float = 1.0,
+        kp: float = 5.0,
+        kv: float = 15.0,
+        ki: float = 50.0,
+        learn_rate_hz: float = 100.0,
+    ) -> None:
+        if not arm.startswith("planar"):
+            raise ConfigError(f"the adaptation study runs on a planar arm, not {arm!r}")
+        if learner not in ADAPTATION_LEARNERS:
+            raise ConfigError(
+                f"unknown learner {learner!r}; choose from {', '.join(ADAPTATION_LEARNERS)}"
+            )
+        if min(baseline, field, after) < 1:
+            raise ConfigError("baseline, field and after need at least one trial each")
+        if movement_time <= 0 or duration < movement_time:
+            raise ConfigError("need 0 < movement_time <= duration")
+        if not 0 < learn_rate_hz <= 1000:
+            raise ConfigError(f"learn_rate_hz must be in (0, 1000], got {learn_rate_hz}")
+        self.arm, self.seed, self.learner = arm, seed, learner
+        self.baseline, self.field, self.after = int(baseline), int(field), int(after)
+        self.strength, self.n_targets, self.radius = strength, n_targets, radius
+        self.movement_time, self.duration = movement_time, duration
+        self.kp, self.kv, self.ki, self.learn_rate_hz = kp, kv, ki, learn_rate_hz
+
+    def to_dict(self) -> dict[str, Any]:
+        return dict(vars(self))
+
+
+def residual_learner(name: str, n_joints: int, seed: int) -> Any:
+    """The online residual-torque learner on [q, dq] (rad, rad/s)."""
+    if name == "issgpr":
+        from robomodel.learners.basis import ISSGPR
+
+        return ISSGPR(
+            n_frequencies=100, length_scale=1.0, signal_std=1.0, noise_std=0.2, random_state=seed
+        )
+    if name == "lwpr":
+        from robomodel.learners.lwpr import LWPR
+
+        return LWPR(init_D=1.0, norm_in=1.0, norm_out=1.0, random_state=seed)
+    if name == "rls":
+        from robomodel.learners.linear import RecursiveLeastSquares
+
+        return RecursiveLeastSquares(forgetting=0.999, delta=100.0)
+    raise ConfigError(f"unknown learner {name!r}; choose from {', '.join(ADAPTATION_LEARNERS)}")
+
+
+def _minimum_jerk_line(start: np.ndarray, goal: np.ndarray, duration: float):
+    delta = goal - start
+
+    def reference(t: float) -> OperationalReference:
+        s = min(max(t / duration, 0.0), 1.0)
+        shape = 10 * s**3 - 15 * s**4 + 6 * s**5
+        speed = (30 * s**2 - 60 * s**3 + 30 * s**4) / duration
+        return OperationalReference(start + delta * shape, delta * speed)
+
+    return reference
+
+
+def _signed_deviation(path: np.ndarray, start: np.ndarray, goal: np.ndarray) -> float:
+    """The largest distance from the start-goal line, signed (+ left of the motion)."""
+    u = (goal - start) / np.linalg.norm(goal - start)
+    rel = path[:, :2] - start[:2]
+    cross = u[0] * rel[:, 1] - u[1] * rel[:, 0]
+    return float(cross[np.argmax(np.abs(cross))])
+
+
+def run_adaptation_bench(
+    settings: AdaptationSettings, out: Path, progress: Progress | None = None
+) -> list[dict[str, Any]]:
+    """Run the protocol for the fixed and the adaptive controller; write results to ``out``."""
+    s = settings
+    out = Path(out)
+    out.mkdir(parents=True, exist_ok=True)
+    n_trials = s.baseline + s.field + s.after
+    env = ReachingEnv(
+        s.arm,
+        duration=s.duration,
+        n_targets=s.n_targets,
+        radius=s.radius,
+        field=ViscousForceField.curl(s.strength),
+        field_trials=(s.baseline, s.baseline + s.field),
+    )
+    robot = env.robot
+    gains = {"kp": s.kp, "kv": s.kv, "ki": s.ki}
+    kin = RobotKinematics(robot, env.axes)
+    controllers = {
+        "fixed": RMRC(kin, robot, **gains),
+        "adaptive": AdaptiveRMRC(
+            kin,
+            robot,
+            residual_learner(s.learner, robot.n_joints, s.seed),
+            dt=env.dt,
+            learn_every=max(1, round(1.0 / (s.learn_rate_hz * env.dt))),
+            **gains,
+        ),
+    }
+    # Both controllers reach the same targets in the same order (a fresh permutation of the
+    # targets every cycle) with the same sensor noise.
+    rng = np.random.default_rng(s.seed)
+    cycles = -(-n_trials // len(env.goals))
+    order = np.concatenate([rng.permutation(len(env.goals)) for _ in range(cycles)])[:n_trials]
+    goals = env.goals[order]
+    base = {"arm": s.arm, "seed": s.seed, "learner": s.learner}
+    records: list[dict[str, Any]] = []
+    paths: dict[str, dict[int, np.ndarray]] = {}
+    step_times: dict[str, list[np.ndarray]] = {}
+    update_times: list[float] = []
+    done = 0
+    for name, ctrl in controllers.items():
+        learn = name == "adaptive"
+        if learn:
+            # Time the learning updates: wrap observe once, outside the trial loop.
+            observe = ctrl.observe
+
+            def timed(t, state, tau, _observe=observe, _ctrl=ctrl):
+                before = _ctrl.n_updates
+                start = time.perf_counter()
+                _observe(t, state, tau)
+                if _ctrl.n_updates > before:
+                    update_times.append(time.perf_counter() - start)
+
+            ctrl.observe = timed
+        for k, goal in enumerate(goals):
+            log = run_trial(
+                env,
+                ctrl,
+                _minimum_jerk_line(env.centre, goal, s.movement_time),
+                goal=goal,
+                trial=k,
+                learn=learn,
+                seed=s.seed * 10_000 + k,
+            )
+            start = env.centre
+            dev = _signed_deviation(log["hand"][log["t"] <= s.movement_time], start, goal)
+            rec = {**base, "controller": name, "trial": k, "field_on": env.field_on(k)}
+            records += [
+                {**rec, "metric": "peak_deviation_m", "value": dev},
+                {
+                    **rec,
+                    "metric": "final_error_m",
+                    "value": float(np.linalg.norm(log["hand"][-1] - goal)),
+                },
+            ]
+            if k in _shown_trials(s):
+                paths.setdefault(name, {})[k] = log["hand"] - start
+            step_times.setdefault(name, []).append(log["step_s"])
+            done += 1
+            if progress:
+                progress(done, 2 * n_trials)
+    for name, chunks in step_times.items():
+        us = np.concatenate(chunks) * 1e6
+        rec = {**base, "controller": name, "trial": None, "field_on": None}
+        records += [
+            {**rec, "metric": "step_time_us_median", "value": float(np.median(us))},
+            {**rec, "metric": "step_time_us_p95", "value": float(np.percentile(us, 95))},
+        ]
+    if update_times:
+        rec = {**base, "controller": "adaptive", "trial": None, "field_on": None}
+        records.append(
+            {
+                **rec,
+                "metric": "update_time_us_median",
+                "value": float(np.median(update_times) * 1e6),
+            }
+        )
+    write_json_atomic(out / "results.json", records)
+    write_json_atomic(out / "spec.json", {"study": "adaptation", **s.to_dict()})
+    figures = _figures(out, s, records, paths)
+    _write_markdown(out / "results.md", s, records, figures)
+    return records
+
+
+def _shown_trials(s: AdaptationSettings) -> dict[int, str]:
+    b, f = s.baseline, s.baseline + s.field
+    return {
+        b - 1: "last baseline",
+        b: "first field",
+        f - 1: "last field",
+        f: "first after-effect",
+    }
+
+
+def _curve(records, name: str, metric: str = "peak_deviation_m") -> tuple[np.ndarray, np.ndarray]:
+    rows = [r for r in records if r["controller"] == name and r["metric"] == metric]
+    return np.array([r["trial"] for r in rows]), np.array([r["value"] for r in rows])
+
+
+def _phases(s: AdaptationSettings) -> dict[str, range]:
+    b, f = s.baseline, s.baseline + s.field
+    n = f + s.after
+    return {
+        "baseline (last 8)": range(max(0, b - 8), b),
+        "field, first 8": range(b, min(f, b + 8)),
+        "field, last 8": range(max(b, f - 8), f),
+        "after-effect, first 8": range(f, min(n, f + 8)),
+        "after, last 8": range(max(f, n - 8), n),
+    }
+
+
+def _figures(out: Path, s: AdaptationSettings, records, paths) -> list[str]:
+    fig, ax = plt.subplots(figsize=(7, 4))
+    for i, name in enumerate(("fixed", "adaptive")):
+        trials, dev = _curve(records, name)
+        ax.plot(trials, np.abs(dev) * 100, "o-", ms=3, color=f"C{i}", label=name)
+    ax.axvspan(s.baseline - 0.5, s.baseline + s.field - 0.5, color="0.9", label="field on")
+    ax.set_xlabel("trial")
+    ax.set_ylabel("|peak deviation from the straight line| (cm)")
+    ax.set_title(f"{s.arm}: curl field {s.strength:g} N s/m, residual learner {s.learner}")
+    ax.legend(fontsize=8)
+    ax.grid(True, alpha=0.3)
+    fig.tight_layout()
+    fig.savefig(out / "adaptation.png", dpi=120)
+    plt.close(fig)
+    shown = _shown_trials(s)
+    fig, axes = plt.subplots(1, 2, figsize=(10, 4.5), sharex=True, sharey=True)
+    for ax, name in zip(axes, ("fixed", "adaptive"), strict=True):
+        for j, (k, label) in enumerate(shown.items()):
+            if k in paths.get(name, {}):
+                p = paths[name][k] * 100
+                ax.plot(p[:, 0], p[:, 1], color=f"C{j}", label=f"trial {k}: {label}")
+        ax.set_aspect("equal")
+        ax.set_title(name)
+        ax.set_xlabel("x (cm, from the start)")
+        ax.grid(True, alpha=0.3)
+    axes[0].set_ylabel("y (cm)")
+    axes[1].legend(fontsize=7)
+    fig.suptitle("hand paths (the target of each shown trial is drawn by the env's order)")
+    fig.tight_layout()
+    fig.savefig(out / "adaptation_paths.png", dpi=120)
+    plt.close(fig)
+    return ["adaptation.png", "adaptation_paths.png"]
+
+
+def _write_markdown(path: Path, s: AdaptationSettings, records, figures: list[str]) -> None:
+    lines = [
+        f"# Force-field adaptation on {s.arm} (seed {s.seed})",
+        "",
+        f"{s.baseline} baseline, {s.field} field ({s.strength:g} N s/m curl) and {s.after} "
+        f"after-effect trials; {s.n_targets} targets {s.radius * 100:g} cm away, minimum-jerk "
+        f"paths of {s.movement_time:g} s; gains kp {s.kp:g} 1/s, kv {s.kv:g} 1/s, "
+        f"ki {s.ki:g} 1/s^2; residual learner {s.learner} at {s.learn_rate_hz:g} Hz.",
+        "",
+        "| phase | fixed: mean signed peak deviation (cm) | adaptive (cm) |",
+        "|---|---|---|",
+    ]
+    curves = {
+        name: dict(zip(*_curve(records, name), strict=True)) for name in ("fixed", "adaptive")
+    }
+    for phase, trials in _phases(s).items():
+        vals = [np.mean([curves[n][k] for k in trials]) * 100 for n in ("fixed", "adaptive")]
+        lines.append(f"| {phase} | {vals[0]:+.2f} | {vals[1]:+.2f} |")
+    lines += ["", "| controller | metric | value |", "|---|---|---|"]
+    for r in records:
+        if r["trial"] is None:
+            lines.append(f"| {r['controller']} | {r['metric']} | {r['value']:.3g} |")
+    lines += ["", *[f"![{f}]({f})" for f in figures], ""]
+    path.write_text("\n".join(lines) + "\n")
