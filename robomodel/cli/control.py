@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+from pathlib import Path
+
 import typer
 
 control_app = typer.Typer(
@@ -13,3 +15,119 @@ control_bench_app = typer.Typer(
     no_args_is_help=True,
 )
 control_app.add_typer(control_bench_app, name="bench")
+
+
+# -- resolved-motion-rate control (self-contained: the tracking commands live beside it) -------
+
+_RMRC_HELP = (
+    "Reach operational goals by resolved-motion-rate control with learned models, and hold a "
+    "second task in the null space.\n\n"
+    "Learns the Jacobian (XCSF or LWPR local linear models) and the inverse dynamics from "
+    "motor babbling on the arm (seeded), then reaches test goals it never trained on with the "
+    "controllers true, constant-J (the frozen Jacobian of the home posture: the trivial "
+    "baseline), learned-J, learned (learned J and dynamics) and learned-fk (also the learned "
+    "forward kinematics). On a redundant arm (planar-3r, icub-left-arm) adds a compatible and "
+    "an incompatible secondary task. Writes results.json, results.md, spec.json and figures "
+    "(hand paths, task errors over time, redundancy).\n\n"
+    "Example: robomodel control bench rmrc --arm planar-3r --goals 20 --seed 0 --out out/rmrc"
+)
+
+
+@control_bench_app.command("rmrc", help=_RMRC_HELP)
+def control_bench_rmrc_cmd(
+    arm: str = typer.Option(
+        "planar-3r", "--arm", help="planar-2r, planar-3r, anthropomorphic-3r or icub-left-arm."
+    ),
+    out: Path = typer.Option(..., "--out", help="Output folder."),
+    controllers: str = typer.Option(
+        "true,constant-J,learned-J,learned,learned-fk",
+        "--controllers",
+        help="Comma-separated: true, constant-J, learned-J, learned, learned-fk.",
+    ),
+    jacobian: str = typer.Option("xcsf", "--jacobian", help="Jacobian learner: xcsf or lwpr."),
+    dynamics: str = typer.Option(
+        "mlp", "--dynamics", help="Inverse-dynamics learner (a regression-bench learner name)."
+    ),
+    goals: int = typer.Option(20, "--goals", min=1, help="Test goals."),
+    redundancy_goals: int = typer.Option(
+        5, "--redundancy-goals", min=0, help="Goals of the redundancy experiment."
+    ),
+    trajectories: int = typer.Option(
+        8, "--trajectories", min=2, help="Babbling trajectories (the last is held out)."
+    ),
+    trajectory_duration: float = typer.Option(
+        30.0, "--trajectory-duration", min=1.0, help="Seconds per babbling trajectory."
+    ),
+    duration: float = typer.Option(3.0, "--duration", min=0.1, help="Seconds per reaching trial."),
+    seed: int = typer.Option(0, "--seed", help="Seed of the data, the learners and the goals."),
+    quiet: bool = typer.Option(False, "--quiet", help="No progress bar."),
+) -> None:
+    from rich.progress import Progress
+
+    from robomodel.bench.rmrc import RMRCSettings, run_rmrc_bench
+    from robomodel.cli._common import console, err_console, fail, split
+    from robomodel.errors import RobomodelError
+
+    try:
+        settings = RMRCSettings(
+            arm,
+            seed,
+            split(controllers),
+            jacobian,
+            dynamics,
+            goals,
+            redundancy_goals,
+            trajectories,
+            trajectory_duration,
+            duration=duration,
+        )
+        with Progress(console=err_console, disable=quiet, transient=True) as bar:
+            task = bar.add_task(f"rmrc on {arm}", total=None)
+            run_rmrc_bench(settings, out, lambda d, t: bar.update(task, completed=d, total=t))
+    except RobomodelError as error:
+        fail(error)
+    console.print((out / "results.md").read_text(), highlight=False)
+    console.print(f"[green]wrote[/] {out}/results.json, results.md and figures", highlight=False)
+
+
+_ADAPTATION_HELP = (
+    "Motor adaptation to a curl force field at the hand (Shadmehr and Mussa-Ivaldi 1994).\n\n"
+    "Centre-out reaches along minimum-jerk lines on a planar arm: baseline trials, field "
+    "trials, after-effect trials. Compares RMRC alone (fixed) with RMRC plus a residual "
+    "torque model learned online (adaptive: I-SSGPR, LWPR or RLS partial_fit): the deviation "
+    "when the field switches on, its decay over trials, the after-effect when it switches "
+    "off. Writes results.json, results.md, spec.json, adaptation.png and "
+    "adaptation_paths.png.\n\n"
+    "Example: robomodel control bench adaptation --arm planar-2r --seed 0 --out out/adaptation"
+)
+
+
+@control_bench_app.command("adaptation", help=_ADAPTATION_HELP)
+def control_bench_adaptation_cmd(
+    out: Path = typer.Option(..., "--out", help="Output folder."),
+    arm: str = typer.Option("planar-2r", "--arm", help="planar-2r or planar-3r."),
+    learner: str = typer.Option(
+        "issgpr", "--learner", help="Online residual learner: issgpr, lwpr or rls."
+    ),
+    baseline: int = typer.Option(16, "--baseline", min=1, help="Trials before the field."),
+    field: int = typer.Option(48, "--field", min=1, help="Trials with the field on."),
+    after: int = typer.Option(24, "--after", min=1, help="Trials after it is switched off."),
+    strength: float = typer.Option(13.0, "--strength", help="Curl field strength (N s/m)."),
+    seed: int = typer.Option(0, "--seed", help="Seed of the target order and sensor noise."),
+    quiet: bool = typer.Option(False, "--quiet", help="No progress bar."),
+) -> None:
+    from rich.progress import Progress
+
+    from robomodel.bench.adaptation import AdaptationSettings, run_adaptation_bench
+    from robomodel.cli._common import console, err_console, fail
+    from robomodel.errors import RobomodelError
+
+    try:
+        settings = AdaptationSettings(arm, seed, learner, baseline, field, after, strength=strength)
+        with Progress(console=err_console, disable=quiet, transient=True) as bar:
+            task = bar.add_task(f"adaptation on {arm}", total=None)
+            run_adaptation_bench(settings, out, lambda d, t: bar.update(task, completed=d, total=t))
+    except RobomodelError as error:
+        fail(error)
+    console.print((out / "results.md").read_text(), highlight=False)
+    console.print(f"[green]wrote[/] {out}/results.json, results.md and figures", highlight=False)

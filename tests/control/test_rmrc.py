@@ -1,0 +1,143 @@
+"""Resolved-motion-rate control: null-space algebra, reaching with true and learned models."""
+
+import numpy as np
+import pytest
+
+from robomodel.collect import babbling
+from robomodel.control.rmrc import (
+    RMRC,
+    AdaptiveRMRC,
+    JointTask,
+    LearnedKinematics,
+    OperationalReference,
+    RobotKinematics,
+    damped_pinv,
+    null_space_projector,
+    prioritised_velocity,
+)
+from robomodel.envs import ReachingEnv
+from robomodel.errors import ConfigError
+from robomodel.learners.linear import RecursiveLeastSquares
+from robomodel.learners.xcsf import XCSF
+from robomodel.models import VelocityKinematics
+from robomodel.robots import load
+
+
+def _reach(env, ctrl, goal, seed=0):
+    obs, info = env.reset(seed=seed, options={"goal": goal})
+    ctrl.reset()
+    n = env.robot.n_joints
+    truncated = False
+    while not truncated:
+        obs, _, _, truncated, info = env.step(
+            ctrl(env.plant.t, obs[: 2 * n], OperationalReference.goal(goal))
+        )
+    return info["distance"], env.plant.q.copy()
+
+
+def test_null_space_term_leaves_the_primary_velocity_unchanged():
+    rng = np.random.default_rng(0)
+    robot = load("planar-3r")
+    for _ in range(20):
+        q = rng.uniform(-2, 2, 3)
+        J1 = robot.jacobian(q)[:2]
+        nu1, nu2 = rng.normal(size=2), rng.normal(size=1)
+        J2 = np.ones((1, 3))
+        primary = prioritised_velocity(J1, nu1, threshold=0.0)
+        both = prioritised_velocity(J1, nu1, J2, nu2, threshold=0.0)
+        np.testing.assert_allclose(J1 @ both, J1 @ primary, atol=1e-10)
+        np.testing.assert_allclose(J1 @ both, nu1, atol=1e-10)
+        assert np.abs(J1 @ null_space_projector(J1)).max() < 1e-12
+
+
+def test_compatible_secondary_is_met_and_damping_bounds_a_singularity():
+    robot = load("planar-3r")
+    q = np.array([0.3, 0.8, -0.4])
+    J1, J2 = robot.jacobian(q)[:2], np.ones((1, 3))
+    qdot = prioritised_velocity(J1, np.array([0.1, 0.0]), J2, np.array([0.2]), threshold=0.0)
+    assert J2 @ qdot == pytest.approx([0.2])  # one redundant DoF, one secondary: both met
+    J_singular = robot.jacobian(np.zeros(3))[:2]  # stretched out: rank 1
+    pinv, V = damped_pinv(J_singular, threshold=0.02, damping=0.05)
+    assert V.shape == (3, 1)  # the rank
+    assert np.abs(pinv @ np.array([1.0, 0.0])).max() < 1e3  # bounded along the lost direction
+
+
+def test_true_model_reaches_within_a_millimetre_and_holds_a_secondary():
+    env = ReachingEnv("planar-3r", duration=2.5)
+    robot = env.robot
+    q_goal = env.home + np.array([0.3, -0.4, 0.2])
+    goal = robot.position(q_goal)[:2]
+    dist, _ = _reach(env, RMRC(RobotKinematics(robot, (0, 1)), robot), goal)
+    assert dist < 1e-3
+    task = JointTask.planar_orientation(3, float(q_goal.sum()))
+    ctrl = RMRC(RobotKinematics(robot, (0, 1)), robot, secondary=task)
+    dist, q = _reach(env, ctrl, goal)
+    assert dist < 1e-3 and abs(task.error(q)[0]) < 1e-2
+    # Without it the orientation is wherever the null space left it.
+    _, q_free = _reach(env, RMRC(RobotKinematics(robot, (0, 1)), robot), goal)
+    assert abs(task.error(q_free)[0]) > 5 * abs(task.error(q)[0])
+
+
+def test_learned_jacobian_reaches_within_a_centimetre():
+    robot = load("planar-3r")
+    data = babbling(robot, 3, rate_hz=50, seed=0, duration=20, span=0.5, speed=1.5)
+    learner = XCSF(
+        n_iterations=15000,
+        population_size=400,
+        epsilon0=0.01,
+        cover_width_range=(0.5, 1.5),
+        condition_columns=[0, 1, 2],
+        prediction_columns=[3, 4, 5],
+        random_state=0,
+    )
+    vk = VelocityKinematics(learner, robot="planar-3r").fit(data)
+    kin = LearnedKinematics(vk, robot=robot, axes=(0, 1))
+    q = np.array([-0.4, 1.0, 0.7])
+    # The fast read-out of the classifiers is the model's own Jacobian.
+    np.testing.assert_allclose(kin.jacobian(q), vk.jacobian(q)[:2], atol=1e-9)
+    env = ReachingEnv("planar-3r", duration=2.5)
+    goal = robot.position(env.home + np.array([0.3, -0.4, 0.2]))[:2]
+    dist, _ = _reach(env, RMRC(kin, robot), goal)
+    assert dist < 1e-2
+
+
+def test_adaptive_residual_learns_a_constant_force():
+    from robomodel.robots import ConstantForce
+
+    env = ReachingEnv("planar-2r", duration=1.0, field=ConstantForce((0.0, -5.0, 0.0)))
+    robot = env.robot
+    kin = RobotKinematics(robot, (0, 1))
+    ctrl = AdaptiveRMRC(
+        kin, robot, RecursiveLeastSquares(forgetting=0.999), learn_every=5, kv=15, ki=0
+    )
+    goal = env.goals[0]
+    errors = []
+    for trial in range(4):
+        obs, info = env.reset(seed=trial, options={"goal": goal})
+        ctrl.reset()
+        truncated = False
+        while not truncated:
+            state = obs[:4]
+            tau = ctrl(env.plant.t, state, OperationalReference.goal(goal))
+            t = env.plant.t
+            obs, _, _, truncated, info = env.step(tau)
+            ctrl.observe(t, state, info["applied_torque"])
+        errors.append(info["distance"])
+    # Without the integral term the fixed controller keeps an offset; the residual removes it.
+    assert ctrl.n_updates > 0 and errors[-1] < 0.5 * errors[0]
+
+
+def test_bad_options_raise_config_error():
+    robot = load("planar-2r")
+    kin = RobotKinematics(robot, (0, 1))
+    for kwargs in ({"kp": -1.0}, {"kv": 0.0}, {"max_speed": np.nan}):
+        with pytest.raises(ConfigError):
+            RMRC(kin, robot, **kwargs)
+    with pytest.raises(ConfigError):
+        RobotKinematics(robot, (0, 5))
+    with pytest.raises(ConfigError):
+        RMRC(kin, "not a model")
+    with pytest.raises(ConfigError):
+        AdaptiveRMRC(kin, robot, object())
+    with pytest.raises(ConfigError):
+        JointTask.joints(2, [3], [0.0])
