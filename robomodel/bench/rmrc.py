@@ -47,7 +47,6 @@ import matplotlib
 matplotlib.use("Agg")
 import matplotlib.pyplot as plt
 import numpy as np
-from sklearn.base import BaseEstimator, clone
 
 from robomodel.bench.engine import write_json_atomic
 from robomodel.collect import babbling
@@ -76,6 +75,7 @@ __all__ = [
 ARMS = ("planar-2r", "planar-3r", "anthropomorphic-3r", "icub-left-arm")
 CONTROLLERS = ("true", "constant-J", "learned-J", "learned", "learned-fk")
 JACOBIAN_LEARNERS = ("xcsf", "lwpr")
+SELF_SCALING = ("mlp", "gp", "lwr", "gmr")
 Progress = Callable[[int, int], None]
 
 
@@ -166,31 +166,6 @@ def jacobian_learner(name: str, n_joints: int, seed: int) -> Any:
     )
 
 
-class Standardised(BaseEstimator):
-    """``core`` on standardised inputs and targets, with a lean one-row ``predict``.
-
-    The regression bench's scaler pipeline costs about 1.5 ms a call on one row (sklearn's
-    validation), more than a 1 kHz control step allows; this does the same arithmetic with
-    the statistics of the training set.
-    """
-
-    def __init__(self, core: Any) -> None:
-        self.core = core
-
-    def fit(self, X: np.ndarray, Y: np.ndarray) -> Standardised:
-        X, Y = np.asarray(X, float), np.asarray(Y, float)
-        self.x_mean_, self.x_std_ = X.mean(0), np.where(X.std(0) > 0, X.std(0), 1.0)
-        self.y_mean_, self.y_std_ = Y.mean(0), np.where(Y.std(0) > 0, Y.std(0), 1.0)
-        self.core_ = clone(self.core).fit(
-            (X - self.x_mean_) / self.x_std_, (Y - self.y_mean_) / self.y_std_
-        )
-        return self
-
-    def predict(self, X: np.ndarray) -> np.ndarray:
-        Z = self.core_.predict((np.asarray(X, float) - self.x_mean_) / self.x_std_)
-        return np.asarray(Z).reshape(len(X), -1) * self.y_std_ + self.y_mean_
-
-
 def _dynamics_learner(name: str, seed: int) -> Any:
     if name == "lwpr":
         # LWPR normalises its own inputs.
@@ -198,8 +173,11 @@ def _dynamics_learner(name: str, seed: int) -> Any:
 
         return LWPR(init_D=1.0, n_passes=2, random_state=seed)
     from robomodel.bench.regression import LEARNERS
+    from robomodel.learners import Standardised
 
-    return Standardised(LEARNERS[name](seed))
+    core = LEARNERS[name](seed)
+    # MLP, GP, LWR and GMR standardise their own columns; the others get the shared wrapper.
+    return core if name in SELF_SCALING else Standardised(core)
 
 
 class _Models:

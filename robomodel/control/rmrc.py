@@ -47,6 +47,7 @@ __all__ = [
     "AdaptiveRMRC",
     "JointTask",
     "LearnedKinematics",
+    "OnlineInverseDynamics",
     "OperationalReference",
     "RobotKinematics",
     "TaskKinematics",
@@ -298,6 +299,13 @@ class RMRC:
     max_joint_speed : qdot* is scaled down to at most this per joint (rad/s).
     threshold, damping : of :func:`damped_pinv` (singular value below which damping starts,
         and the largest damping lambda_max).
+    torque_limit : per-joint saturation of the output torque (N m; a number, a sequence or
+        None: unlimited). Where a joint saturates in the direction its velocity error pushes,
+        that joint's integral is not advanced on that step (conditional integration, the
+        clamping anti-wind-up of Astrom and Hagglund): the integral cannot wind up while the
+        motor cannot deliver, and the arm does not overshoot when the torque comes back
+        within the limit. Set it to the plant's limits (``Plant.torque_limit``).
+    anti_windup : False integrates regardless of saturation (for comparison).
 
     Attributes
     ----------
@@ -318,6 +326,8 @@ class RMRC:
         max_joint_speed: float = 3.0,
         threshold: float = 0.02,
         damping: float = 0.05,
+        torque_limit: Sequence[float] | float | None = None,
+        anti_windup: bool = True,
     ) -> None:
         self.kinematics = kinematics
         self.dynamics = dynamics
@@ -331,12 +341,22 @@ class RMRC:
         self.max_joint_speed = _positive("max_joint_speed", max_joint_speed)
         self.threshold = _positive("threshold", threshold, allow_zero=True)
         self.damping = _positive("damping", damping, allow_zero=True)
+        if torque_limit is not None:
+            limit = np.atleast_1d(np.asarray(torque_limit, dtype=np.float64))
+            if limit.ndim != 1 or np.any(~(limit > 0)):
+                raise ConfigError(f"torque_limit must be positive per joint, got {torque_limit}")
+            torque_limit = limit
+        self.torque_limit = torque_limit
+        self.anti_windup = bool(anti_windup)
         self.reset()
 
     def reset(self) -> None:
-        """Clear the integral of the velocity loop."""
+        """Clear the integral of the velocity loop (and the buffer of an online model)."""
+        if hasattr(self.dynamics, "observe") and hasattr(self.dynamics, "reset"):
+            self.dynamics.reset()
         self._integral: np.ndarray | None = None
         self._t_last: float | None = None
+        self._error = np.zeros(0)
         self.last: dict[str, np.ndarray] = {}
 
     def joint_velocity(self, q: np.ndarray, reference: OperationalReference) -> np.ndarray:
@@ -362,17 +382,130 @@ class RMRC:
     def command(self, t: float, q: np.ndarray, dq: np.ndarray, reference) -> np.ndarray:
         """ddq* of the velocity loop (advances its integral)."""
         error = self.joint_velocity(q, reference) - dq
+        self._step = np.zeros_like(q)
         if self._integral is None:
             self._integral = np.zeros_like(q)
         elif self._t_last is not None and t > self._t_last:
-            self._integral += error * (t - self._t_last)
+            self._step = error * (t - self._t_last)
+            self._integral += self._step
         self._t_last = t
+        self._error = error
         return self.kv * error + self.ki * self._integral
+
+    def torque(self, q: np.ndarray, dq: np.ndarray, ddq: np.ndarray) -> np.ndarray:
+        """The torque that realises ddq at (q, dq), before saturation."""
+        return np.asarray(self._id(q, dq, ddq), dtype=np.float64)
+
+    def _saturate(self, tau: np.ndarray) -> np.ndarray:
+        """Clip tau to the limit; undo this step's integral where it winds up a saturation."""
+        if self.torque_limit is None:
+            return tau
+        limit = np.broadcast_to(self.torque_limit, tau.shape)
+        saturated = np.abs(tau) >= limit
+        if self.anti_windup and saturated.any():
+            winding = saturated & (np.sign(self._error) == np.sign(tau))
+            self._integral[winding] -= self._step[winding]
+        return np.clip(tau, -limit, limit)
 
     def __call__(self, t: float, state: np.ndarray, reference: OperationalReference) -> np.ndarray:
         n = state.size // 2
         q, dq = state[:n], state[n:]
-        return np.asarray(self._id(q, dq, self.command(t, q, dq, reference)), dtype=np.float64)
+        return self._saturate(self.torque(q, dq, self.command(t, q, dq, reference)))
+
+    def observe(self, t: float, state: np.ndarray, tau: np.ndarray) -> None:
+        """Pass a control step (measured state, applied torque) to a dynamics model that learns
+        online (one with ``observe``); a no-op for a fixed model."""
+        if hasattr(self.dynamics, "observe"):
+            self.dynamics.observe(t, state, tau)
+
+
+class _AccelerationSamples:
+    """Every ``every``-th control step, the step at the centre of the last ``window`` with its
+    acceleration: a Savitzky-Golay derivative (order 2, period ``dt``) of the measured dq over
+    the window, so that the learning targets do not differentiate raw sensor noise."""
+
+    def __init__(self, dt: float, every: int, window: int) -> None:
+        if int(every) < 1:
+            raise ConfigError(f"learn_every must be >= 1, got {every}")
+        if int(window) < 5 or int(window) % 2 == 0:
+            raise ConfigError(f"window must be odd and >= 5, got {window}")
+        self.dt, self.every, self.window = _positive("dt", dt), int(every), int(window)
+        self._coeffs = savgol_coeffs(self.window, 2, deriv=1, delta=self.dt, use="dot")
+        self.clear()
+
+    def clear(self) -> None:
+        self._buffer: list[tuple[np.ndarray, np.ndarray]] = []
+        self._steps = 0
+
+    def push(self, state: np.ndarray, tau: np.ndarray):
+        """Record one step; returns (q, dq, ddq, tau) of the window's centre when one is due."""
+        self._buffer.append((np.array(state, dtype=np.float64), np.array(tau, dtype=np.float64)))
+        if len(self._buffer) > self.window:
+            del self._buffer[0]
+        self._steps += 1
+        if len(self._buffer) < self.window or self._steps % self.every:
+            return None
+        n = state.size // 2
+        states = np.array([s for s, _ in self._buffer])
+        centre, tau_c = self._buffer[self.window // 2]
+        return centre[:n], centre[n:], self._coeffs @ states[:, n:], tau_c
+
+
+class OnlineInverseDynamics:
+    """A fitted inverse-dynamics model that keeps learning on the controller's own motions.
+
+    Learning where one acts: a model fitted on motor babbling is asked, in closed loop, for the
+    velocities and accelerations the controller commands, which babbling may never have
+    visited. ``observe(t, state, tau)`` (called by :meth:`RMRC.observe` after every step) feeds
+    every ``learn_every``-th step, with its Savitzky-Golay acceleration over ``window`` steps of
+    period ``dt``, to the learner's ``partial_fit``:
+
+        x = [q, dq, ddq],   y = tau  (or tau - RNEA_nominal for a ResidualInverseDynamics)
+
+    where tau is the torque the motors applied (after saturation). ``learning = False``
+    freezes the model (a test phase).
+
+    Parameters
+    ----------
+    model : a fitted :class:`~robomodel.models.InverseDynamics` (or residual) whose learner has
+        ``partial_fit`` (LWPR, I-SSGPR, RLS, MLP, or any of them behind
+        :class:`~robomodel.learners.Standardised`).
+    dt, learn_every, window : as above (s, steps, steps; window odd).
+    """
+
+    def __init__(
+        self, model: Any, *, dt: float = 1e-3, learn_every: int = 10, window: int = 21
+    ) -> None:
+        learner = getattr(model, "learner_", None)
+        if learner is None:
+            raise ModelError("the inverse-dynamics model is not fitted")
+        if not hasattr(learner, "partial_fit"):
+            raise ConfigError(
+                f"{type(learner).__name__} has no partial_fit: it cannot learn online"
+            )
+        self.model = model
+        self.samples = _AccelerationSamples(dt, learn_every, window)
+        self.learning = True
+        self.n_updates = 0
+
+    def __call__(self, q: np.ndarray, dq: np.ndarray, ddq: np.ndarray) -> np.ndarray:
+        return self.model.predict_arrays(q[None], dq[None], ddq[None])[0]
+
+    def reset(self) -> None:
+        """Start a new trial: the buffer is cleared (the model stays)."""
+        self.samples.clear()
+
+    def observe(self, t: float, state: np.ndarray, tau: np.ndarray) -> None:
+        """Record one control step; learn from the centre of the window when one is due."""
+        if not self.learning:
+            return
+        sample = self.samples.push(state, tau)
+        if sample is None:
+            return
+        q, dq, ddq, tau_c = (v[None] for v in sample)
+        target = self.model._targets(q, dq, ddq, tau_c)
+        self.model.learner_.partial_fit(np.hstack([q, dq, ddq]), target)
+        self.n_updates += 1
 
 
 class AdaptiveRMRC(RMRC):
@@ -407,16 +540,10 @@ class AdaptiveRMRC(RMRC):
             raise ConfigError(
                 f"{type(learner).__name__} has no partial_fit: it cannot learn online"
             )
-        if int(learn_every) < 1:
-            raise ConfigError(f"learn_every must be >= 1, got {learn_every}")
-        if int(window) < 5 or int(window) % 2 == 0:
-            raise ConfigError(f"window must be odd and >= 5, got {window}")
         self.learner = learner
-        self.dt = _positive("dt", dt)
-        self.learn_every = int(learn_every)
-        self.window = int(window)
+        self.samples = _AccelerationSamples(dt, learn_every, window)
+        self.dt, self.learn_every, self.window = self.samples.dt, int(learn_every), int(window)
         self.input_scale = input_scale
-        self._coeffs = savgol_coeffs(self.window, 2, deriv=1, delta=self.dt, use="dot")
         self._trained = False
         self.n_updates = 0
         super().__init__(kinematics, dynamics, **rmrc)
@@ -424,8 +551,7 @@ class AdaptiveRMRC(RMRC):
     def reset(self) -> None:
         """Clear the integral and the observation buffer (the learned residual stays)."""
         super().reset()
-        self._buffer: list[tuple[np.ndarray, np.ndarray]] = []
-        self._steps = 0
+        self.samples.clear()
 
     def _features(self, q: np.ndarray, dq: np.ndarray) -> np.ndarray:
         return (np.concatenate([q, dq]) / self.input_scale)[None]
@@ -436,24 +562,15 @@ class AdaptiveRMRC(RMRC):
             return np.zeros(q.size)
         return np.asarray(self.learner.predict(self._features(q, dq)), float).reshape(-1)
 
-    def __call__(self, t: float, state: np.ndarray, reference: OperationalReference) -> np.ndarray:
-        n = state.size // 2
-        q, dq = state[:n], state[n:]
-        return super().__call__(t, state, reference) + self.residual(q, dq)
+    def torque(self, q: np.ndarray, dq: np.ndarray, ddq: np.ndarray) -> np.ndarray:
+        return super().torque(q, dq, ddq) + self.residual(q, dq)
 
     def observe(self, t: float, state: np.ndarray, tau: np.ndarray) -> None:
         """Record one control step: the measured state and the applied torque."""
-        self._buffer.append((np.array(state, dtype=np.float64), np.array(tau, dtype=np.float64)))
-        if len(self._buffer) > self.window:
-            del self._buffer[0]
-        self._steps += 1
-        if len(self._buffer) < self.window or self._steps % self.learn_every:
+        sample = self.samples.push(state, tau)
+        if sample is None:
             return
-        n = state.size // 2
-        states = np.array([s for s, _ in self._buffer])
-        centre, tau_c = self._buffer[self.window // 2]
-        q, dq = centre[:n], centre[n:]
-        ddq = self._coeffs @ states[:, n:]
+        q, dq, ddq, tau_c = sample
         target = tau_c - self._id(q, dq, ddq)
         self.learner.partial_fit(self._features(q, dq), target[None])
         self._trained = True

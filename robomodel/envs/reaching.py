@@ -65,7 +65,7 @@ class ReachingEnv(gym.Env):
     field_trials : (first, stop) trials with the field on; None: every trial.
     viscous, coulomb : hidden friction (N m s/rad, N m).
     q_noise, dq_noise : sensor noise (rad, rad/s).
-    torque_limit : ``"effort"`` (the robot's limits) or None.
+    torque_limit : ``"effort"`` (the robot's limits), per-joint limits (N m) or None.
     """
 
     metadata: ClassVar[dict[str, Any]] = {"render_modes": []}
@@ -87,7 +87,7 @@ class ReachingEnv(gym.Env):
         coulomb: float = 0.1,
         q_noise: float = 1e-4,
         dq_noise: float = 2e-3,
-        torque_limit: str | None = "effort",
+        torque_limit: str | Sequence[float] | None = "effort",
     ) -> None:
         self.robot = load_robot(arm) if isinstance(arm, str) else arm
         n = self.robot.n_joints

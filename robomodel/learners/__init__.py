@@ -7,6 +7,7 @@ not pay for torch or scikit-learn's clustering:
 - basis functions: ``RBFN``, ``KernelRidge``, ``IRFRLS``, ``ISSGPR``, ``GaussianProcess``
 - locally weighted: ``LWR``, ``LWBR``, ``LWPR``, ``XCSF``
 - mixture: ``GMR``; neural: ``MLP``; reservoir: ``PCESN``
+- ``Standardised``: any of them on standardised inputs and targets, with a cheap one-row predict
 """
 
 from __future__ import annotations
@@ -33,6 +34,7 @@ _LAZY = {
     "KernelRidge": "robomodel.learners.basis",
     "IRFRLS": "robomodel.learners.basis",
     "ISSGPR": "robomodel.learners.basis",
+    "Standardised": "robomodel.learners._columns",
 }
 
 __all__ = [

@@ -1,13 +1,17 @@
-"""Column statistics and input checks that several learners share."""
+"""Column statistics, input checks and the standardising wrapper that several learners share."""
 
 from __future__ import annotations
 
 from typing import Any
 
 import numpy as np
-from sklearn.base import BaseEstimator
+from sklearn.base import BaseEstimator, MultiOutputMixin, RegressorMixin, clone
+from sklearn.utils.validation import check_is_fitted, check_X_y, validate_data
 
-__all__ = ["fast_valid", "standardisation"]
+from robomodel.errors import ConfigError
+from robomodel.saving import Saveable
+
+__all__ = ["Standardised", "fast_valid", "standardisation"]
 
 
 def standardisation(A: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
@@ -35,3 +39,76 @@ def fast_valid(est: BaseEstimator, X: Any) -> bool:
         and not hasattr(est, "feature_names_in_")
         and bool(np.isfinite(X).all())
     )
+
+
+class Standardised(Saveable, MultiOutputMixin, RegressorMixin, BaseEstimator):
+    r"""``estimator`` on standardised inputs and targets, cheap enough for a 1 kHz loop.
+
+    .. math::
+
+        \hat y(x) = s_y \odot f\big((x - m_x) \oslash s_x\big) + m_y
+
+    with the per-column means m and scales s of :func:`standardisation`, taken from the rows of
+    ``fit`` or of the first ``partial_fit`` and then frozen, so that online updates keep one
+    input space. It does what the regression bench's ``StandardScaler`` pipeline does, but a
+    one-row ``predict`` skips scikit-learn's validation (:func:`fast_valid`): about 1.8 ms a
+    call through the pipeline against the core learner's own cost here. Learners that
+    standardise themselves (MLP, GP, LWR, GMR) or normalise their inputs (LWPR) do not need it;
+    the linear and random-feature learners (RLS, IRFRLS, I-SSGPR) do.
+
+    Parameters
+    ----------
+    estimator : a scikit-learn regressor; its ``partial_fit``, if any, is exposed.
+
+    Attributes
+    ----------
+    estimator_ : the fitted clone of ``estimator``.
+    x_mean_, x_scale_ : (n_features,) the input statistics.
+    y_mean_, y_scale_ : (n_outputs,) the target statistics.
+    n_features_in_ : int.
+    """
+
+    def __init__(self, estimator: Any) -> None:
+        self.estimator = estimator
+
+    def _rows(self, X: Any, y: Any, reset: bool) -> tuple[np.ndarray, np.ndarray]:
+        X, Y = check_X_y(X, y, multi_output=True, dtype=np.float64, y_numeric=True)
+        Y = Y.reshape(len(Y), -1)
+        if reset:
+            self.n_features_in_ = X.shape[1]
+            self.y_ndim_ = np.ndim(y)
+            self.x_mean_, self.x_scale_ = standardisation(X)
+            self.y_mean_, self.y_scale_ = standardisation(Y)
+        elif X.shape[1] != self.n_features_in_:
+            raise ConfigError(
+                f"Standardised was fitted on {self.n_features_in_} features, got {X.shape[1]}"
+            )
+        return (X - self.x_mean_) / self.x_scale_, (Y - self.y_mean_) / self.y_scale_
+
+    def _target(self, Z: np.ndarray) -> np.ndarray:
+        return Z[:, 0] if self.y_ndim_ == 1 else Z
+
+    def fit(self, X: Any, y: Any) -> Standardised:
+        """Take the statistics of these rows and fit a fresh clone of ``estimator`` on them."""
+        Xs, Ys = self._rows(X, y, reset=True)
+        self.estimator_ = clone(self.estimator).fit(Xs, self._target(Ys))
+        return self
+
+    def partial_fit(self, X: Any, y: Any) -> Standardised:
+        """One online update of the core learner (the first call also takes the statistics)."""
+        if not hasattr(self.estimator, "partial_fit"):
+            raise ConfigError(f"{type(self.estimator).__name__} has no partial_fit")
+        first = not hasattr(self, "estimator_")
+        Xs, Ys = self._rows(X, y, reset=first)
+        if first:
+            self.estimator_ = clone(self.estimator)
+        self.estimator_.partial_fit(Xs, self._target(Ys))
+        return self
+
+    def predict(self, X: Any) -> np.ndarray:
+        """Predictions in the targets' units, shaped like the fitted targets."""
+        check_is_fitted(self, "estimator_")
+        if not fast_valid(self, X):
+            X = validate_data(self, X, reset=False, dtype=np.float64)
+        Z = np.asarray(self.estimator_.predict((X - self.x_mean_) / self.x_scale_))
+        return self._target(Z.reshape(len(X), -1) * self.y_scale_ + self.y_mean_)

@@ -141,3 +141,37 @@ def test_bad_options_raise_config_error():
         AdaptiveRMRC(kin, robot, object())
     with pytest.raises(ConfigError):
         JointTask.joints(2, [3], [0.0])
+
+
+def _overshoot(anti_windup: bool):
+    """A 15 cm reach of a gravity-free planar-2r whose motors saturate at 0.5 and 0.25 N m."""
+    robot = load("planar-2r")
+    robot.model.gravity.linear[:] = 0.0
+    env = ReachingEnv(robot, duration=1.5, torque_limit=[0.5, 0.25])
+    goal = env.centre + np.array([0.15, 0.0])
+    ctrl = RMRC(
+        RobotKinematics(robot, (0, 1)),
+        robot,
+        torque_limit=env.plant.torque_limit,
+        anti_windup=anti_windup,
+    )
+    obs, info = env.reset(seed=0, options={"goal": goal})
+    ctrl.reset()
+    past, integral, truncated = [], 0.0, False
+    while not truncated:
+        tau = ctrl(env.plant.t, obs[:4], OperationalReference.goal(goal))
+        assert np.all(np.abs(tau) <= env.plant.torque_limit)  # the controller clips its output
+        obs, _, _, truncated, info = env.step(tau)
+        past.append(info["position"][0] - goal[0])
+        integral = max(integral, float(np.abs(ctrl._integral).max()))
+    return max(past), integral, info["distance"]
+
+
+def test_conditional_integration_prevents_wind_up_when_torques_saturate():
+    over_aw, integral_aw, final_aw = _overshoot(anti_windup=True)
+    over, integral, _ = _overshoot(anti_windup=False)
+    # Integrating through the saturated acceleration winds the integral up: the hand overshoots
+    # by centimetres. Conditional integration keeps it small and the reach does not overshoot.
+    assert over > 0.01 and over_aw < 0.002
+    assert integral_aw < 0.1 * integral
+    assert final_aw < 1e-3
