@@ -10,29 +10,51 @@ Protocol (every number seeded):
 
 1. **Training data**: :func:`robomodel.collect.babbling` on the arm (seed ``seed``): random
    joint goals in the central ``span`` of the limits, tracked by computed torque on a Plant
-   with viscous and Coulomb friction and sensor noise. The learners never see a test goal.
+   with viscous and Coulomb friction and sensor noise. The last trajectory is held out to
+   measure the models' accuracy. The learners never see a test goal.
 2. **Models**: velocity kinematics on [q, dq] (``xcsf``: conditions on q, linear models on
-   dq; ``lwpr``), inverse dynamics on [q, dq, ddq] (LWPR by default, or any learner of the
-   regression bench), forward kinematics q -> x (LWPR) for the fully learned variant.
-3. **Test goals** (seed ``seed + 1``): hand positions of configurations drawn around the
-   home posture, kept when they lie ``min_distance``-``max_distance`` from the home hand.
-   Each goal is one trial of :class:`~robomodel.envs.ReachingEnv` from the home posture.
+   dq; ``lwpr``); one or more inverse-dynamics models on [q, dq, ddq] (``dynamics``):
+
+   - a learner of the regression bench fitted on babbling and then frozen (``mlp``, ``lwpr``,
+     ``issgpr``, ...; those that do not standardise their own columns behind
+     :class:`~robomodel.learners.Standardised`);
+   - ``rbd``: the rigid-body parameters and friction identified by least squares from babbling
+     (:class:`~robomodel.models.RigidBodyDynamics`), with a *wrong* prior: every link's mass,
+     centre of mass and inertia scaled by a seeded factor in [1 - ``prior_error``,
+     1 + ``prior_error``], as a CAD model is wrong;
+   - ``residual:NAME``: that wrong nominal model plus NAME on its error;
+   - ``NAME+online``: NAME fitted on babbling, then refined online
+     (:class:`~robomodel.control.rmrc.OnlineInverseDynamics`, 100 Hz updates) during
+     ``practice`` reaching trials to practice goals (seed ``seed + 2``, never a test goal),
+     and frozen for the test trials: learning where the controller acts.
+
+   And forward kinematics q -> x (LWPR) for the fully learned variant.
+3. **Test goals** (seed ``seed + 1``), in one or more goal sets: ``near``, hand positions of
+   configurations drawn around the home posture, 5-25 cm (planar) or 2-8 cm (iCub) from the
+   home hand; ``far``, configurations drawn anywhere in the babbling span (so the learned
+   Jacobian has data there), 30-80 cm (planar) or 8-15 cm (iCub) away, which includes
+   near-stretched, near-singular postures. Each goal is one trial of
+   :class:`~robomodel.envs.ReachingEnv` from the home posture (a step goal).
 4. **Controllers**: ``true`` (true J and inverse dynamics: the upper bound), ``constant-J``
    (the true Jacobian of the home posture, frozen: the trivial baseline), ``learned-J``
-   (learned J, true dynamics), ``learned`` (learned J and learned inverse dynamics; the hand
-   position measured, as a tracker gives it) and ``learned-fk`` (also the learned forward
-   kinematics in the loop: nothing true but the sensors).
-5. **Redundancy** (arms with more joints than task axes): the ``true`` and ``learned``
-   controllers with no secondary task, a compatible one (``planar-3r``: the hand orientation
-   of the configuration the goal came from; other arms: the joint with the largest null-space
-   motion there, held at that configuration's value) and an incompatible one (a full posture,
-   all joints to another random configuration: the null space cannot reach it).
+   (learned J, true dynamics), ``learned`` (learned J and each learned inverse dynamics, named
+   ``learned:DYN``; the hand position measured, as a tracker gives it) and ``learned-fk``
+   (also the learned forward kinematics in the loop, with the first frozen dynamics model).
+   Every controller clips its torque at the motors' limits with conditional-integration
+   anti-wind-up.
+5. **Redundancy** (arms with more joints than task axes; goals of the first goal set): the
+   ``true`` and every ``learned:DYN`` controller with no secondary task, a compatible one
+   (``planar-3r``: the hand orientation of the configuration the goal came from; other arms:
+   the joint with the largest null-space motion there, held at that configuration's value) and
+   an incompatible one (a full posture, all joints to another random configuration: the null
+   space cannot reach it).
 
-Records: arm, controller, experiment (``reaching`` | ``redundancy``), goal, task
-(``none`` | ``compatible`` | ``incompatible``), metric, value. Metrics: ``final_error_m``
-(hand to goal at the end of the trial), ``reached_1cm``, ``time_to_1cm_s``,
-``secondary_error`` (rad), ``step_time_us_median`` / ``_p95`` (per controller), model
-accuracies (``jacobian_relative_error``, ``id_nmse``, ``fk_error_m`` on held-out babbling).
+Records: arm, controller, experiment (``reaching`` | ``redundancy`` | ``practice`` |
+``models`` | ``timing``), goal_set, goal, task (``none`` | ``compatible`` | ``incompatible``),
+metric, value. Metrics: ``final_error_m`` (hand to goal at the end of the trial),
+``reached_1cm``, ``time_to_1cm_s``, ``secondary_error`` (rad), ``step_time_us_median`` /
+``_p95`` (per controller), model accuracies on held-out babbling (``jacobian_relative_error``,
+``id_nmse`` per dynamics model, before and after practice, ``fk_error_m``).
 """
 
 from __future__ import annotations
@@ -47,6 +69,7 @@ import matplotlib
 matplotlib.use("Agg")
 import matplotlib.pyplot as plt
 import numpy as np
+import pinocchio as pin
 
 from robomodel.bench.engine import write_json_atomic
 from robomodel.collect import babbling
@@ -54,20 +77,29 @@ from robomodel.control.rmrc import (
     RMRC,
     JointTask,
     LearnedKinematics,
+    OnlineInverseDynamics,
     OperationalReference,
     RobotKinematics,
     null_space_projector,
 )
 from robomodel.envs import ReachingEnv
 from robomodel.errors import ConfigError
-from robomodel.models import ForwardKinematics, InverseDynamics, VelocityKinematics
+from robomodel.models import (
+    ForwardKinematics,
+    InverseDynamics,
+    ResidualInverseDynamics,
+    RigidBodyDynamics,
+    VelocityKinematics,
+)
 from robomodel.robots import Robot
 
 __all__ = [
     "ARMS",
     "CONTROLLERS",
+    "GOAL_SETS",
     "RMRCSettings",
     "jacobian_learner",
+    "perturbed_robot",
     "run_rmrc_bench",
     "run_trial",
 ]
@@ -75,8 +107,27 @@ __all__ = [
 ARMS = ("planar-2r", "planar-3r", "anthropomorphic-3r", "icub-left-arm")
 CONTROLLERS = ("true", "constant-J", "learned-J", "learned", "learned-fk")
 JACOBIAN_LEARNERS = ("xcsf", "lwpr")
-SELF_SCALING = ("mlp", "gp", "lwr", "gmr")
+GOAL_SETS = ("near", "far")
+# MLP, GP, LWR and GMR standardise their own columns, LWPR normalises its inputs; the others
+# get the shared Standardised wrapper.
+SELF_SCALING = ("mlp", "gp", "lwr", "gmr", "lwpr")
 Progress = Callable[[int, int], None]
+
+
+def _parse_dynamics(spec: str) -> tuple[str, bool]:
+    """(model name, online) of ``NAME`` or ``NAME+online``; ConfigError if unknown."""
+    from robomodel.bench.regression import LEARNERS
+
+    name, online = (spec[: -len("+online")], True) if spec.endswith("+online") else (spec, False)
+    base = name.split(":", 1)[1] if name.startswith("residual:") else name
+    if name != "rbd" and base not in LEARNERS:
+        raise ConfigError(
+            f"unknown dynamics model {spec!r}; choose rbd, a learner ({', '.join(LEARNERS)}) "
+            "or residual:LEARNER, optionally with +online"
+        )
+    if online and name == "rbd":
+        raise ConfigError("rbd is identified in batch; +online needs a learner with partial_fit")
+    return name, online
 
 
 class RMRCSettings:
@@ -88,13 +139,16 @@ class RMRCSettings:
         seed: int = 0,
         controllers: tuple[str, ...] = CONTROLLERS,
         jacobian: str = "xcsf",
-        dynamics: str = "mlp",
+        dynamics: tuple[str, ...] | str = ("mlp", "rbd", "lwpr+online"),
         n_goals: int = 20,
         n_redundancy_goals: int = 5,
         trajectories: int = 8,
         trajectory_duration: float = 30.0,
         rate_hz: float = 50.0,
         duration: float = 3.0,
+        goal_sets: tuple[str, ...] | str = ("near",),
+        practice: int = 10,
+        prior_error: float = 0.5,
     ) -> None:
         if arm not in ARMS:
             raise ConfigError(f"unknown arm {arm!r}; choose from {', '.join(ARMS)}")
@@ -105,41 +159,73 @@ class RMRCSettings:
             raise ConfigError(
                 f"unknown Jacobian learner {jacobian!r}; choose from {', '.join(JACOBIAN_LEARNERS)}"
             )
-        from robomodel.bench.regression import LEARNERS
-
-        if dynamics not in LEARNERS:
+        dynamics = (dynamics,) if isinstance(dynamics, str) else tuple(dynamics)
+        goal_sets = (goal_sets,) if isinstance(goal_sets, str) else tuple(goal_sets)
+        if not dynamics or len(set(dynamics)) != len(dynamics):
+            raise ConfigError(f"need one or more distinct dynamics models, got {dynamics}")
+        for spec in dynamics:
+            _parse_dynamics(spec)
+        bad = [g for g in goal_sets if g not in GOAL_SETS]
+        if bad or not goal_sets or len(set(goal_sets)) != len(goal_sets):
+            raise ConfigError(f"goal sets must be distinct among {', '.join(GOAL_SETS)}: {bad}")
+        if n_goals < 1 or n_redundancy_goals < 0 or trajectories < 2 or practice < 0:
             raise ConfigError(
-                f"unknown dynamics learner {dynamics!r}; choose from {', '.join(LEARNERS)}"
+                "need n_goals >= 1, n_redundancy_goals >= 0, trajectories >= 2, practice >= 0"
             )
-        if n_goals < 1 or n_redundancy_goals < 0 or trajectories < 2:
-            raise ConfigError("need n_goals >= 1, n_redundancy_goals >= 0 and trajectories >= 2")
         if duration <= 0 or trajectory_duration <= 0 or rate_hz <= 0:
             raise ConfigError("durations and the sampling rate must be positive")
+        if not 0 <= prior_error < 1:
+            raise ConfigError(f"prior_error must be in [0, 1), got {prior_error}")
         self.arm, self.seed, self.controllers = arm, seed, tuple(controllers)
         self.jacobian, self.dynamics = jacobian, dynamics
         self.n_goals, self.n_redundancy_goals = n_goals, n_redundancy_goals
         self.trajectories, self.trajectory_duration = trajectories, trajectory_duration
         self.rate_hz, self.duration = rate_hz, duration
+        self.goal_sets, self.practice, self.prior_error = goal_sets, practice, prior_error
 
-    # Per arm: babbling span, test-goal sampling spread (rad) and distances (m).
+    @property
+    def planar(self) -> bool:
+        return self.arm.startswith("planar")
+
+    # Per arm: babbling span, test-goal sampling spread (rad) and distances (m) per goal set.
     @property
     def span(self) -> float:
-        return 0.5 if self.arm.startswith("planar") else 0.8
+        return 0.5 if self.planar else 0.8
 
     @property
     def goal_spread(self) -> float:
-        return 0.6 if self.arm.startswith("planar") else 0.4
+        return 0.6 if self.planar else 0.4
+
+    def goal_distance(self, goal_set: str) -> tuple[float, float]:
+        if goal_set == "far":
+            return (0.3, 0.8) if self.planar else (0.08, 0.15)
+        return (0.05, 0.25) if self.planar else (0.02, 0.08)
+
+    def controller_names(self) -> list[str]:
+        """The controllers run, with ``learned`` expanded to one per dynamics model."""
+        names = []
+        for c in self.controllers:
+            if c == "learned":
+                names += [f"learned:{d}" for d in self.dynamics]
+            elif c == "learned-fk":
+                names.append(f"learned-fk:{self.fk_dynamics}")
+            else:
+                names.append(c)
+        return names
 
     @property
-    def goal_distance(self) -> tuple[float, float]:
-        return (0.05, 0.25) if self.arm.startswith("planar") else (0.02, 0.08)
+    def fk_dynamics(self) -> str:
+        """The dynamics of learned-fk: the first frozen model (else the first)."""
+        frozen = [d for d in self.dynamics if not d.endswith("+online")]
+        return (frozen or list(self.dynamics))[0]
 
     def to_dict(self) -> dict[str, Any]:
         return {
             **{k: v for k, v in vars(self).items()},
             "span": self.span,
             "goal_spread_rad": self.goal_spread,
-            "goal_distance_m": self.goal_distance,
+            "goal_distance_m": {g: self.goal_distance(g) for g in self.goal_sets},
+            "controller_names": self.controller_names(),
         }
 
 
@@ -166,41 +252,87 @@ def jacobian_learner(name: str, n_joints: int, seed: int) -> Any:
     )
 
 
-def _dynamics_learner(name: str, seed: int) -> Any:
-    if name == "lwpr":
-        # LWPR normalises its own inputs.
-        from robomodel.learners.lwpr import LWPR
+def perturbed_robot(robot: Robot, spread: float, seed: int) -> Robot:
+    """``robot`` with every link's mass, centre of mass and inertia (about the centre of mass)
+    each scaled by its own seeded factor in [1 - spread, 1 + spread]: a wrong nominal model."""
+    model = pin.Model(robot.model)
+    rng = np.random.default_rng(seed)
+    for j in range(1, model.njoints):
+        inertia = model.inertias[j]
+        f_mass, f_lever, f_inertia = rng.uniform(1 - spread, 1 + spread, 3)
+        model.inertias[j] = pin.Inertia(
+            inertia.mass * f_mass, inertia.lever * f_lever, inertia.inertia * f_inertia
+        )
+    return Robot(model, robot.joint_names, robot.end_effector, robot.name, robot.source)
 
-        return LWPR(init_D=1.0, n_passes=2, random_state=seed)
+
+def _learner(name: str, seed: int) -> Any:
     from robomodel.bench.regression import LEARNERS
     from robomodel.learners import Standardised
 
+    if name == "lwpr":
+        from robomodel.learners.lwpr import LWPR
+
+        return LWPR(init_D=1.0, n_passes=2, random_state=seed)
     core = LEARNERS[name](seed)
-    # MLP, GP, LWR and GMR standardise their own columns; the others get the shared wrapper.
     return core if name in SELF_SCALING else Standardised(core)
+
+
+def dynamics_model(spec: str, robot: Robot, settings: RMRCSettings) -> Any:
+    """The unfitted inverse-dynamics model of ``spec`` (without its +online suffix)."""
+    name, _ = _parse_dynamics(spec)
+    seed = settings.seed
+    if name == "rbd":
+        return RigidBodyDynamics(perturbed_robot(robot, settings.prior_error, seed))
+    if name.startswith("residual:"):
+        nominal = perturbed_robot(robot, settings.prior_error, seed)
+        return ResidualInverseDynamics(nominal, _learner(name.split(":", 1)[1], seed))
+    return InverseDynamics(_learner(name, seed))
+
+
+def _nmse(model: Any, traj: Any) -> float:
+    tau, tau_hat = np.asarray(traj.tau), model.predict(traj)
+    return float(np.mean(np.mean((tau - tau_hat) ** 2, 0) / np.var(tau, 0)))
 
 
 class _Models:
     """The learned models of one arm and their held-out accuracy."""
 
-    def __init__(self, robot: Robot, settings: RMRCSettings) -> None:
-        data = list(
-            babbling(
-                robot,
-                settings.trajectories,
-                rate_hz=settings.rate_hz,
-                seed=settings.seed,
-                duration=settings.trajectory_duration,
-                span=settings.span,
-                speed=1.5,
+    def __init__(self, robot: Robot, settings: RMRCSettings, data: list | None = None) -> None:
+        if data is None:
+            data = list(
+                babbling(
+                    robot,
+                    settings.trajectories,
+                    rate_hz=settings.rate_hz,
+                    seed=settings.seed,
+                    duration=settings.trajectory_duration,
+                    span=settings.span,
+                    speed=1.5,
+                )
             )
-        )
-        train, held_out = data[:-1], data[-1]
+        train, self.held_out = data[:-1], data[-1]
         n, s = robot.n_joints, settings.seed
         self.velocity = VelocityKinematics(
             jacobian_learner(settings.jacobian, n, s), robot=robot.name
         ).fit(train)
-        self.dynamics = InverseDynamics(_dynamics_learner(settings.dynamics, s)).fit(train)
+        needed = set(settings.dynamics) if "learned" in settings.controllers else set()
+        if "learned-fk" in settings.controllers:
+            needed.add(settings.fk_dynamics)
+        self.dynamics: dict[str, Any] = {}
+        self.accuracy: list[tuple[str, str, float]] = []  # (model, metric, value)
+        for spec in settings.dynamics:
+            if spec not in needed:
+                continue
+            model = dynamics_model(spec, robot, settings).fit(train)
+            if _parse_dynamics(spec)[1]:
+                model = OnlineInverseDynamics(model)
+            self.dynamics[spec] = model
+            self.accuracy.append((spec, "id_nmse", self.id_nmse(spec)))
+        nominal = perturbed_robot(robot, settings.prior_error, s)
+        self.accuracy.append(
+            ("nominal (wrong prior)", "id_nmse", _nmse(_RobotModel(nominal), self.held_out))
+        )
         self.forward = None
         if "learned-fk" in settings.controllers:
             from robomodel.learners.lwpr import LWPR
@@ -208,19 +340,34 @@ class _Models:
             self.forward = ForwardKinematics(
                 LWPR(init_D=10.0, n_passes=3, random_state=s), robot=robot.name
             ).fit(train)
-        q = held_out.q
+        q = self.held_out.q
         J, Jh = robot.jacobian(q)[:, :3], self.velocity.jacobian(q)
-        tau, tau_hat = held_out.tau, self.dynamics.predict(held_out)
-        self.accuracy = {
-            "jacobian_relative_error": float(
-                np.median(np.linalg.norm(Jh - J, axis=(1, 2)) / np.linalg.norm(J, axis=(1, 2)))
-            ),
-            "id_nmse": float(np.mean(np.mean((tau - tau_hat) ** 2, 0) / np.var(tau, 0))),
-            "n_train_samples": float(sum(len(t.t) for t in train)),
-        }
+        rel = np.linalg.norm(Jh - J, axis=(1, 2)) / np.linalg.norm(J, axis=(1, 2))
+        self.accuracy.append((settings.jacobian, "jacobian_relative_error", float(np.median(rel))))
+        self.accuracy.append(("babbling", "n_train_samples", float(sum(len(t.t) for t in train))))
         if self.forward is not None:
             err = np.linalg.norm(self.forward.predict(q) - robot.position(q), axis=1)
-            self.accuracy["fk_error_m"] = float(np.median(err))
+            self.accuracy.append(("lwpr", "fk_error_m", float(np.median(err))))
+
+    def id_nmse(self, spec: str) -> float:
+        model = self.dynamics[spec]
+        return _nmse(
+            model.model if isinstance(model, OnlineInverseDynamics) else model, self.held_out
+        )
+
+
+class _RobotModel:
+    """A Robot seen as an inverse-dynamics model of trajectories (for its held-out error)."""
+
+    def __init__(self, robot: Robot) -> None:
+        self.robot = robot
+
+    def predict(self, traj: Any) -> np.ndarray:
+        from robomodel.data.filters import acceleration
+
+        return self.robot.inverse_dynamics(
+            np.asarray(traj.q), np.asarray(traj.dq), acceleration(traj, 11, 3)
+        )
 
 
 class _ConstantJacobian(RobotKinematics):
@@ -236,21 +383,22 @@ class _ConstantJacobian(RobotKinematics):
 
 def _controller(
     name: str,
-    robot: Robot,
-    axes: tuple[int, ...],
-    home: np.ndarray,
+    env: ReachingEnv,
     models: _Models | None,
     secondary: JointTask | None = None,
 ) -> RMRC:
+    robot, axes, limit = env.robot, env.axes, env.plant.torque_limit
     if name == "true":
-        return RMRC(RobotKinematics(robot, axes), robot, secondary=secondary)
+        return RMRC(RobotKinematics(robot, axes), robot, secondary=secondary, torque_limit=limit)
     if name == "constant-J":
-        return RMRC(_ConstantJacobian(robot, axes, home), robot, secondary=secondary)
+        kin = _ConstantJacobian(robot, axes, env.home)
+        return RMRC(kin, robot, secondary=secondary, torque_limit=limit)
     assert models is not None
-    forward = models.forward if name == "learned-fk" else None
+    kind, _, spec = name.partition(":")
+    forward = models.forward if kind == "learned-fk" else None
     kin = LearnedKinematics(models.velocity, forward=forward, robot=robot, axes=axes)
-    dynamics = robot if name == "learned-J" else models.dynamics
-    return RMRC(kin, dynamics, secondary=secondary)
+    dynamics = robot if kind == "learned-J" else models.dynamics[spec]
+    return RMRC(kin, dynamics, secondary=secondary, torque_limit=limit)
 
 
 def run_trial(
@@ -331,23 +479,99 @@ def _time_to(t: np.ndarray, dist: np.ndarray, tol: float) -> float:
     return float(t[above[-1] + 1])
 
 
+def _goals(
+    env: ReachingEnv,
+    settings: RMRCSettings,
+    goal_set: str,
+    count: int,
+    rng: np.random.Generator,
+) -> list[tuple[np.ndarray, np.ndarray]]:
+    """(goal (d,), the configuration it came from (n,)) pairs of ``goal_set`` (see the module)."""
+    robot, (lo, hi) = env.robot, settings.goal_distance(goal_set)
+    limits = robot.limits
+    centre = np.where(
+        np.isfinite(limits.lower) & np.isfinite(limits.upper), (limits.lower + limits.upper) / 2, 0
+    )
+    out = []
+    for _ in range(2000 * count):
+        if goal_set == "far":
+            # Anywhere babbling went: the central span of the limits, shrunk by its margin.
+            q = centre + settings.span * (limits.sample(rng, 1, 0.2)[0] - centre)
+        else:
+            q = env.home + rng.uniform(-settings.goal_spread, settings.goal_spread, robot.n_joints)
+        if np.any(q < limits.lower + 0.05) or np.any(q > limits.upper - 0.05):
+            continue
+        x = robot.position(q)[list(env.axes)]
+        if lo <= np.linalg.norm(x - env.centre) <= hi:
+            out.append((x, q))
+            if len(out) == count:
+                return out
+    raise ConfigError(f"{robot.name}: found only {len(out)} {goal_set} goals for the study")
+
+
+def _compatible_task(robot: Robot, axes: tuple[int, ...], q: np.ndarray) -> JointTask:
+    n = robot.n_joints
+    if robot.name.startswith("planar"):
+        return JointTask.planar_orientation(n, float(np.sum(q)))
+    P = null_space_projector(robot.jacobian(q)[list(axes)])
+    j = int(np.argmax(np.diag(P)))
+    return JointTask.joints(n, [j], [q[j]])
+
+
+def _time_to(t: np.ndarray, dist: np.ndarray, tol: float) -> float:
+    """First time after which the distance stays below ``tol`` (nan if it never does)."""
+    above = np.flatnonzero(dist >= tol)
+    if above.size == 0:
+        return 0.0
+    if above[-1] == len(dist) - 1:
+        return float("nan")
+    return float(t[above[-1] + 1])
+
+
+def _min_singular(robot: Robot, axes: tuple[int, ...], q: np.ndarray) -> float:
+    return float(np.linalg.svd(robot.jacobian(q)[list(axes)], compute_uv=False)[-1])
+
+
 def run_rmrc_bench(
-    settings: RMRCSettings, out: Path, progress: Progress | None = None
+    settings: RMRCSettings, out: Path, progress: Progress | None = None, data: list | None = None
 ) -> list[dict[str, Any]]:
-    """Run the study; write results.json, results.md and figures into ``out``."""
+    """Run the study; write results.json, results.md and figures into ``out``.
+
+    ``data``: babbling trajectories to use instead of collecting them (the last is held out).
+    """
     out = Path(out)
     out.mkdir(parents=True, exist_ok=True)
     env = ReachingEnv(settings.arm, duration=settings.duration)
     robot, axes = env.robot, env.axes
+    names = settings.controller_names()
     learned = any(c.startswith("learned") for c in settings.controllers)
     redundant = robot.n_joints > len(axes) and settings.n_redundancy_goals > 0
     rng = np.random.default_rng(settings.seed + 1)
-    goals = _goals(env, settings, settings.n_goals, rng)
-    red_goals = _goals(env, settings, settings.n_redundancy_goals, rng) if redundant else []
-    red_controllers = [c for c in ("true", "learned") if c in settings.controllers]
+    goals = {g: _goals(env, settings, g, settings.n_goals, rng) for g in settings.goal_sets}
+    first_set = settings.goal_sets[0]
+    red_goals = (
+        _goals(env, settings, first_set, settings.n_redundancy_goals, rng) if redundant else []
+    )
+    red_controllers = [c for c in names if c == "true" or c.startswith("learned:")]
+    online = [n for n in names if n.startswith("learned:") and n.endswith("+online")]
+    practice_rng = np.random.default_rng(settings.seed + 2)
+    per_set = -(-settings.practice // len(settings.goal_sets)) if online else 0
+    practice_goals = (
+        [
+            item
+            for pair in zip(
+                *(_goals(env, settings, g, per_set, practice_rng) for g in settings.goal_sets),
+                strict=True,
+            )
+            for item in pair
+        ][: settings.practice]
+        if per_set
+        else []
+    )
     total = (
         int(learned)
-        + len(goals) * len(settings.controllers)
+        + len(online) * len(practice_goals)
+        + sum(len(v) for v in goals.values()) * len(names)
         + len(red_goals) * len(red_controllers) * 3
     )
     done = 0
@@ -358,54 +582,103 @@ def run_rmrc_bench(
         if progress:
             progress(done, total)
 
-    models = _Models(robot, settings) if learned else None
+    models = _Models(robot, settings, data) if learned else None
     if learned:
         tick()
     base = {"arm": settings.arm, "seed": settings.seed}
     records: list[dict[str, Any]] = []
+
+    def model_record(model: str, metric: str, value: float) -> dict[str, Any]:
+        return {
+            **base,
+            "controller": "models",
+            "experiment": "models",
+            "model": model,
+            "metric": metric,
+            "value": value,
+        }
+
     if models is not None:
-        for metric, value in models.accuracy.items():
-            records.append(
-                {
-                    **base,
-                    "controller": "models",
-                    "experiment": "models",
-                    "metric": metric,
-                    "value": value,
-                    "jacobian": settings.jacobian,
-                    "dynamics": settings.dynamics,
-                }
-            )
+        records += [model_record(*acc) for acc in models.accuracy]
     step_times: dict[str, list[np.ndarray]] = {}
-    paths: dict[str, list[np.ndarray]] = {}
-    errors_t: dict[str, list[tuple[np.ndarray, np.ndarray]]] = {}
-    for name in settings.controllers:
-        ctrl = _controller(name, robot, axes, env.home, models)
-        for g, (goal, _) in enumerate(goals):
+    practice_curves: dict[str, list[float]] = {}
+    # Practice: the online models learn on their own reaches to practice goals, then freeze.
+    for name in online:
+        assert models is not None
+        spec = name.partition(":")[2]
+        ctrl = _controller(name, env, models)
+        for k, (goal, _) in enumerate(practice_goals):
             log = run_trial(
                 env,
                 ctrl,
                 lambda t, x=goal: OperationalReference.goal(x),
                 goal=goal,
-                seed=settings.seed + g,
+                learn=True,
+                seed=settings.seed + 1000 + k,
             )
-            dist = np.linalg.norm(log["hand"] - goal, axis=1)
-            step_times.setdefault(name, []).append(log["step_s"])
-            paths.setdefault(name, []).append(log["hand"])
-            errors_t.setdefault(name, []).append((log["t"], dist))
-            rec = {**base, "controller": name, "experiment": "reaching", "goal": g, "task": "none"}
-            records += [
-                {**rec, "metric": "final_error_m", "value": float(dist[-1])},
-                {**rec, "metric": "reached_1cm", "value": float(dist[-1] < 0.01)},
-                {**rec, "metric": "time_to_1cm_s", "value": _time_to(log["t"], dist, 0.01)},
-                {**rec, "metric": "start_distance_m", "value": float(dist[0])},
-            ]
+            err = float(np.linalg.norm(log["hand"][-1] - goal))
+            practice_curves.setdefault(name, []).append(err)
+            records.append(
+                {
+                    **base,
+                    "controller": name,
+                    "experiment": "practice",
+                    "goal": k,
+                    "task": "none",
+                    "metric": "final_error_m",
+                    "value": err,
+                }
+            )
             tick()
+        models.dynamics[spec].learning = False
+        records.append(model_record(f"{spec} (after practice)", "id_nmse", models.id_nmse(spec)))
+        records.append(
+            model_record(f"{spec} (after practice)", "n_updates", models.dynamics[spec].n_updates)
+        )
+    paths: dict[str, dict[str, list[np.ndarray]]] = {}
+    errors_t: dict[str, dict[str, list[tuple[np.ndarray, np.ndarray]]]] = {}
+    for name in names:
+        ctrl = _controller(name, env, models)
+        for goal_set, set_goals in goals.items():
+            for g, (goal, q_goal) in enumerate(set_goals):
+                log = run_trial(
+                    env,
+                    ctrl,
+                    lambda t, x=goal: OperationalReference.goal(x),
+                    goal=goal,
+                    seed=settings.seed + g,
+                )
+                dist = np.linalg.norm(log["hand"] - goal, axis=1)
+                step_times.setdefault(name, []).append(log["step_s"])
+                paths.setdefault(goal_set, {}).setdefault(name, []).append(log["hand"])
+                errors_t.setdefault(goal_set, {}).setdefault(name, []).append((log["t"], dist))
+                rec = {
+                    **base,
+                    "controller": name,
+                    "experiment": "reaching",
+                    "goal_set": goal_set,
+                    "goal": g,
+                    "task": "none",
+                }
+                records += [
+                    {**rec, "metric": "final_error_m", "value": float(dist[-1])},
+                    {**rec, "metric": "reached_1cm", "value": float(dist[-1] < 0.01)},
+                    {**rec, "metric": "time_to_1cm_s", "value": _time_to(log["t"], dist, 0.01)},
+                    {**rec, "metric": "start_distance_m", "value": float(dist[0])},
+                    {
+                        **rec,
+                        "metric": "goal_min_singular_value",
+                        "value": _min_singular(robot, axes, q_goal),
+                    },
+                ]
+                tick()
     red_logs: dict[tuple[str, str], list[dict]] = {}
     for name in red_controllers:
+        task_rng = np.random.default_rng(settings.seed + 3)
         for g, (goal, q_goal) in enumerate(red_goals):
             q_other = robot.limits.clip(
-                env.home + rng.uniform(-settings.goal_spread, settings.goal_spread, robot.n_joints)
+                env.home
+                + task_rng.uniform(-settings.goal_spread, settings.goal_spread, robot.n_joints)
             )
             compatible = _compatible_task(robot, axes, q_goal)
             incompatible = JointTask(np.eye(robot.n_joints), q_other, "posture")
@@ -414,7 +687,7 @@ def run_rmrc_bench(
                 ("compatible", compatible),
                 ("incompatible", incompatible),
             ):
-                ctrl = _controller(name, robot, axes, env.home, models, secondary=task)
+                ctrl = _controller(name, env, models, secondary=task)
                 log = run_trial(
                     env,
                     ctrl,
@@ -422,7 +695,7 @@ def run_rmrc_bench(
                     goal=goal,
                     seed=settings.seed + 100 + g,
                 )
-                step_times.setdefault(f"{name}+secondary", []).append(log["step_s"])
+                step_times.setdefault(f"{name} +secondary", []).append(log["step_s"])
                 dist = np.linalg.norm(log["hand"] - goal, axis=1)
                 # The task the trial is judged on: the compatible one when none is given.
                 judged = task if task is not None else compatible
@@ -436,6 +709,7 @@ def run_rmrc_bench(
                     **base,
                     "controller": name,
                     "experiment": "redundancy",
+                    "goal_set": first_set,
                     "goal": g,
                     "task": task_name,
                     "secondary_task": judged.name,
@@ -453,7 +727,7 @@ def run_rmrc_bench(
                 tick()
     for name, chunks in step_times.items():
         us = np.concatenate(chunks) * 1e6
-        rec = {**base, "controller": name, "experiment": "timing", "metric": ""}
+        rec = {**base, "controller": name, "experiment": "timing"}
         records += [
             {**rec, "metric": "step_time_us_median", "value": float(np.median(us))},
             {**rec, "metric": "step_time_us_p95", "value": float(np.percentile(us, 95))},
@@ -464,68 +738,83 @@ def run_rmrc_bench(
         [{**r, "value": None} if r["value"] != r["value"] else r for r in records],
     )
     write_json_atomic(out / "spec.json", {"study": "rmrc", **settings.to_dict()})
-    figures = _figures(out, settings, env, goals, paths, errors_t, red_logs)
+    figures = _figures(out, settings, env, goals, paths, errors_t, red_logs, practice_curves)
     _write_markdown(out / "results.md", records, settings, figures)
     return records
 
 
-def _figures(out, settings, env, goals, paths, errors_t, red_logs) -> list[str]:
+def _figures(out, settings, env, goals, paths, errors_t, red_logs, practice_curves) -> list[str]:
     written = []
     d = len(env.axes)
-    fig, ax = plt.subplots(figsize=(6, 5))
-    for i, (name, runs) in enumerate(paths.items()):
-        for k, path in enumerate(runs[:8]):
-            ax.plot(path[:, 0], path[:, 1], color=f"C{i}", lw=1, label=name if k == 0 else None)
-    g = np.array([x for x, _ in goals[:8]])
-    ax.plot(g[:, 0], g[:, 1], "kx", ms=8, label="goals")
-    ax.plot(*env.centre[:2], "ko", ms=5, label="start")
-    ax.set_aspect("equal")
-    ax.set_xlabel("x (m)")
-    ax.set_ylabel("y (m)")
-    ax.set_title(f"{settings.arm}: hand paths (first 8 goals{'' if d == 2 else ', x-y'})")
-    ax.legend(fontsize=7)
-    fig.tight_layout()
-    fig.savefig(out / "paths.png", dpi=120)
-    plt.close(fig)
-    written.append("paths.png")
-    fig, ax = plt.subplots(figsize=(6, 4))
-    for i, (name, runs) in enumerate(errors_t.items()):
-        t = runs[0][0]
-        m = min(len(r[1]) for r in runs)
-        med = np.median(np.array([r[1][:m] for r in runs]), axis=0)
-        ax.semilogy(t[:m], np.maximum(med, 1e-6), color=f"C{i}", label=name)
-    ax.axhline(0.01, color="k", ls="--", lw=0.8, label="1 cm")
-    ax.set_xlabel("time (s)")
-    ax.set_ylabel("median distance to goal (m)")
-    ax.set_title(f"{settings.arm}: task error over time ({len(goals)} goals)")
-    ax.legend(fontsize=7)
-    ax.grid(True, which="both", alpha=0.3)
-    fig.tight_layout()
-    fig.savefig(out / "task_errors.png", dpi=120)
-    plt.close(fig)
-    written.append("task_errors.png")
+    for goal_set in settings.goal_sets:
+        suffix = "" if goal_set == settings.goal_sets[0] else f"_{goal_set}"
+        fig, ax = plt.subplots(figsize=(6, 5))
+        for i, (name, runs) in enumerate(paths[goal_set].items()):
+            for k, path in enumerate(runs[:8]):
+                ax.plot(path[:, 0], path[:, 1], color=f"C{i}", lw=1, label=name if k == 0 else None)
+        g = np.array([x for x, _ in goals[goal_set][:8]])
+        ax.plot(g[:, 0], g[:, 1], "kx", ms=8, label="goals")
+        ax.plot(*env.centre[:2], "ko", ms=5, label="start")
+        ax.set_aspect("equal")
+        ax.set_xlabel("x (m)")
+        ax.set_ylabel("y (m)")
+        ax.set_title(
+            f"{settings.arm}, {goal_set} goals: hand paths (first 8{'' if d == 2 else ', x-y'})"
+        )
+        ax.legend(fontsize=6)
+        fig.tight_layout()
+        fig.savefig(out / f"paths{suffix}.png", dpi=120)
+        plt.close(fig)
+        written.append(f"paths{suffix}.png")
+        fig, ax = plt.subplots(figsize=(6, 4))
+        for i, (name, runs) in enumerate(errors_t[goal_set].items()):
+            t = runs[0][0]
+            m = min(len(r[1]) for r in runs)
+            med = np.median(np.array([r[1][:m] for r in runs]), axis=0)
+            ax.semilogy(t[:m], np.maximum(med, 1e-6), color=f"C{i}", label=name)
+        ax.axhline(0.01, color="k", ls="--", lw=0.8, label="1 cm")
+        ax.set_xlabel("time (s)")
+        ax.set_ylabel("median distance to goal (m)")
+        ax.set_title(f"{settings.arm}, {goal_set} goals: task error ({len(goals[goal_set])} goals)")
+        ax.legend(fontsize=6)
+        ax.grid(True, which="both", alpha=0.3)
+        fig.tight_layout()
+        fig.savefig(out / f"task_errors{suffix}.png", dpi=120)
+        plt.close(fig)
+        written.append(f"task_errors{suffix}.png")
+    if practice_curves:
+        fig, ax = plt.subplots(figsize=(6, 4))
+        for i, (name, errs) in enumerate(practice_curves.items()):
+            ax.semilogy(np.arange(1, len(errs) + 1), errs, "o-", color=f"C{i}", label=name)
+        ax.axhline(0.01, color="k", ls="--", lw=0.8, label="1 cm")
+        ax.set_xlabel("practice trial")
+        ax.set_ylabel("final distance to goal (m)")
+        ax.set_title(f"{settings.arm}: online inverse dynamics during practice")
+        ax.legend(fontsize=7)
+        ax.grid(True, which="both", alpha=0.3)
+        fig.tight_layout()
+        fig.savefig(out / "practice.png", dpi=120)
+        plt.close(fig)
+        written.append("practice.png")
     if red_logs:
-        fig, axes = plt.subplots(1, 2, figsize=(10, 4))
+        controllers = list(dict.fromkeys(name for name, _ in red_logs))
+        fig, axes = plt.subplots(1, 2, figsize=(11, 4))
         styles = {"none": ":", "compatible": "-", "incompatible": "--"}
         for (name, task), logs in red_logs.items():
-            colour = "C0" if name == "true" else "C1"
+            colour = f"C{controllers.index(name)}"
             m = min(len(r["t"]) for r in logs)
             t = logs[0]["t"][:m]
             for ax, key in zip(axes, ("primary", "secondary"), strict=True):
                 med = np.median(np.array([r[key][:m] for r in logs]), axis=0)
                 ax.semilogy(
-                    t,
-                    np.maximum(med, 1e-6),
-                    styles[task],
-                    color=colour,
-                    label=f"{name}, secondary {task}",
+                    t, np.maximum(med, 1e-6), styles[task], color=colour, label=f"{name}, {task}"
                 )
         axes[0].set_ylabel("primary: distance to goal (m)")
         axes[1].set_ylabel("secondary task error (rad)")
         for ax in axes:
             ax.set_xlabel("time (s)")
             ax.grid(True, which="both", alpha=0.3)
-        axes[1].legend(fontsize=7)
+        axes[1].legend(fontsize=6)
         fig.suptitle(
             f"{settings.arm}: redundancy (median over goals; 'none' judged on the compatible task)"
         )
@@ -540,7 +829,7 @@ def _stat(records, **match) -> list[float]:
     return [r["value"] for r in records if all(r.get(k) == v for k, v in match.items())]
 
 
-def _fmt(v: float) -> str:
+def _fmt(v: float | None) -> str:
     if v is None or not np.isfinite(v):
         return "-"
     return f"{v:.3g}" if 1e-2 <= abs(v) < 1e4 or v == 0 else f"{v:.2e}"
@@ -553,43 +842,59 @@ def _write_markdown(path: Path, records, settings: RMRCSettings, figures: list[s
         "",
         f"Models learned from {s.trajectories - 1} babbling trajectories of "
         f"{s.trajectory_duration:g} s at {s.rate_hz:g} Hz (one more held out); Jacobian by "
-        f"{s.jacobian}, inverse dynamics by {s.dynamics}. {s.n_goals} test goals, "
+        f"{s.jacobian}; inverse dynamics: {', '.join(s.dynamics)} (rbd and residual priors "
+        f"wrong by up to {s.prior_error:.0%}; +online: refined during {s.practice} practice "
+        f"trials, then frozen). {s.n_goals} test goals per goal set ({', '.join(s.goal_sets)}), "
         f"{s.duration:g} s trials at 1 kHz.",
         "",
     ]
-    acc = {r["metric"]: r["value"] for r in records if r["experiment"] == "models"}
+    acc = [r for r in records if r["experiment"] == "models"]
     if acc:
-        lines += ["| model accuracy (held-out babbling) | value |", "|---|---|"]
-        lines += [f"| {k} | {_fmt(v)} |" for k, v in acc.items()]
+        lines += ["| model | metric (held-out babbling) | value |", "|---|---|---|"]
+        lines += [f"| {r['model']} | {r['metric']} | {_fmt(r['value'])} |" for r in acc]
         lines.append("")
-    lines += [
-        "## Reaching",
-        "",
-        "| controller | final error median (mm) | max (mm) | reached < 1 cm | "
-        "time to 1 cm median (s) | step median (us) | step p95 (us) |",
-        "|---|---|---|---|---|---|---|",
-    ]
-    for name in s.controllers:
-        m = dict(controller=name, experiment="reaching")
-        err = np.array(_stat(records, metric="final_error_m", **m)) * 1e3
-        reach = _stat(records, metric="reached_1cm", **m)
-        ttr = np.array(_stat(records, metric="time_to_1cm_s", **m))
-        med = _stat(records, controller=name, experiment="timing", metric="step_time_us_median")
-        p95 = _stat(records, controller=name, experiment="timing", metric="step_time_us_p95")
-        ttr_med = float(np.median(ttr[np.isfinite(ttr)])) if np.any(np.isfinite(ttr)) else None
-        lines.append(
-            f"| {name} | {_fmt(float(np.median(err)))} | {_fmt(float(err.max()))} "
-            f"| {int(sum(reach))}/{len(reach)} | {_fmt(ttr_med)} | {_fmt(med[0])} "
-            f"| {_fmt(p95[0])} |"
-        )
+    practice = [r for r in records if r["experiment"] == "practice"]
+    if practice:
+        lines += ["## Practice (online models learning, final error per trial in mm)", ""]
+        for name in dict.fromkeys(r["controller"] for r in practice):
+            errs = [_fmt(1e3 * v) for v in _stat(practice, controller=name)]
+            lines.append(f"- {name}: {', '.join(errs)}")
+        lines.append("")
+    for goal_set in s.goal_sets:
+        lines += [
+            f"## Reaching, {goal_set} goals {s.goal_distance(goal_set)} m away",
+            "",
+            "| controller | final error median (mm) | max (mm) | reached < 1 cm | "
+            "time to 1 cm median (s) |",
+            "|---|---|---|---|---|",
+        ]
+        for name in s.controller_names():
+            m = dict(controller=name, experiment="reaching", goal_set=goal_set)
+            err = np.array(_stat(records, metric="final_error_m", **m)) * 1e3
+            reach = _stat(records, metric="reached_1cm", **m)
+            ttr = np.array(
+                [np.nan if v is None else v for v in _stat(records, metric="time_to_1cm_s", **m)]
+            )
+            ttr_med = float(np.median(ttr[np.isfinite(ttr)])) if np.any(np.isfinite(ttr)) else None
+            lines.append(
+                f"| {name} | {_fmt(float(np.median(err)))} | {_fmt(float(err.max()))} "
+                f"| {int(sum(reach))}/{len(reach)} | {_fmt(ttr_med)} |"
+            )
+        sv = _stat(records, metric="goal_min_singular_value", controller="true", goal_set=goal_set)
+        if sv:
+            lines += [
+                "",
+                f"Smallest singular value of the task Jacobian at the goals: median "
+                f"{_fmt(float(np.median(sv)))}, min {_fmt(float(np.min(sv)))} (m/rad).",
+            ]
+        lines.append("")
     red = [r for r in records if r["experiment"] == "redundancy"]
     if red:
         lines += [
-            "",
             "## Redundancy (secondary task in the null space)",
             "",
             "Compatible: "
-            + ("the hand orientation" if s.arm.startswith("planar") else "one joint")
+            + ("the hand orientation" if s.planar else "one joint")
             + " of the configuration the goal came from; incompatible: a full posture of "
             "another configuration. 'none': no secondary task, judged on the compatible one.",
             "",
@@ -597,7 +902,7 @@ def _write_markdown(path: Path, records, settings: RMRCSettings, figures: list[s
             "secondary error start (rad) | end median (rad) | end max (rad) |",
             "|---|---|---|---|---|---|---|",
         ]
-        for name in ("true", "learned"):
+        for name in dict.fromkeys(r["controller"] for r in red):
             for task in ("none", "compatible", "incompatible"):
                 m = dict(controller=name, experiment="redundancy", task=task)
                 err = np.array(_stat(red, metric="final_error_m", **m)) * 1e3
@@ -616,10 +921,10 @@ def _write_markdown(path: Path, records, settings: RMRCSettings, figures: list[s
                         f"| {name} | (posture error, primary only) | | | | "
                         f"{_fmt(float(np.median(po)))} | {_fmt(float(np.max(po)))} |"
                     )
+        lines.append("")
     timing = [r for r in records if r["experiment"] == "timing"]
     lines += [
-        "",
-        "## Compute time per control step (all trials)",
+        "## Compute time per control step (all test trials)",
         "",
         "| controller | median (us) | p95 (us) |",
         "|---|---|---|",

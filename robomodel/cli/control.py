@@ -25,11 +25,14 @@ _RMRC_HELP = (
     "Learns the Jacobian (XCSF or LWPR local linear models) and the inverse dynamics from "
     "motor babbling on the arm (seeded), then reaches test goals it never trained on with the "
     "controllers true, constant-J (the frozen Jacobian of the home posture: the trivial "
-    "baseline), learned-J, learned (learned J and dynamics) and learned-fk (also the learned "
-    "forward kinematics). On a redundant arm (planar-3r, icub-left-arm) adds a compatible and "
-    "an incompatible secondary task. Writes results.json, results.md, spec.json and figures "
-    "(hand paths, task errors over time, redundancy).\n\n"
-    "Example: robomodel control bench rmrc --arm planar-3r --goals 20 --seed 0 --out out/rmrc"
+    "baseline), learned-J, learned (learned J with each --dynamics model: learned:MODEL) and "
+    "learned-fk (also the learned forward kinematics). Models named MODEL+online keep learning "
+    "on their own reaches to --practice goals, then freeze for the test. On a redundant arm "
+    "(planar-3r, icub-left-arm) adds a compatible and an incompatible secondary task. Writes "
+    "results.json, results.md, spec.json and figures (hand paths, task errors over time, "
+    "practice, redundancy).\n\n"
+    "Example: robomodel control bench rmrc --arm planar-3r --goals 10 --goal-sets near,far "
+    "--dynamics mlp,rbd,lwpr+online --seed 0 --out out/rmrc"
 )
 
 
@@ -46,7 +49,17 @@ def control_bench_rmrc_cmd(
     ),
     jacobian: str = typer.Option("xcsf", "--jacobian", help="Jacobian learner: xcsf or lwpr."),
     dynamics: str = typer.Option(
-        "mlp", "--dynamics", help="Inverse-dynamics learner (a regression-bench learner name)."
+        "mlp,rbd,lwpr+online",
+        "--dynamics",
+        help="Comma-separated inverse-dynamics models of the learned controllers: a "
+        "regression-bench learner (fitted on babbling, frozen), rbd (identified from babbling, "
+        "wrong prior), residual:LEARNER; NAME+online also learns during the practice trials.",
+    ),
+    goal_sets: str = typer.Option(
+        "near", "--goal-sets", help="Comma-separated: near (5-25 cm), far (30-80 cm, planar)."
+    ),
+    practice: int = typer.Option(
+        10, "--practice", min=0, help="Practice trials of the +online models (never test goals)."
     ),
     goals: int = typer.Option(20, "--goals", min=1, help="Test goals."),
     redundancy_goals: int = typer.Option(
@@ -74,12 +87,14 @@ def control_bench_rmrc_cmd(
             seed,
             split(controllers),
             jacobian,
-            dynamics,
+            split(dynamics),
             goals,
             redundancy_goals,
             trajectories,
             trajectory_duration,
             duration=duration,
+            goal_sets=split(goal_sets),
+            practice=practice,
         )
         with Progress(console=err_console, disable=quiet, transient=True) as bar:
             task = bar.add_task(f"rmrc on {arm}", total=None)

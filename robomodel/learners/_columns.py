@@ -6,6 +6,7 @@ from typing import Any
 
 import numpy as np
 from sklearn.base import BaseEstimator, MultiOutputMixin, RegressorMixin, clone
+from sklearn.utils.metaestimators import available_if
 from sklearn.utils.validation import check_is_fitted, check_X_y, validate_data
 
 from robomodel.errors import ConfigError
@@ -94,10 +95,12 @@ class Standardised(Saveable, MultiOutputMixin, RegressorMixin, BaseEstimator):
         self.estimator_ = clone(self.estimator).fit(Xs, self._target(Ys))
         return self
 
+    @available_if(lambda self: hasattr(self.estimator, "partial_fit"))
     def partial_fit(self, X: Any, y: Any) -> Standardised:
-        """One online update of the core learner (the first call also takes the statistics)."""
-        if not hasattr(self.estimator, "partial_fit"):
-            raise ConfigError(f"{type(self.estimator).__name__} has no partial_fit")
+        """One online update of the core learner (the first call also takes the statistics).
+
+        Present only where ``estimator`` has ``partial_fit``.
+        """
         first = not hasattr(self, "estimator_")
         Xs, Ys = self._rows(X, y, reset=first)
         if first:

@@ -17,7 +17,7 @@ from robomodel.control.rmrc import (
 )
 from robomodel.envs import ReachingEnv
 from robomodel.errors import ConfigError
-from robomodel.learners.linear import RecursiveLeastSquares
+from robomodel.learners.linear import RecursiveLeastSquares, Ridge
 from robomodel.learners.xcsf import XCSF
 from robomodel.models import VelocityKinematics
 from robomodel.robots import load
@@ -175,3 +175,42 @@ def test_conditional_integration_prevents_wind_up_when_torques_saturate():
     assert over > 0.01 and over_aw < 0.002
     assert integral_aw < 0.1 * integral
     assert final_aw < 1e-3
+
+
+def _sine_motion(robot, centre, amplitude, omega, seconds, dt=1e-3):
+    t = np.arange(0.0, seconds, dt)[:, None]
+    phase = omega * t + np.arange(len(centre))  # the joints out of phase
+    q = centre + amplitude * np.sin(phase)
+    dq = amplitude * omega * np.cos(phase)
+    ddq = -amplitude * omega**2 * np.sin(phase)
+    return t[:, 0], q, dq, ddq, robot.inverse_dynamics(q, dq, ddq)
+
+
+def test_online_inverse_dynamics_learns_where_the_arm_moves_and_freezes():
+    from robomodel.control.rmrc import OnlineInverseDynamics
+    from robomodel.data import Trajectory
+    from robomodel.learners import Standardised
+    from robomodel.models import InverseDynamics
+
+    robot = load("planar-2r")
+    # Fitted on slow motions around one posture, asked about fast ones around another.
+    t, q, dq, ddq, tau = _sine_motion(robot, np.array([-0.6, 1.6]), 0.3, 1.0, 4.0)
+    traj = Trajectory(t=t, q=q, dq=dq, ddq=ddq, tau=tau, joint_names=robot.joint_names)
+    model = InverseDynamics(Standardised(RecursiveLeastSquares())).fit(traj)
+    online = OnlineInverseDynamics(model, learn_every=5)
+    t, q, dq, ddq, tau = _sine_motion(robot, np.array([0.2, 0.8]), 0.2, 6.0, 2.0)
+    before = np.abs(model.predict_arrays(q, dq, ddq) - tau).mean()
+    state = np.hstack([q, dq])
+    for k in range(len(t)):
+        online.observe(t[k], state[k], tau[k])
+    after = np.abs(model.predict_arrays(q, dq, ddq) - tau).mean()
+    assert online.n_updates > 300 and after < 0.2 * before
+    online.learning = False
+    online.observe(t[0], state[0], tau[0])
+    n = online.n_updates
+    for k in range(50):
+        online.observe(t[k], state[k], tau[k])
+    assert online.n_updates == n
+    np.testing.assert_allclose(online(q[0], dq[0], ddq[0]), model.predict_arrays(q, dq, ddq)[0])
+    with pytest.raises(ConfigError):
+        OnlineInverseDynamics(InverseDynamics(Standardised(Ridge())).fit(traj))
