@@ -101,7 +101,7 @@ def _rng(seed: int, family: str, index: int) -> np.random.Generator:
 
 
 def desired_trajectory(
-    arm: str, family: str, index: int, *, duration: float = 2.0, dt: float = 1e-3, seed: int = 0
+    arm: str, family: str, index: int, *, duration: float = 3.0, dt: float = 1e-3, seed: int = 0
 ) -> DesiredTrajectory:
     """Member ``index`` of ``family`` for ``arm``: the same arguments give the same trajectory."""
     if arm not in CENTRES:
@@ -118,8 +118,8 @@ def desired_trajectory(
     t = np.arange(steps + 1) * dt
     centre = np.asarray(CENTRES[arm]) + rng.uniform(-0.2, 0.2, n)
     if family == "train":
-        amp = rng.uniform(0.15, 0.35, (n, 2))
-        freq = rng.uniform(0.2, 0.6, (n, 2))
+        amp = rng.uniform(0.15, 0.3, (n, 2))
+        freq = rng.uniform(0.25, 0.75, (n, 2))
         phase = rng.uniform(0, 2 * np.pi, (n, 2))
         w = 2 * np.pi * freq
         arg = w[None] * t[:, None, None] + phase[None]  # (T, n, 2)
@@ -132,8 +132,8 @@ def desired_trajectory(
         spline = CubicSpline(knots, values, bc_type="clamped")
         q, dq, ddq = spline(t), spline(t, 1), spline(t, 2)
     sign = rng.choice([-1.0, 1.0], n)
-    q0_error = sign * rng.uniform(0.05, 0.15, n)
-    dq0_error = rng.uniform(-0.5, 0.5, n)
+    q0_error = sign * rng.uniform(0.03, 0.1, n)
+    dq0_error = rng.uniform(-0.3, 0.3, n)
     return DesiredTrajectory(family, int(index), t, q, dq, ddq, q0_error, dq0_error)
 
 
@@ -201,7 +201,7 @@ class TrackingEnv(gym.Env):
         arm: str = "planar-2r",
         family: str = "train",
         *,
-        duration: float = 2.0,
+        duration: float = 3.0,
         dt: float = 1e-3,
         viscous: float | Sequence[float] | None = None,
         coulomb: float | Sequence[float] | None = None,

@@ -1,0 +1,360 @@
+"""The trajectory-tracking study: learning controllers against PD on 2R/3R arms.
+
+Controllers (``--controllers``):
+
+- ``pd``: fixed-gain PD, the reference (no model, no gravity compensation);
+- ``ct-true``: computed torque with the hidden plant's rigid body and friction (an
+  oracle upper bound);
+- ``ct-learned``: computed torque through an ISSGPR inverse-dynamics model fitted on
+  five identification episodes of PD tracking train-family trajectories (indices
+  100-104, never tracked in the study), ddq by a Savitzky-Golay filter;
+- ``evolution``: :class:`~robomodel.control.evolution.NeuroEvolution` (Algorithm 1);
+- ``qlearning``: :class:`~robomodel.control.qlearning.QLearningGains` (Algorithm 2);
+- ``actor-critic``: :class:`~robomodel.control.actor_critic.ActorCritic` (Algorithm 3);
+- ``fel-trig``: :class:`~robomodel.control.feedback_error.FeedbackErrorLearning` on
+  the arm's trigonometric basis;
+- ``fel:LEARNER``: :class:`~robomodel.control.feedback_error.FeedbackErrorRegression`
+  with a robomodel learner (``issgpr``, ``lwpr``, ``rls``, ...).
+
+Protocol. Episode e of a learning controller tracks train-family trajectory
+e mod 5 (``evolution`` always trajectory 0: Algorithm 1 compares episodes, so they
+must be the same task) and learns; PD tracks the same trajectories, so every
+learning-curve point is a ratio to PD on the same task. After training, learning is
+frozen and each controller tracks unseen-family trajectories 0-2. Per-step compute
+time (controller call and its online update, not the simulation) is measured on
+every step.
+"""
+
+from __future__ import annotations
+
+import time
+from collections.abc import Sequence
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from robomodel.bench.engine import write_json_atomic
+from robomodel.control import PD, ComputedTorque
+from robomodel.control.actor_critic import ActorCritic
+from robomodel.control.evolution import NeuroEvolution
+from robomodel.control.feedback_error import FeedbackErrorLearning, FeedbackErrorRegression
+from robomodel.control.learned_computed_torque import LearnedComputedTorque
+from robomodel.control.qlearning import QLearningGains
+from robomodel.envs.tracking import ARMS, Episode, TrackingEnv
+from robomodel.errors import ConfigError
+
+__all__ = ["CONTROLLERS", "GAINS", "TrackingRun", "parse_episodes", "run_episode", "run_tracking"]
+
+CONTROLLERS = (
+    "pd",
+    "ct-true",
+    "ct-learned",
+    "evolution",
+    "qlearning",
+    "actor-critic",
+    "fel-trig",
+    "fel:LEARNER",
+)
+LEARNING = ("evolution", "qlearning", "actor-critic", "fel-trig")
+# PD gains per arm (Kp N m/rad, Kd N m s/rad): about 1.5-2 Hz of bandwidth on each joint's
+# own inertia, stiff enough to be stable under the torque limits, loose enough to leave a
+# clear tracking error for the learners to remove.
+GAINS = {
+    "planar-2r": ((60.0, 30.0), (6.0, 3.0)),
+    "planar-3r": ((100.0, 60.0, 25.0), (10.0, 6.0, 2.5)),
+    "anthropomorphic-3r": ((60.0, 100.0, 50.0), (6.0, 10.0, 5.0)),
+}
+DEFAULT_EPISODES = {"evolution": 70, "qlearning": 30, "actor-critic": 100, "fel": 10}
+N_TRAIN = 5
+N_UNSEEN = 3
+IDENTIFICATION = range(100, 105)
+# Online learners in the FEL loop see raw [q_d, dq_d, ddq_d]; these settings give their
+# inputs comparable scales (rad, rad/s, rad/s^2) and keep an update within a step's budget.
+# A learner that fits its targets at once needs a small feedback gain in them (the targets
+# x_d -> f(x_d) + gain tau_fb); LWPR's own updates are slow enough for gain 1.
+FEL_LEARNERS: dict[str, dict[str, Any]] = {
+    "issgpr": {"n_frequencies": 100, "signal_std": 5.0, "noise_std": 0.5},
+    "lwpr": {"init_D": 0.5},
+}
+FEL_GAIN = {"issgpr": 0.1, "lwpr": 1.0}
+
+
+def parse_episodes(value: str, controllers: Sequence[str]) -> dict[str, int]:
+    """``"70"`` (every learning controller) or ``"evolution=70,fel=10"``; defaults for the rest."""
+    out: dict[str, int] = {}
+    for name in controllers:
+        key = "fel" if name.startswith("fel") else name
+        out[name] = DEFAULT_EPISODES.get(key, 1)
+    value = value.strip()
+    if not value:
+        return out
+    try:
+        if "=" not in value:
+            n = int(value)
+            return {k: (n if k not in ("pd", "ct-true", "ct-learned") else 1) for k in out}
+        for item in value.split(","):
+            name, n = item.split("=")
+            name = name.strip()
+            hits = [k for k in out if k == name or (name == "fel" and k.startswith("fel"))]
+            if not hits:
+                raise ConfigError(f"--episodes names {name!r}, which is not among the controllers")
+            for k in hits:
+                out[k] = int(n)
+    except ValueError as err:
+        raise ConfigError(f"--episodes must be N or name=N,..., got {value!r}") from err
+    if any(v < 1 for v in out.values()):
+        raise ConfigError("every controller needs at least one episode")
+    return out
+
+
+def _check(arm: str, controllers: Sequence[str]) -> None:
+    if arm not in ARMS:
+        raise ConfigError(f"--arm must be one of {', '.join(ARMS)}, not {arm!r}")
+    if not controllers:
+        raise ConfigError("no controller given")
+    for name in controllers:
+        if name.startswith("fel:"):
+            if name[4:] not in FEL_LEARNERS:
+                raise ConfigError(
+                    f"fel:{name[4:]}: choose a learner from {', '.join(FEL_LEARNERS)}"
+                )
+        elif name not in CONTROLLERS:
+            raise ConfigError(f"unknown controller {name!r}; choose from {', '.join(CONTROLLERS)}")
+
+
+@dataclass
+class Log:
+    """One episode with its per-step compute time and feedback / feed-forward split."""
+
+    episode: Episode
+    step_seconds: np.ndarray
+    feedback: np.ndarray
+    feedforward: np.ndarray
+
+
+def run_episode(
+    env: TrackingEnv,
+    controller: Any,
+    *,
+    family: str = "train",
+    index: int = 0,
+    learn: bool = True,
+    seed: int = 0,
+) -> Log:
+    """Track one trajectory; online learners ``observe`` every step, then ``update``."""
+    env.reset(seed=seed, options={"family": family, "index": index})
+    if hasattr(controller, "learning"):
+        controller.learning = learn
+    controller.reset()
+    observe = getattr(controller, "observe", None)
+    steps = len(env.trajectory.t) - 1
+    n = env.n_joints
+    seconds = np.empty(steps)
+    fb, ff = np.zeros((steps, n)), np.zeros((steps, n))
+    clock = time.perf_counter
+    for k in range(steps):
+        start = clock()
+        tau = controller(env.time, env.state(), env.reference())
+        spent = clock() - start
+        env.step(tau)
+        if observe is not None:
+            start = clock()
+            observe(env.time, env.state(), env.reference())
+            spent += clock() - start
+        seconds[k] = spent
+        if hasattr(controller, "feedback"):
+            fb[k], ff[k] = controller.feedback, controller.feedforward
+        else:
+            fb[k] = tau
+    episode = env.episode()
+    if learn and hasattr(controller, "update"):
+        controller.update(episode)
+    return Log(episode, seconds, fb, ff)
+
+
+class _TrueComputedTorque(ComputedTorque):
+    """Computed torque on the hidden plant, friction included: the oracle bound."""
+
+    def __init__(self, env: TrackingEnv, bandwidth_hz: float = 5.0) -> None:
+        robot, plant = env.true_model()
+        super().__init__(robot, bandwidth_hz)
+        self._plant = plant
+
+    def __call__(self, t, state, reference):
+        n = self.robot.n_joints
+        return super().__call__(t, state, reference) + self._plant.friction(state[n:])
+
+
+def _learned_ct(env: TrackingEnv, arm: str, seed: int) -> LearnedComputedTorque:
+    from robomodel.bench.regression import make_learner
+    from robomodel.data import Trajectory
+    from robomodel.models import InverseDynamics
+
+    kp, kd = GAINS[arm]
+    trajs = []
+    for index in IDENTIFICATION:
+        log = run_episode(env, PD(kp, kd), family="train", index=index, seed=seed)
+        ep = log.episode
+        trajs.append(
+            Trajectory(
+                t=ep.t,
+                q=ep.q,
+                dq=ep.dq,
+                tau=ep.applied,
+                joint_names=env.robot.joint_names,
+                rate_hz=1.0 / env.dt,
+                robot=arm,
+            )
+        )
+    model = InverseDynamics(make_learner("issgpr", seed)).fit(trajs)
+    return LearnedComputedTorque(model, env.n_joints)
+
+
+def make_controller(name: str, env: TrackingEnv, arm: str, seed: int) -> Any:
+    """The controller ``name`` for ``arm`` with the study's settings (stated in the docs)."""
+    kp, kd = GAINS[arm]
+    n = env.n_joints
+    limit = env.robot.limits.effort
+    if name == "pd":
+        return PD(kp, kd)
+    if name == "ct-true":
+        return _TrueComputedTorque(env)
+    if name == "ct-learned":
+        return _learned_ct(env, arm, seed)
+    if name == "evolution":
+        hidden = (8, 6) if n == 2 else (8, 5)
+        return NeuroEvolution(kp, kd, n, hidden=hidden, torque_scale=limit / 4, seed=seed)
+    if name == "qlearning":
+        return QLearningGains(kp, kd, n, torque_limit=limit, seed=seed)
+    if name == "actor-critic":
+        return ActorCritic(kp, kd, n, max_action=limit / 4, exploration=limit / 20, seed=seed)
+    if name == "fel-trig":
+        return FeedbackErrorLearning(arm, kp, kd)
+    if name.startswith("fel:"):
+        from robomodel.bench.regression import LEARNERS
+
+        learner_name = name[4:]
+        learner = LEARNERS[learner_name](seed, **FEL_LEARNERS[learner_name])
+        return FeedbackErrorRegression(learner, kp, kd, n, gain=FEL_GAIN[learner_name])
+    raise ConfigError(f"unknown controller {name!r}")
+
+
+@dataclass
+class TrackingRun:
+    """What a run produced: records and the logs the figures need."""
+
+    records: list[dict[str, Any]]
+    curves: dict[str, list[float]]
+    final: dict[str, Log]
+    pd_final: Log | None
+
+
+def _metric_records(base: dict[str, Any], metrics: dict[str, float]) -> list[dict[str, Any]]:
+    return [{**base, "metric": k, "value": float(v)} for k, v in metrics.items()]
+
+
+def run_tracking(
+    arm: str,
+    controllers: Sequence[str],
+    episodes: dict[str, int],
+    seed: int,
+    out: Path,
+    *,
+    duration: float = 3.0,
+    progress: Any = None,
+) -> TrackingRun:
+    """Run the study on one arm; write results.json, results.md and figures to ``out``."""
+    _check(arm, controllers)
+    env = TrackingEnv(arm, duration=duration, trajectory_seed=seed)
+    kp, kd = GAINS[arm]
+    pd = PD(kp, kd)
+    # PD on every trajectory the others see: the denominators of every ratio.
+    pd_train = {
+        i: run_episode(env, pd, family="train", index=i, seed=seed).episode.metrics
+        for i in range(N_TRAIN)
+    }
+    pd_unseen = {
+        i: run_episode(env, pd, family="unseen", index=i, seed=seed).episode.metrics
+        for i in range(N_UNSEEN)
+    }
+    records: list[dict[str, Any]] = []
+    curves: dict[str, list[float]] = {}
+    final: dict[str, Log] = {}
+    pd_final = None
+    for name in controllers:
+        controller = make_controller(name, env, arm, seed)
+        n_episodes = episodes.get(name, 1)
+        curve, seconds = [], []
+        for e in range(n_episodes):
+            index = 0 if name == "evolution" else e % N_TRAIN
+            log = run_episode(env, controller, family="train", index=index, seed=seed)
+            seconds.append(log.step_seconds)
+            metrics = log.episode.metrics
+            ratio = metrics["integrated_error"] / pd_train[index]["integrated_error"]
+            curve.append(ratio)
+            base = {"arm": arm, "controller": name, "episode": e, "trajectory": "train"}
+            base["index"] = index
+            records += _metric_records(base, {**metrics, "ratio_to_pd": ratio})
+            if progress is not None:
+                progress(name, e, n_episodes)
+        curves[name] = curve
+        if isinstance(controller, NeuroEvolution):
+            controller.use_best()
+        # Frozen: what was learned, on the trajectory the curve ends on and on unseen ones.
+        last_index = 0 if name == "evolution" else (n_episodes - 1) % N_TRAIN
+        final[name] = run_episode(
+            env, controller, family="train", index=last_index, learn=False, seed=seed
+        )
+        if name == "pd":
+            pd_final = final[name]
+        metrics = final[name].episode.metrics
+        ratio = metrics["integrated_error"] / pd_train[last_index]["integrated_error"]
+        base = {"arm": arm, "controller": name, "episode": n_episodes, "trajectory": "train"}
+        base |= {"index": last_index, "frozen": True}
+        records += _metric_records(base, {**metrics, "ratio_to_pd": ratio})
+        for i in range(N_UNSEEN):
+            log = run_episode(env, controller, family="unseen", index=i, learn=False, seed=seed)
+            seconds.append(log.step_seconds)
+            metrics = log.episode.metrics
+            ratio = metrics["integrated_error"] / pd_unseen[i]["integrated_error"]
+            base = {"arm": arm, "controller": name, "episode": n_episodes, "trajectory": "unseen"}
+            base |= {"index": i, "frozen": True}
+            records += _metric_records(base, {**metrics, "ratio_to_pd": ratio})
+        all_seconds = np.concatenate(seconds) * 1e3
+        timing = {
+            "step_ms_median": float(np.median(all_seconds)),
+            "step_ms_mean": float(np.mean(all_seconds)),
+            "step_ms_p99": float(np.percentile(all_seconds, 99)),
+        }
+        records += _metric_records({"arm": arm, "controller": name, "trajectory": "all"}, timing)
+        if isinstance(controller, QLearningGains):
+            kp_end, kd_end = controller.schedule[-1][1], controller.schedule[-1][2]
+            records += _metric_records(
+                {"arm": arm, "controller": name, "trajectory": "train"},
+                {"final_kp_mean": float(np.mean(kp_end)), "final_kd_mean": float(np.mean(kd_end))},
+            )
+    out = Path(out)
+    out.mkdir(parents=True, exist_ok=True)
+    spec = {
+        "study": "tracking",
+        "arm": arm,
+        "controllers": list(controllers),
+        "episodes": episodes,
+        "seed": seed,
+        "duration_s": duration,
+        "control_rate_hz": 1.0 / env.dt,
+        "integrator": "rk4",
+        "gains": {"kp": list(kp), "kd": list(kd)},
+        "train_trajectories": N_TRAIN,
+        "unseen_trajectories": N_UNSEEN,
+    }
+    write_json_atomic(out / "results.json", records)
+    write_json_atomic(out / "spec.json", spec)
+    run = TrackingRun(records, curves, final, pd_final)
+    from robomodel.bench.tracking_report import write_figures, write_tables
+
+    write_tables(run, spec, out / "results.md")
+    write_figures(run, env, out)
+    return run

@@ -1,0 +1,153 @@
+"""Tables and figures of the tracking study (robomodel.bench.tracking)."""
+
+from __future__ import annotations
+
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from robomodel.bench.tables import _fmt
+
+__all__ = ["write_figures", "write_tables"]
+
+
+def _value(records, **match) -> list[float]:
+    return [r["value"] for r in records if all(r.get(k) == v for k, v in match.items())]
+
+
+def write_tables(run: Any, spec: dict[str, Any], path: Path) -> None:
+    """results.md: one row per controller."""
+    records = run.records
+    lines = [
+        f"# Trajectory tracking on {spec['arm']} (seed {spec['seed']})",
+        "",
+        f"{spec['duration_s']:g} s episodes at {spec['control_rate_hz']:g} Hz (RK4), hidden "
+        f"friction, torque limits; PD gains Kp {spec['gains']['kp']}, Kd {spec['gains']['kd']}. "
+        "Ratios are integrated error over PD's on the same trajectory; 'frozen' rows replay "
+        "what was learned without learning.",
+        "",
+        "| controller | episodes | last train ratio | best train ratio | first <= 0.5 "
+        "| frozen train ratio | unseen ratio (mean of 3) | integrated error (frozen) "
+        "| rms position error (rad) | rms torque (N m) | peak torque (N m) | energy (J) "
+        "| step ms median | step ms p99 |",
+        "|---" * 14 + "|",
+    ]
+    for name in spec["controllers"]:
+        curve = run.curves[name]
+        first = next((i for i, v in enumerate(curve) if v <= 0.5), None)
+        frozen = {
+            m: _value(records, controller=name, trajectory="train", frozen=True, metric=m)[0]
+            for m in (
+                "ratio_to_pd",
+                "integrated_error",
+                "rms_position_error",
+                "rms_torque",
+                "peak_torque",
+                "energy",
+            )
+        }
+        unseen = _value(records, controller=name, trajectory="unseen", metric="ratio_to_pd")
+        median = _value(records, controller=name, metric="step_ms_median")[0]
+        p99 = _value(records, controller=name, metric="step_ms_p99")[0]
+        row = [
+            name,
+            str(len(curve)),
+            _fmt(curve[-1]),
+            _fmt(min(curve)),
+            "-" if first is None else str(first),
+            _fmt(frozen["ratio_to_pd"]),
+            _fmt(float(np.mean(unseen))),
+            _fmt(frozen["integrated_error"]),
+            _fmt(frozen["rms_position_error"]),
+            _fmt(frozen["rms_torque"]),
+            _fmt(frozen["peak_torque"]),
+            _fmt(frozen["energy"]),
+            f"{median:.3f}",
+            f"{p99:.3f}",
+        ]
+        lines.append("| " + " | ".join(row) + " |")
+    gains = [r for r in records if r["metric"] == "final_kp_mean"]
+    if gains:
+        kd = _value(records, metric="final_kd_mean")[0]
+        lines += [
+            "",
+            f"Q-learning's gains at the end of its last episode: mean Kp {gains[0]['value']:.1f}, "
+            f"mean Kd {kd:.2f} (initial: mean Kp {np.mean(spec['gains']['kp']):.1f}, "
+            f"mean Kd {np.mean(spec['gains']['kd']):.2f}).",
+        ]
+    lines += [
+        "",
+        "Step time: the controller's call plus its online update, on every step "
+        "(simulation excluded).",
+    ]
+    path.write_text("\n".join(lines) + "\n")
+
+
+def write_figures(run: Any, env: Any, out: Path) -> list[Path]:
+    """Learning curves, joint trajectories desired vs achieved, torques fb vs ff."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    arm = env.arm
+    paths = []
+    fig, ax = plt.subplots(figsize=(6.4, 4))
+    for name, curve in run.curves.items():
+        if len(curve) > 1:
+            ax.plot(np.arange(len(curve)), curve, label=name)
+    ax.axhline(1.0, color="k", lw=1, ls="--", label="PD")
+    ax.axhline(0.5, color="grey", lw=0.8, ls=":")
+    ax.set_xlabel("episode")
+    ax.set_ylabel("integrated error / PD's")
+    ax.set_title(f"Learning curves, {arm}")
+    ax.set_yscale("log")
+    ax.legend(fontsize=8)
+    fig.tight_layout()
+    paths.append(out / "learning_curves.png")
+    fig.savefig(paths[-1], dpi=110)
+    plt.close(fig)
+
+    learned = [n for n in run.final if n not in ("pd", "ct-true", "ct-learned")]
+    show = [n for n in ("pd", *learned[:2]) if n in run.final]
+    if show:
+        n = env.n_joints
+        fig, axes = plt.subplots(n, len(show), figsize=(4 * len(show), 2.2 * n), squeeze=False)
+        for c, name in enumerate(show):
+            ep = run.final[name].episode
+            for j in range(n):
+                ax = axes[j, c]
+                ax.plot(ep.t, ep.trajectory.q[: len(ep.t), j], "r", lw=1, label="desired")
+                ax.plot(ep.t, ep.q[:, j], "b", lw=1, label="achieved")
+                if j == 0:
+                    ax.set_title(name)
+                if c == 0:
+                    ax.set_ylabel(f"q{j + 1} (rad)")
+            axes[-1, c].set_xlabel("t (s)")
+        axes[0, 0].legend(fontsize=7)
+        fig.tight_layout()
+        paths.append(out / "joint_trajectories.png")
+        fig.savefig(paths[-1], dpi=110)
+        plt.close(fig)
+
+    split = [n for n in run.final if n.startswith("fel")] or learned
+    if split:
+        name = split[0]
+        log = run.final[name]
+        n = env.n_joints
+        fig, axes = plt.subplots(n, 1, figsize=(6.4, 2.0 * n), squeeze=False, sharex=True)
+        for j in range(n):
+            ax = axes[j, 0]
+            ax.plot(log.episode.t, log.feedback[:, j], "b", lw=1, label="feedback (PD)")
+            ax.plot(log.episode.t, log.feedforward[:, j], "r", lw=1, label="feed-forward")
+            ax.plot(log.episode.t, log.episode.applied[:, j], "m", lw=0.8, label="applied")
+            ax.set_ylabel(f"tau{j + 1} (N m)")
+        axes[0, 0].set_title(f"Torques after learning, {name}, {arm}")
+        axes[0, 0].legend(fontsize=7)
+        axes[-1, 0].set_xlabel("t (s)")
+        fig.tight_layout()
+        paths.append(out / "torques.png")
+        fig.savefig(paths[-1], dpi=110)
+        plt.close(fig)
+    return paths

@@ -1,0 +1,138 @@
+"""Neuro-evolution beside PD: the study's Algorithm 1, one trial per episode on one robot.
+
+    tau = Kp e_p + Kd e_v + N_w(q / pi, dq / v_s, e_p / e_s, e_v / v_e) * tau_s,
+
+with N_w a network of two tanh hidden layers and a linear output (about 150 weights).
+The weights evolve one episode at a time by a (1+1) strategy whose fitness is the
+episode's integrated error E (lower is better):
+
+1. try w = w_best + d, with d = sigma_k * N(0, I) a fresh Gaussian direction;
+2. if E < E_best, keep w (w_best <- w) and try the same direction again next episode;
+3. otherwise try w_best + d / 2, the same direction at half the step, and if that
+   fails as well, go back to 1;
+4. sigma_k = max(sigma_min, sigma_0 * decay^k) falls exponentially with the episode k
+   (large steps first, to leave poor basins).
+
+The network starts with a zero output layer, so the first episode is PD alone and
+E_best starts at PD's error.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from typing import TYPE_CHECKING
+
+import numpy as np
+
+from robomodel.control._mlp import TanhNetwork
+from robomodel.control.base import Reference
+from robomodel.control.pd import PD
+from robomodel.errors import ConfigError
+
+if TYPE_CHECKING:  # envs build on control.base: no import cycle at run time
+    from robomodel.envs.tracking import Episode
+
+__all__ = ["NeuroEvolution"]
+
+
+class NeuroEvolution:
+    """PD plus an evolved tanh network (Algorithm 1 of the intelligent-control study).
+
+    Parameters
+    ----------
+    kp, kd : PD gains, a scalar or one per joint.
+    n_joints : n; the network has 4n inputs and n outputs.
+    hidden : sizes of the two hidden layers; (8, 6) gives 140 weights on a 2R arm,
+        (8, 5) 167 on a 3R arm.
+    torque_scale : tau_s (N m), per joint, the torque of a unit network output.
+    step, decay, min_step : sigma_0, the per-episode decay and the floor of sigma.
+    input_scale : (v_s, e_s, v_e), the velocity, position-error and velocity-error
+        scales that normalise the inputs.
+    seed : seeds the initial hidden weights and the directions.
+
+    Attributes
+    ----------
+    best_error : E_best; ``best`` the weights that achieved it; ``trials`` per episode
+        (error, accepted).
+    """
+
+    def __init__(
+        self,
+        kp: float | Sequence[float],
+        kd: float | Sequence[float],
+        n_joints: int,
+        *,
+        hidden: Sequence[int] = (8, 6),
+        torque_scale: float | Sequence[float] = 1.0,
+        step: float = 0.3,
+        decay: float = 0.97,
+        min_step: float = 0.02,
+        input_scale: Sequence[float] = (2.0, 0.1, 1.0),
+        seed: int | None = 0,
+    ) -> None:
+        if len(hidden) < 1 or any(int(h) < 1 for h in hidden):
+            raise ConfigError(f"hidden must be positive layer sizes, got {hidden}")
+        if not (step > 0 and 0 < decay <= 1 and min_step >= 0):
+            raise ConfigError("need step > 0, 0 < decay <= 1 and min_step >= 0")
+        if len(input_scale) != 3 or any(s <= 0 for s in input_scale):
+            raise ConfigError(f"input_scale must be three positive scales, got {input_scale}")
+        n = int(n_joints)
+        self.pd = PD(kp, kd, n_joints=n)
+        self.n_joints = n
+        self.torque_scale = np.broadcast_to(np.asarray(torque_scale, dtype=np.float64), (n,))
+        self.step, self.decay, self.min_step = float(step), float(decay), float(min_step)
+        self._rng = np.random.default_rng(seed)
+        self.network = TanhNetwork([4 * n, *hidden, n], self._rng, output_scale=0.0)
+        self.best = self.network.params.copy()
+        self.best_error = np.inf
+        scale = np.ones(4 * n)
+        scale[:n] = np.pi
+        scale[n : 2 * n], scale[2 * n : 3 * n], scale[3 * n :] = input_scale
+        self._inv_scale = 1.0 / scale
+        self._direction = np.zeros_like(self.best)
+        self._mode = "first"  # what the weights being tried are: first, new, repeat, half
+        self.episodes = 0
+        self.trials: list[tuple[float, bool]] = []
+        self.learning = True
+        self.feedback = np.zeros(n)
+        self.feedforward = np.zeros(n)
+
+    @property
+    def sigma(self) -> float:
+        """The current step sigma_k."""
+        return max(self.min_step, self.step * self.decay**self.episodes)
+
+    def reset(self) -> None:
+        """Start an episode with the weights being tried."""
+
+    def __call__(self, t: float, state: np.ndarray, reference: Reference) -> np.ndarray:
+        n = self.n_joints
+        q, dq = state[:n], state[n:]
+        x = np.concatenate([q, dq, reference.q - q, reference.dq - dq]) * self._inv_scale
+        self.feedback = self.pd(t, state, reference)
+        self.feedforward = self.network.forward(x) * self.torque_scale
+        return self.feedback + self.feedforward
+
+    def update(self, episode: Episode) -> None:
+        """Judge the weights just tried by the episode's integrated error; pick the next."""
+        if not self.learning:
+            return
+        error = float(episode.metrics["integrated_error"])
+        improved = error < self.best_error
+        self.trials.append((error, improved))
+        if improved:
+            self.best_error = error
+            self.best = self.network.params.copy()
+        self.episodes += 1
+        if improved and self._mode != "first":
+            self._mode = "repeat"
+        elif self._mode in ("new", "repeat") and not improved:
+            self._mode, self._direction = "half", self._direction / 2
+        else:
+            self._mode = "new"
+            self._direction = self.sigma * self._rng.standard_normal(self.best.size)
+        self.network.params = self.best + self._direction
+
+    def use_best(self) -> None:
+        """Run the best weights found (for evaluation with ``learning = False``)."""
+        self.network.params = self.best.copy()

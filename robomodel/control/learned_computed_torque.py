@@ -1,0 +1,50 @@
+"""Computed-torque control through a learned inverse-dynamics model.
+
+    tau = f(q, dq, ddq_d + Kp e_p + Kd e_v),   Kp = w^2, Kd = 2 zeta w,
+
+with f any fitted :class:`~robomodel.models.InverseDynamics` (or an object with
+``predict_arrays(q, dq, ddq)``). With f the true inverse dynamics the error obeys
+e'' + Kd e' + Kp e = 0; a learned f leaves what it misses to the feedback part.
+"""
+
+from __future__ import annotations
+
+from typing import Any
+
+import numpy as np
+
+from robomodel.control.base import Reference
+from robomodel.errors import ConfigError
+
+__all__ = ["LearnedComputedTorque"]
+
+
+class LearnedComputedTorque:
+    """Feedback linearisation through a learned model (``model.predict_arrays``).
+
+    Parameters
+    ----------
+    model : a fitted inverse-dynamics model of the arm.
+    n_joints : n.
+    bandwidth_hz, damping : the error dynamics, Kp = (2 pi bandwidth)^2, Kd = 2 zeta w.
+    """
+
+    def __init__(
+        self, model: Any, n_joints: int, bandwidth_hz: float = 5.0, damping: float = 1.0
+    ) -> None:
+        if bandwidth_hz <= 0 or damping <= 0:
+            raise ConfigError("bandwidth_hz and damping must be positive")
+        if not hasattr(model, "predict_arrays"):
+            raise ConfigError(f"{type(model).__name__} has no predict_arrays(q, dq, ddq)")
+        w = 2 * np.pi * bandwidth_hz
+        self.model, self.n_joints = model, int(n_joints)
+        self.kp, self.kd = w**2, 2 * damping * w
+
+    def reset(self) -> None:
+        """No state."""
+
+    def __call__(self, t: float, state: np.ndarray, reference: Reference) -> np.ndarray:
+        n = self.n_joints
+        q, dq = state[:n], state[n:]
+        command = reference.ddq + self.kp * (reference.q - q) + self.kd * (reference.dq - dq)
+        return np.asarray(self.model.predict_arrays(q, dq, command), dtype=np.float64)[0]
