@@ -1,6 +1,35 @@
-"""Controllers: ``reset()`` and ``controller(t, state, reference) -> tau``."""
+"""Controllers: ``reset()`` and ``controller(t, state, reference) -> tau``.
+
+Learning controllers (trajectory tracking, the intelligent-control study) live in their
+own modules and are imported on first use: ``FeedbackErrorLearning`` and
+``FeedbackErrorRegression`` (feedback_error), ``DynamicsBasis`` (dynamics_basis),
+``NeuroEvolution`` (evolution), ``QLearningGains`` (qlearning), ``ActorCritic``
+(actor_critic), ``LearnedComputedTorque`` (learned_computed_torque).
+"""
+
+from __future__ import annotations
+
+from typing import Any
 
 from robomodel.control.base import Controller, Reference
 from robomodel.control.pd import PD, ComputedTorque
 
-__all__ = ["PD", "ComputedTorque", "Controller", "Reference"]
+_LAZY = {
+    "ActorCritic": "robomodel.control.actor_critic",
+    "DynamicsBasis": "robomodel.control.dynamics_basis",
+    "FeedbackErrorLearning": "robomodel.control.feedback_error",
+    "FeedbackErrorRegression": "robomodel.control.feedback_error",
+    "LearnedComputedTorque": "robomodel.control.learned_computed_torque",
+    "NeuroEvolution": "robomodel.control.evolution",
+    "QLearningGains": "robomodel.control.qlearning",
+}
+
+__all__ = ["PD", "ComputedTorque", "Controller", "Reference", *_LAZY]
+
+
+def __getattr__(name: str) -> Any:
+    if name in _LAZY:
+        import importlib
+
+        return getattr(importlib.import_module(_LAZY[name]), name)
+    raise AttributeError(f"module 'robomodel.control' has no attribute {name!r}")
