@@ -115,7 +115,8 @@ class ActorCritic:
         self._psi: np.ndarray | None = None
         self._noise = np.zeros(n)
         self._action = np.zeros(n)
-        self._step = 0
+        self._step = 0  # control calls this episode
+        self.decisions = 0
         self._reward_sum = np.zeros(n)
         self.feedback = np.zeros(n)
         self.feedforward = np.zeros(n)
@@ -125,7 +126,11 @@ class ActorCritic:
         return reference.q - state[:n], reference.dq - state[n:]
 
     def __call__(self, t: float, state: np.ndarray, reference: Reference) -> np.ndarray:
-        if self._step % self.period == 0:
+        # The decision clock counts calls, learning or not: frozen, the policy still acts
+        # every ``period`` steps, as it learned to.
+        decide = self._step % self.period == 0
+        self._step += 1
+        if decide:
             e_p, e_v = self._errors(state, reference)
             psi = self.features(e_p, e_v)
             if self.learning and self._psi is not None:
@@ -138,6 +143,7 @@ class ActorCritic:
                 else np.zeros(self.n_joints)
             )
             self._action = np.clip(mean + self._noise, -self.max_action, self.max_action)
+            self.decisions += 1
             self._reward_sum[:] = 0.0
         self.feedback = self.pd(t, state, reference)
         self.feedforward = self._action
@@ -147,7 +153,6 @@ class ActorCritic:
         """Accumulate r(s_{k+1}) over the decision (its mean is the transition's reward)."""
         e_p, e_v = self._errors(state, reference)
         self._reward_sum += np.exp(-((e_p / self.e_s) ** 2)) + np.exp(-((e_v / self.v_e) ** 2))
-        self._step += 1
 
     def _learn(self, psi_next: np.ndarray) -> None:
         psi = self._psi

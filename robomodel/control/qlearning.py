@@ -158,7 +158,11 @@ class QLearningGains:
         return float(r)
 
     def __call__(self, t: float, state: np.ndarray, reference: Reference) -> np.ndarray:
-        if self._step % self.decision_steps == 0:
+        # The decision clock counts calls, learning or not (frozen, the gains still move
+        # every ``decision_steps`` steps, as during learning).
+        decide = self._step % self.decision_steps == 0
+        self._step += 1
+        if decide:
             s = self._features(state, reference)
             explore = self.learning and self._rng.random() < self.epsilon
             if explore:
@@ -180,7 +184,6 @@ class QLearningGains:
         if not self.learning or self._state is None:
             return
         self._return += self._reward(state, reference, self._tau)
-        self._step += 1
         if self._step % self.decision_steps:
             return
         i = self._stored % self.buffer_size

@@ -31,3 +31,15 @@ def test_features_are_normalised_and_learning_changes_the_critic():
 def test_bad_options_raise(kwargs):
     with pytest.raises(ConfigError):
         ActorCritic(60.0, 6.0, 2, **kwargs)
+
+
+def test_frozen_decides_every_period_steps():
+    # 0.2 s at 1 kHz is 200 steps: 20 decisions at period 10, learning or frozen.
+    env = TrackingEnv("planar-2r", duration=0.2)
+    ac = ActorCritic(60.0, 6.0, 2, seed=0)
+    for learn in (True, False):
+        log = run_episode(env, ac, learn=learn)
+        assert ac.decisions == 20
+        # The actor's torque is held between decisions.
+        ff = log.feedforward
+        assert np.all(ff[1:10] == ff[0]) and np.all(ff[11:20] == ff[10])

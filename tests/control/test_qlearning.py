@@ -35,3 +35,12 @@ def test_gains_follow_the_action_set_and_stay_bounded():
 def test_bad_options_raise(kwargs):
     with pytest.raises(ConfigError):
         QLearningGains(60.0, 6.0, 2, **kwargs)
+
+
+def test_frozen_decides_every_decision_steps():
+    # 0.1 s at 1 kHz: 100 steps, 20 gain decisions at 5 steps each, learning or frozen.
+    env = TrackingEnv("planar-2r", duration=0.1)
+    agent = QLearningGains(60.0, 6.0, 2, seed=0)
+    for learn in (True, False):
+        run_episode(env, agent, learn=learn)
+        assert len(agent.schedule) == 20
