@@ -9,7 +9,9 @@ Controllers (``--controllers``):
   five identification episodes of PD tracking train-family trajectories (indices
   100-104, never tracked in the study), ddq by a Savitzky-Golay filter;
 - ``evolution``: :class:`~robomodel.control.evolution.NeuroEvolution` (Algorithm 1);
-- ``qlearning``: :class:`~robomodel.control.qlearning.QLearningGains` (Algorithm 2);
+- ``qlearning``: :class:`~robomodel.control.qlearning.QLearningGains` (Algorithm 2), the
+  study's reward; ``qlearning-torque`` the same with a torque cost in the reward
+  (``TORQUE_COST``);
 - ``actor-critic``: :class:`~robomodel.control.actor_critic.ActorCritic` (Algorithm 3);
 - ``fel-trig``: :class:`~robomodel.control.feedback_error.FeedbackErrorLearning` on
   the arm's trigonometric basis;
@@ -53,11 +55,12 @@ CONTROLLERS = (
     "ct-learned",
     "evolution",
     "qlearning",
+    "qlearning-torque",
     "actor-critic",
     "fel-trig",
     "fel:LEARNER",
 )
-LEARNING = ("evolution", "qlearning", "actor-critic", "fel-trig")
+LEARNING = ("evolution", "qlearning", "qlearning-torque", "actor-critic", "fel-trig")
 # PD gains per arm (Kp N m/rad, Kd N m s/rad): about 1.5-2 Hz of bandwidth on each joint's
 # own inertia, stiff enough to be stable under the torque limits, loose enough to leave a
 # clear tracking error for the learners to remove.
@@ -66,7 +69,17 @@ GAINS = {
     "planar-3r": ((100.0, 60.0, 25.0), (10.0, 6.0, 2.5)),
     "anthropomorphic-3r": ((60.0, 100.0, 50.0), (6.0, 10.0, 5.0)),
 }
-DEFAULT_EPISODES = {"evolution": 70, "qlearning": 30, "actor-critic": 100, "fel": 10}
+DEFAULT_EPISODES = {
+    "evolution": 70,
+    "qlearning": 30,
+    "qlearning-torque": 30,
+    "actor-critic": 100,
+    "fel": 10,
+}
+# The torque-cost variant of Q-learning's reward: c ||tau / tau_ref||^2 / n with tau_ref a
+# quarter of the torque limits (about PD's RMS torque on these arms), so that a gain schedule
+# that doubles the torque pays about as much as it gains from halving the errors.
+TORQUE_COST = 0.5
 N_TRAIN = 5
 N_UNSEEN = 3
 IDENTIFICATION = range(100, 105)
@@ -226,8 +239,9 @@ def make_controller(name: str, env: TrackingEnv, arm: str, seed: int) -> Any:
     if name == "evolution":
         hidden = (8, 6) if n == 2 else (8, 5)
         return NeuroEvolution(kp, kd, n, hidden=hidden, torque_scale=limit / 4, seed=seed)
-    if name == "qlearning":
-        return QLearningGains(kp, kd, n, torque_limit=limit, seed=seed)
+    if name in ("qlearning", "qlearning-torque"):
+        cost = TORQUE_COST if name == "qlearning-torque" else 0.0
+        return QLearningGains(kp, kd, n, torque_cost=cost, torque_scale=limit / 4, seed=seed)
     if name == "actor-critic":
         return ActorCritic(kp, kd, n, max_action=limit / 4, exploration=limit / 20, seed=seed)
     if name == "fel-trig":
@@ -249,6 +263,7 @@ class TrackingRun:
     curves: dict[str, list[float]]
     final: dict[str, Log]
     pd_final: Log | None
+    schedules: dict[str, list[tuple[float, np.ndarray, np.ndarray]]] | None = None
 
 
 def _metric_records(base: dict[str, Any], metrics: dict[str, float]) -> list[dict[str, Any]]:
@@ -282,6 +297,7 @@ def run_tracking(
     records: list[dict[str, Any]] = []
     curves: dict[str, list[float]] = {}
     final: dict[str, Log] = {}
+    schedules: dict[str, list[tuple[float, np.ndarray, np.ndarray]]] = {}
     pd_final = None
     for name in controllers:
         controller = make_controller(name, env, arm, seed)
@@ -309,6 +325,20 @@ def run_tracking(
         )
         if name == "pd":
             pd_final = final[name]
+        if isinstance(controller, QLearningGains):
+            # The greedy schedule on the frozen train episode (the figure's).
+            schedules[name] = list(controller.schedule)
+            kps = np.array([np.mean(k) for _, k, _ in controller.schedule])
+            kds = np.array([np.mean(k) for _, _, k in controller.schedule])
+            records += _metric_records(
+                {"arm": arm, "controller": name, "trajectory": "train", "frozen": True},
+                {
+                    "kp_mean_over_episode": float(np.mean(kps)),
+                    "kd_mean_over_episode": float(np.mean(kds)),
+                    "final_kp_mean": float(kps[-1]),
+                    "final_kd_mean": float(kds[-1]),
+                },
+            )
         metrics = final[name].episode.metrics
         ratio = metrics["integrated_error"] / pd_train[last_index]["integrated_error"]
         base = {"arm": arm, "controller": name, "episode": n_episodes, "trajectory": "train"}
@@ -329,12 +359,6 @@ def run_tracking(
             "step_ms_p99": float(np.percentile(all_seconds, 99)),
         }
         records += _metric_records({"arm": arm, "controller": name, "trajectory": "all"}, timing)
-        if isinstance(controller, QLearningGains):
-            kp_end, kd_end = controller.schedule[-1][1], controller.schedule[-1][2]
-            records += _metric_records(
-                {"arm": arm, "controller": name, "trajectory": "train"},
-                {"final_kp_mean": float(np.mean(kp_end)), "final_kd_mean": float(np.mean(kd_end))},
-            )
     out = Path(out)
     out.mkdir(parents=True, exist_ok=True)
     spec = {
@@ -352,7 +376,7 @@ def run_tracking(
     }
     write_json_atomic(out / "results.json", records)
     write_json_atomic(out / "spec.json", spec)
-    run = TrackingRun(records, curves, final, pd_final)
+    run = TrackingRun(records, curves, final, pd_final, schedules)
     from robomodel.bench.tracking_report import write_figures, write_tables
 
     write_tables(run, spec, out / "results.md")

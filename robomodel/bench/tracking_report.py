@@ -67,14 +67,19 @@ def write_tables(run: Any, spec: dict[str, Any], path: Path) -> None:
             f"{p99:.3f}",
         ]
         lines.append("| " + " | ".join(row) + " |")
-    gains = [r for r in records if r["metric"] == "final_kp_mean"]
-    if gains:
-        kd = _value(records, metric="final_kd_mean")[0]
+    for name in [n for n in spec["controllers"] if n.startswith("qlearning")]:
+        kp_mean = _value(records, controller=name, metric="kp_mean_over_episode")
+        if not kp_mean:
+            continue
+        kd_mean = _value(records, controller=name, metric="kd_mean_over_episode")[0]
+        kp_end = _value(records, controller=name, metric="final_kp_mean")[0]
+        kd_end = _value(records, controller=name, metric="final_kd_mean")[0]
         lines += [
             "",
-            f"Q-learning's gains at the end of its last episode: mean Kp {gains[0]['value']:.1f}, "
-            f"mean Kd {kd:.2f} (initial: mean Kp {np.mean(spec['gains']['kp']):.1f}, "
-            f"mean Kd {np.mean(spec['gains']['kd']):.2f}).",
+            f"{name}'s greedy gain schedule on the frozen train episode: mean Kp {kp_mean[0]:.1f} "
+            f"(end {kp_end:.1f}), mean Kd {kd_mean:.2f} (end {kd_end:.2f}); fixed PD: "
+            f"mean Kp {np.mean(spec['gains']['kp']):.1f}, mean Kd "
+            f"{np.mean(spec['gains']['kd']):.2f} (gains_schedule.png).",
         ]
     lines += [
         "",
@@ -148,6 +153,26 @@ def write_figures(run: Any, env: Any, out: Path) -> list[Path]:
         axes[-1, 0].set_xlabel("t (s)")
         fig.tight_layout()
         paths.append(out / "torques.png")
+        fig.savefig(paths[-1], dpi=110)
+        plt.close(fig)
+    if run.schedules:
+        fig, (a1, a2) = plt.subplots(2, 1, figsize=(6.4, 4.4), sharex=True)
+        for name, schedule in run.schedules.items():
+            t = np.array([s[0] for s in schedule])
+            a1.step(t, [np.mean(s[1]) for s in schedule], where="post", label=name)
+            a2.step(t, [np.mean(s[2]) for s in schedule], where="post", label=name)
+        from robomodel.bench.tracking import GAINS
+
+        kp0, kd0 = GAINS[arm]
+        a1.axhline(np.mean(kp0), color="k", lw=1, ls="--", label="fixed PD")
+        a2.axhline(np.mean(kd0), color="k", lw=1, ls="--")
+        a1.set_ylabel("mean Kp (N m/rad)")
+        a2.set_ylabel("mean Kd (N m s/rad)")
+        a2.set_xlabel("t (s)")
+        a1.set_title(f"Q-learning's greedy gain schedule (frozen, train episode), {arm}")
+        a1.legend(fontsize=8)
+        fig.tight_layout()
+        paths.append(out / "gains_schedule.png")
         fig.savefig(paths[-1], dpi=110)
         plt.close(fig)
     return paths

@@ -15,9 +15,9 @@ def error(env, controller, index=0, learn=True, family="train"):
 
 
 def test_gains_follow_the_action_set_and_stay_bounded():
-    env = TrackingEnv("planar-2r", duration=0.5)
+    env = TrackingEnv("planar-2r", duration=1.0)
     kp, kd = GAINS["planar-2r"]
-    agent = QLearningGains(kp, kd, 2, seed=0)
+    agent = QLearningGains(kp, kd, 2, batch_size=16, seed=0)
     for _ in range(3):
         error(env, agent)
     kps = np.array([s[1] for s in agent.schedule])
@@ -31,16 +31,37 @@ def test_gains_follow_the_action_set_and_stay_bounded():
     assert np.mean(agent.losses[-50:]) < np.mean(agent.losses[:50])
 
 
-@pytest.mark.parametrize("kwargs", [{"decision_steps": 0}, {"epsilon": 2.0}, {"torque_cost": -1}])
+@pytest.mark.parametrize(
+    "kwargs", [{"horizon": 0}, {"reward_every": 0}, {"epsilon": 2.0}, {"torque_cost": -1}]
+)
 def test_bad_options_raise(kwargs):
     with pytest.raises(ConfigError):
         QLearningGains(60.0, 6.0, 2, **kwargs)
 
 
 def test_frozen_decides_every_decision_steps():
-    # 0.1 s at 1 kHz: 100 steps, 20 gain decisions at 5 steps each, learning or frozen.
+    # 0.1 s at 1 kHz: 100 steps; five agent steps of 4 ms make a 20 ms decision: 5 of them,
+    # learning or frozen.
     env = TrackingEnv("planar-2r", duration=0.1)
     agent = QLearningGains(60.0, 6.0, 2, seed=0)
+    assert agent.decision_steps == 20
     for learn in (True, False):
         run_episode(env, agent, learn=learn)
-        assert len(agent.schedule) == 20
+        assert len(agent.schedule) == 5
+
+
+def test_torque_cost_lowers_the_reward_and_the_target_is_the_five_term_sum():
+    from robomodel.control.base import Reference
+
+    agent = QLearningGains(60.0, 6.0, 2, torque_cost=1.0, torque_scale=2.0, seed=0)
+    state = np.zeros(4)
+    ref = Reference(np.zeros(2), np.zeros(2), np.zeros(2))
+    # No error: the study's reward is 2; a torque of tau_ref on each joint costs c.
+    assert agent._reward(state, ref, np.zeros(2)) == pytest.approx(2.0)
+    assert agent._reward(state, ref, np.full(2, 2.0)) == pytest.approx(1.0)
+    # With zero errors throughout, each of the five agent steps has reward 2 (no torque).
+    env = TrackingEnv("planar-2r", duration=0.05)
+    agent = QLearningGains(60.0, 6.0, 2, batch_size=1, seed=0)
+    run_episode(env, agent)
+    assert np.all(agent._returns[: agent._stored] <= 5 * 2.0 + 1e-12)
+    assert np.all(agent._returns[: agent._stored] > 0)
