@@ -83,15 +83,20 @@ TORQUE_COST = 0.5
 N_TRAIN = 5
 N_UNSEEN = 3
 IDENTIFICATION = range(100, 105)
-# Online learners in the FEL loop see raw [q_d, dq_d, ddq_d]; these settings give their
-# inputs comparable scales (rad, rad/s, rad/s^2) and keep an update within a step's budget.
-# A learner that fits its targets at once needs a small feedback gain in them (the targets
-# x_d -> f(x_d) + gain tau_fb); LWPR's own updates are slow enough for gain 1.
+# Online learners in the FEL loop see raw [q_d, dq_d, ddq_d] and are told to move their
+# prediction by the feedback torque (targets f(x_d) + tau_fb). A learner that fits its
+# targets at once turns this into an integrator along the path, and with little
+# regularisation it extrapolates the integrator's trend ahead of the data: ISSGPR at
+# noise_std 0.5 went unstable (57x PD in the first episode, even with the feedback torque
+# scaled by 0.1). A noise_std equal to the signal_std makes every sample move the posterior
+# mean by a fraction of its target (a slower, averaging update), and length scales of 10
+# (rad, rad/s, rad/s^2) a smooth model along the path. Chosen on train-family episodes of
+# anthropomorphic-3r (10 episodes: 0.47 of PD at episode 2, 0.39 at 10), never on unseen ones.
 FEL_LEARNERS: dict[str, dict[str, Any]] = {
-    "issgpr": {"n_frequencies": 100, "signal_std": 5.0, "noise_std": 0.5},
+    "issgpr": {"n_frequencies": 100, "signal_std": 5.0, "noise_std": 5.0, "length_scale": 10.0},
     "lwpr": {"init_D": 0.5},
 }
-FEL_GAIN = {"issgpr": 0.1, "lwpr": 1.0}
+FEL_GAIN = {"issgpr": 1.0, "lwpr": 1.0}
 
 
 def parse_episodes(value: str, controllers: Sequence[str]) -> dict[str, int]:

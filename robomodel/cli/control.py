@@ -25,14 +25,15 @@ def tracking_bench_cmd(
     controllers: str = typer.Option(
         "pd,ct-true,ct-learned,evolution,qlearning,actor-critic,fel-trig,fel:lwpr",
         "--controllers",
-        help="Comma-separated: pd, ct-true, ct-learned, evolution, qlearning, actor-critic, "
-        "fel-trig, fel:LEARNER (issgpr, lwpr).",
+        help="Comma-separated: pd, ct-true, ct-learned, evolution, qlearning, "
+        "qlearning-torque (reward with a torque cost), actor-critic, fel-trig, "
+        "fel:LEARNER (issgpr, lwpr).",
     ),
     episodes: str = typer.Option(
         "",
         "--episodes",
         help="Training episodes: N for every learning controller, or name=N,... (defaults: "
-        "evolution 70, qlearning 30, actor-critic 100, fel 10).",
+        "evolution 70, qlearning 30, qlearning-torque 30, actor-critic 100, fel 10).",
     ),
     duration: float = typer.Option(3.0, "--duration", help="Episode length (s) at 1 kHz."),
     seed: int = typer.Option(0, "--seed", help="Seeds the trajectories and the learners."),
