@@ -94,7 +94,7 @@ class QLearningGains:
         train_steps: int = 2,
         batch_size: int = 64,
         buffer_size: int = 50000,
-        error_scale: Sequence[float] = (0.05, 0.5, 2.0),
+        error_scale: Sequence[float] = (0.1, 0.15, 2.0),
         torque_cost: float = 0.0,
         torque_scale: float | Sequence[float] = 1.0,
         min_factor: float = 0.5,
