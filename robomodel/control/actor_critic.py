@@ -69,7 +69,7 @@ class ActorCritic:
         exploration: float | Sequence[float] = 0.5,
         exploration_decay: float = 0.98,
         max_action: float | Sequence[float] = 5.0,
-        error_scale: Sequence[float] = (0.05, 0.5),
+        error_scale: Sequence[float] = (0.1, 0.15),
         seed: int | None = 0,
     ) -> None:
         n = int(n_joints)

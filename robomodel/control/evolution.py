@@ -45,7 +45,10 @@ class NeuroEvolution:
     hidden : sizes of the two hidden layers; (8, 6) gives 140 weights on a 2R arm,
         (8, 5) 167 on a 3R arm.
     torque_scale : tau_s (N m), per joint, the torque of a unit network output.
-    step, decay, min_step : sigma_0, the per-episode decay and the floor of sigma.
+    step, decay, min_step : sigma_0, the per-episode decay and the floor of sigma. With
+        decay 0.97 sigma fell to 0.04 by episode 70 while the best error was still falling
+        steadily (planar-2r, train trajectory 0: 0.53 of PD at 70); 0.985 keeps it above
+        0.1 and halved PD's error by episode 41 on the same training task.
     input_scale : (v_s, e_s, v_e), the velocity, position-error and velocity-error
         scales that normalise the inputs.
     seed : seeds the initial hidden weights and the directions.
@@ -65,7 +68,7 @@ class NeuroEvolution:
         hidden: Sequence[int] = (8, 6),
         torque_scale: float | Sequence[float] = 1.0,
         step: float = 0.3,
-        decay: float = 0.97,
+        decay: float = 0.985,
         min_step: float = 0.02,
         input_scale: Sequence[float] = (2.0, 0.1, 1.0),
         seed: int | None = 0,

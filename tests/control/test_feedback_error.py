@@ -58,3 +58,16 @@ def test_a_learner_without_partial_fit_raises():
 
     with pytest.raises(ConfigError):
         FeedbackErrorRegression(LinearRegression(), 60.0, 6.0, 2)
+
+
+def test_fel_issgpr_with_the_bench_settings_is_stable_and_beats_pd():
+    # At noise_std 0.5 this learner went unstable within one episode (tens of times PD).
+    from robomodel.bench.tracking import make_controller
+
+    env = TrackingEnv("anthropomorphic-3r", duration=1.5)
+    kp, kd = GAINS["anthropomorphic-3r"]
+    pd_error = error(env, PD(kp, kd))
+    fel = make_controller("fel:issgpr", env, "anthropomorphic-3r", 0)
+    curve = [error(env, fel) for _ in range(2)]
+    assert max(curve) < 1.5 * pd_error
+    assert error(env, fel, learn=False) < pd_error
