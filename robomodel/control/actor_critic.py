@@ -65,7 +65,7 @@ class ActorCritic:
         gamma: float = 0.95,
         trace: float = 0.8,
         critic_rate: float = 0.1,
-        actor_rate: float = 0.05,
+        actor_rate: float = 0.2,
         exploration: float | Sequence[float] = 0.5,
         exploration_decay: float = 0.98,
         max_action: float | Sequence[float] = 5.0,
