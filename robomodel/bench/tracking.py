@@ -92,6 +92,12 @@ IDENTIFICATION = range(100, 105)
 # mean by a fraction of its target (a slower, averaging update), and length scales of 10
 # (rad, rad/s, rad/s^2) a smooth model along the path. Chosen on train-family episodes of
 # anthropomorphic-3r (10 episodes: 0.47 of PD at episode 2, 0.39 at 10), never on unseen ones.
+# LWPR is not stable in this loop (see docs/control-tracking.md): with its "auto" input
+# normalisation (the spread of the first 20 ms batch) its receptive fields are tiny, it
+# learns a repeated trajectory (0.23 of PD by episode 2 on planar-2r) and extrapolates
+# wildly on a new one (50x PD); with fixed scales of the train family's spread, or a tenth
+# of it, it diverged within the first episodes (27x, 6x), and feedback gains 0.3 and 0.1
+# did not help. Left at the reference settings, reported as it is.
 FEL_LEARNERS: dict[str, dict[str, Any]] = {
     "issgpr": {"n_frequencies": 100, "signal_std": 5.0, "noise_std": 5.0, "length_scale": 10.0},
     "lwpr": {"init_D": 0.5},
