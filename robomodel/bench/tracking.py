@@ -91,7 +91,10 @@ IDENTIFICATION = range(100, 105)
 # scaled by 0.1). A noise_std equal to the signal_std makes every sample move the posterior
 # mean by a fraction of its target (a slower, averaging update), and length scales of 10
 # (rad, rad/s, rad/s^2) a smooth model along the path. Chosen on train-family episodes of
-# anthropomorphic-3r (10 episodes: 0.47 of PD at episode 2, 0.39 at 10), never on unseen ones.
+# anthropomorphic-3r (10 episodes: 0.47 of PD at episode 2, 0.39 at 10), never on unseen ones;
+# with the full feedback torque it was still unstable on planar-3r (8.5-25x PD), so the
+# targets carry 0.3 of it: on the train episodes of all three arms that halves PD's error
+# by episode 2-4 (planar-2r 0.26, planar-3r 0.36, anthropomorphic-3r 0.41 at episode 10).
 # LWPR is not stable in this loop (see docs/control-tracking.md): with its "auto" input
 # normalisation (the spread of the first 20 ms batch) its receptive fields are tiny, it
 # learns a repeated trajectory (0.23 of PD by episode 2 on planar-2r) and extrapolates
@@ -102,7 +105,7 @@ FEL_LEARNERS: dict[str, dict[str, Any]] = {
     "issgpr": {"n_frequencies": 100, "signal_std": 5.0, "noise_std": 5.0, "length_scale": 10.0},
     "lwpr": {"init_D": 0.5},
 }
-FEL_GAIN = {"issgpr": 1.0, "lwpr": 1.0}
+FEL_GAIN = {"issgpr": 0.3, "lwpr": 1.0}
 
 
 def parse_episodes(value: str, controllers: Sequence[str]) -> dict[str, int]:
