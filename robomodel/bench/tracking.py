@@ -95,7 +95,7 @@ IDENTIFICATION = range(100, 105)
 # with the full feedback torque it was still unstable on planar-3r (8.5-25x PD), so the
 # targets carry 0.3 of it: on the train episodes of all three arms that halves PD's error
 # by episode 2-4 (planar-2r 0.26, planar-3r 0.36, anthropomorphic-3r 0.41 at episode 10).
-# LWPR is not stable in this loop (see docs/control-tracking.md): with its "auto" input
+# LWPR is not stable in this loop on planar-2r (see docs/control-tracking.md): with its "auto" input
 # normalisation (the spread of the first 20 ms batch) its receptive fields are tiny, it
 # learns a repeated trajectory (0.23 of PD by episode 2 on planar-2r) and extrapolates
 # wildly on a new one (50x PD); with fixed scales of the train family's spread, or a tenth
