@@ -245,6 +245,30 @@ def _params(value: str | None) -> dict[str, Any]:
     return params
 
 
+@ik_app.command("configs")
+def ik_configs_cmd(
+    out: Path = typer.Option(..., "--out", help="Folder for one YAML file per network."),
+) -> None:
+    """Write each network's hyperparameters (the study's) as NAME.yaml, to edit and train with.
+
+    Example: robomodel ik configs --out configs && robomodel ik train --network simple-mlp
+    --params configs/simple-mlp.yaml --save simple.npz
+    """
+    import yaml
+
+    from robomodel.learners.neural.ik_networks import NETWORKS, default_params
+
+    out.mkdir(parents=True, exist_ok=True)
+    for name in NETWORKS:
+        path = out / f"{name}.yaml"
+        path.write_text(
+            f"# {name}: hyperparameters of the TIAGo IK study's network "
+            "(robomodel ik train --params this file)\n"
+            + yaml.safe_dump(default_params(name), sort_keys=False)
+        )
+        console.print(f"wrote {path}")
+
+
 _TRAIN_HELP = (
     "Train a network from target poses to joints, and save it (.npz, no pickle).\n\n"
     "Data: --data DIR (a folder of `robomodel ik preprocess`, with its encoding, scaler and "

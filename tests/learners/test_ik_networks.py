@@ -7,6 +7,7 @@ from collections.abc import Iterator
 
 import pytest
 import torch
+import yaml
 
 from robomodel.errors import ConfigError, ModelError
 from robomodel.learners.neural.ik_networks import (
@@ -172,3 +173,17 @@ def test_bad_widths_and_input() -> None:
         build("simple-mlp", True)
     with pytest.raises(ModelError, match="expects input"):
         SimpleMlp(7)(torch.zeros(2, 9))
+
+
+def test_each_network_has_a_yaml_config_that_builds_it(tmp_path):
+    from typer.testing import CliRunner
+
+    from robomodel.cli import app
+    from robomodel.learners.neural.ik_networks import NETWORKS, build
+
+    result = CliRunner().invoke(app, ["ik", "configs", "--out", str(tmp_path)])
+    assert result.exit_code == 0, result.output
+    for name in NETWORKS:
+        params = yaml.safe_load((tmp_path / f"{name}.yaml").read_text())
+        assert build(name, 7, **params) is not None
+    assert yaml.safe_load((tmp_path / "simple-mlp.yaml").read_text())["units"] == 160

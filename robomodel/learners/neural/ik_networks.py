@@ -16,6 +16,7 @@ torch.Size([4, 7])
 
 from __future__ import annotations
 
+import inspect
 from collections.abc import Sequence
 from numbers import Integral, Real
 from typing import Any
@@ -34,6 +35,7 @@ __all__ = [
     "SimpleRnn",
     "SubnetMlp",
     "build",
+    "default_params",
 ]
 
 _ACTIVATIONS: dict[str, type[nn.Module]] = {
@@ -405,6 +407,22 @@ NETWORKS: dict[str, type[_IkNetwork]] = {
     "simple-rnn": SimpleRnn,
     "lstm": Lstm,
 }
+
+
+def default_params(name: str) -> dict[str, Any]:
+    """The hyperparameters ``build(name, ...)`` uses when given none (the study's), by keyword.
+
+    ``robomodel ik configs`` writes them as one YAML file per network, to edit and
+    pass back with ``robomodel ik train --params FILE``.
+    """
+    if name not in NETWORKS:
+        raise ConfigError(f"unknown network {name!r}; known: {sorted(NETWORKS)}")
+    signature = inspect.signature(NETWORKS[name].__init__)
+    return {
+        key: list(p.default) if isinstance(p.default, tuple) else p.default
+        for key, p in signature.parameters.items()
+        if key not in ("self", "n_inputs", "n_outputs") and p.default is not inspect.Parameter.empty
+    }
 
 
 def build(name: str, n_inputs: int, n_outputs: int = 7, **params: Any) -> nn.Module:
