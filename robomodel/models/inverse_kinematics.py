@@ -153,7 +153,8 @@ class InverseKinematics(Saveable):
         """Train on joints ``q`` (N, n) and their poses (N, 7); validate on ``validation``.
 
         ``parts``: nested index arrays into the training set (a curriculum),
-        easiest first; ``log``: a CSV file of the per-epoch history;
+        easiest first; ``log``: a CSV file of the per-epoch history (and, when the
+        tensorboard package is installed, the same as scalars in ``LOG.tensorboard/``);
         ``progress``: called with each epoch's history row.
         """
         import torch
@@ -271,6 +272,19 @@ class InverseKinematics(Saveable):
             writer = csv.DictWriter(fh, fieldnames=list(self.history_[0]))
             writer.writeheader()
             writer.writerows(self.history_)
+        self._write_tensorboard(path.with_suffix(".tensorboard"))
+
+    def _write_tensorboard(self, folder: Path) -> None:
+        """The same history as TensorBoard scalars, when the tensorboard package is installed."""
+        try:
+            from torch.utils.tensorboard import SummaryWriter
+        except ImportError:  # tensorboard is optional: the CSV log holds the same numbers
+            return
+        with SummaryWriter(log_dir=str(folder)) as writer:
+            for row in self.history_:
+                for key, value in row.items():
+                    if key != "epoch":
+                        writer.add_scalar(f"validation/{key}", value, int(row["epoch"]))
 
     # -- saving -----------------------------------------------------------------------------
 

@@ -78,3 +78,13 @@ def test_bad_loss_settings_are_config_errors():
         TrainingConfig(lr_factor=1.5)
     with pytest.raises(ConfigError):
         TrainingConfig(rho=-1.0)
+
+
+def test_the_history_goes_to_tensorboard_when_it_is_installed(data, tmp_path):
+    pytest.importorskip("torch.utils.tensorboard")
+    (q, pose), (qv, posev) = data["train"], data["validation"]
+    config = TrainingConfig(lr_start=1e-2, max_epochs=2)
+    InverseKinematics(network=_mlp, config=config).fit(
+        q[:500], pose[:500], (qv, posev), log=tmp_path / "log.csv"
+    )
+    assert any((tmp_path / "log.tensorboard").iterdir())
