@@ -827,9 +827,10 @@ def ik_bench_cmd(
 from robomodel.cli.control import control_app  # noqa: E402
 
 app.add_typer(control_app, name="control")
-from robomodel.cli.cutting import cutting_prediction_cmd  # noqa: E402
+from robomodel.cli.cutting import cutting_control_cmd, cutting_prediction_cmd  # noqa: E402
 
 bench_app.command("cutting-prediction")(cutting_prediction_cmd)
+bench_app.command("cutting-control")(cutting_control_cmd)
 
 
 def main() -> None:  # pragma: no cover - console entry point

@@ -1,4 +1,4 @@
-"""``robomodel bench cutting-prediction``: the DeepMPC prediction benchmark on simulated cuts."""
+"""``robomodel bench cutting-prediction`` and ``cutting-control``: the DeepMPC benchmarks."""
 
 from __future__ import annotations
 
@@ -8,6 +8,7 @@ import typer
 from rich.progress import Progress, SpinnerColumn, TextColumn, TimeElapsedColumn
 
 from robomodel.cli._common import console, fail, split
+from robomodel.envs.cutting import CONTROL_CLASSES
 from robomodel.errors import RobomodelError
 
 
@@ -48,6 +49,58 @@ def cutting_prediction_cmd(
                 models=list(split(models)),
                 cuts_per_class=cuts_per_class,
                 data=data,
+                progress=lambda msg: bar.update(task, description=msg),
+            )
+    except RobomodelError as error:
+        fail(error)
+    console.print((out / "results.md").read_text(), markup=False, highlight=False)
+
+
+def cutting_control_cmd(
+    out: Path = typer.Option(..., "--out", help="Output folder (results.json, results.md, PNG)."),
+    seed: int = typer.Option(0, "--seed", help="Seed of the tuning and test items."),
+    trials: int = typer.Option(5, "--trials", min=1, help="Items cut per class and controller."),
+    classes: str = typer.Option(
+        ",".join(CONTROL_CLASSES), "--classes", help="Comma-separated material classes (>= 5)."
+    ),
+    model: Path | None = typer.Option(
+        None, "--model", help="A saved DeepMPC (.npz); without it the deepmpc row is skipped."
+    ),
+    horizon: int = typer.Option(50, "--horizon", help="MPC horizon in 10 ms steps."),
+    iterations: int = typer.Option(
+        12, "--iterations-per-step", min=1, help="AdaGrad iterations per 10 ms step."
+    ),
+    tuning_items: int = typer.Option(
+        5, "--tuning-items", min=1, help="Items per class the stiffness settings are tuned on."
+    ),
+) -> None:
+    """Cutting rate of stiffness controllers and DeepMPC on 10 simulated food classes.
+
+    Tunes a class-generic stiffness setting (>= 90 % success on every class), one per haptic
+    category (5 k-means categories of the classes' material properties) and one per class,
+    then cuts --trials seeded items of each class with each, and with DeepMPC when --model
+    is given. Rate = vertical distance cut / time from first contact to the board.
+
+    Example: robomodel bench cutting-control --out out/control --trials 5 --model deepmpc.npz
+    """
+    from robomodel.bench.cutting_control import run_cutting_control
+
+    if model is None:
+        console.print("no --model given: DeepMPC is skipped (stiffness controllers only)")
+    try:
+        with Progress(
+            SpinnerColumn(), TextColumn("{task.description}"), TimeElapsedColumn(), console=console
+        ) as bar:
+            task = bar.add_task("cutting-control", total=None)
+            run_cutting_control(
+                out,
+                seed=seed,
+                trials=trials,
+                classes=list(split(classes)),
+                model=model,
+                items_per_class=tuning_items,
+                horizon=horizon,
+                iterations_per_step=iterations,
                 progress=lambda msg: bar.update(task, description=msg),
             )
     except RobomodelError as error:

@@ -1,0 +1,478 @@
+"""The DeepMPC study's control benchmark: cutting rate of four controllers on 10 simulated foods.
+
+Controllers (section VII-C of the study), all on the same seeded items of each class:
+
+- ``generic``: one fixed-trajectory stiffness setting for every class, the fastest of
+  :data:`~robomodel.collect.cutting.TUNING_GRID` that succeeds on >= 90 % of the tuning items
+  of *every* class (so it is limited by the hardest class);
+- ``cluster``: one setting per haptic category: the classes are grouped into
+  :data:`N_CATEGORIES` = 5 categories by k-means on their mean hidden properties (the stand-in
+  for Gemici and Saxena's learned haptic categories: class-level material properties mapped
+  to categories), and each category's setting is tuned on its classes as above;
+- ``tuned``: one setting per class, tuned on that class alone (the best a fixed-trajectory
+  stiffness controller can do);
+- ``deepmpc``: model-predictive control through a saved
+  :class:`~robomodel.learners.neural.deepmpc.DeepMPC` (:func:`mpc_cut`).
+
+Tuning uses its own seeded items (never the test items). Each trial is one item drawn from its
+class with a seeded generator shared by all controllers (paired trials). The cutting rate is
+the study's: vertical distance cut / time from first contact to the board (or to the end of
+the trial), reported for every trial, failed ones included; ``success`` is
+:data:`~robomodel.collect.cutting.SUCCESS` (through within 15 s, board hit at <= 0.1 m/s,
+blade within 3 cm of the sawing range's centre).
+"""
+
+from __future__ import annotations
+
+import json
+import time
+from collections.abc import Callable, Sequence
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from robomodel.bench.engine import write_json_atomic
+from robomodel.collect.cutting import (
+    SAW_RANGE,
+    SUCCESS,
+    TUNING_GRID,
+    run_stiffness,
+    tune_stiffness,
+)
+from robomodel.control.stiffness import StiffnessCutter, StiffnessParams
+from robomodel.envs.cutting import (
+    CONSTANTS,
+    CONTROL_CLASSES,
+    MATERIALS,
+    PROPERTY_NAMES,
+    SUBSTEPS,
+    CuttingPhysics,
+    sample_items,
+)
+from robomodel.errors import ConfigError
+
+__all__ = [
+    "CONTROLLERS",
+    "DEEPMPC_COST",
+    "N_CATEGORIES",
+    "haptic_categories",
+    "mpc_cut",
+    "run_cutting_control",
+    "tune_controllers",
+]
+
+CONTROLLERS = ("generic", "cluster", "tuned", "deepmpc")
+N_CATEGORIES = 5
+METRICS = ("cut_rate_cm_s", "success", "through", "seconds", "impact_speed_m_s", "excursion_cm")
+DEEPMPC_COST: dict[str, float] = {"fz_max": 0.0, "beta": 2.0e5, "saw_margin": 0.01}
+"""CuttingCost fields of the bench's MPC (the rest are CuttingCost's defaults): no upward force
+(the model has hardly seen one), a stiffer sawing-range penalty from 1 cm inside the edge.
+Chosen on one potato item of another seed, not on the test items."""
+WARMUP_STEPS = 70  # 0.7 s of stiffness control while the optimiser gets its first context
+
+
+def haptic_categories(
+    classes: Sequence[str], n_categories: int = N_CATEGORIES, seed: int = 0
+) -> dict[str, int]:
+    """Group classes into haptic categories: k-means on their standardised log mean properties.
+
+    Each class is described by the mid-points of its hidden properties' ranges (stiffness,
+    fracture forces, friction, side pressure, viscosity, slicing, thickness), log-scaled
+    (``log1p`` of SI values) and standardised across ``classes``.
+    """
+    from sklearn.cluster import KMeans
+
+    names = list(classes)
+    if not 1 <= n_categories <= len(names):
+        raise ConfigError(f"n_categories must be in 1..{len(names)}, got {n_categories}")
+    feats = np.array(
+        [[np.mean(getattr(MATERIALS[c], p)) for p in PROPERTY_NAMES] for c in names],
+        dtype=np.float64,
+    )
+    feats = np.log1p(np.abs(feats) * np.array([100.0 if p in ("thickness", "skin_depth") else 1.0
+                                                for p in PROPERTY_NAMES]))  # fmt: skip
+    std = feats.std(axis=0)
+    feats = (feats - feats.mean(axis=0)) / np.where(std > 0, std, 1.0)
+    km = KMeans(n_clusters=n_categories, n_init=20, random_state=seed).fit(feats)
+    # Number the categories in order of first appearance, for stable output.
+    order: dict[int, int] = {}
+    for label in km.labels_:
+        order.setdefault(int(label), len(order))
+    return {c: order[int(k)] for c, k in zip(names, km.labels_, strict=True)}
+
+
+def tune_controllers(
+    classes: Sequence[str],
+    *,
+    seed: int = 0,
+    items_per_class: int = 5,
+    max_seconds: float = 15.0,
+    grid: dict[str, tuple[float, ...]] = TUNING_GRID,
+    progress: Callable[[str], None] | None = None,
+) -> dict[str, Any]:
+    """The generic, per-category and per-class stiffness settings, tuned on seeded items.
+
+    Returns ``{"generic": StiffnessParams, "tuned": {class: StiffnessParams},
+    "categories": {class: int}, "cluster": {class: StiffnessParams}}``.
+    """
+    say = progress or (lambda _msg: None)
+    classes = list(classes)
+    kw = {"items_per_class": items_per_class, "max_seconds": max_seconds, "grid": grid}
+    say("tuning the generic stiffness controller")
+    generic, _ = tune_stiffness(classes, seed=seed + 1000, **kw)
+    tuned: dict[str, StiffnessParams] = {}
+    for i, c in enumerate(classes):
+        say(f"tuning stiffness for {c}")
+        tuned[c] = tune_stiffness([c], seed=seed + 1000 + 7 * (i + 1), **kw)[0]
+    categories = haptic_categories(classes, seed=seed)
+    cluster: dict[str, StiffnessParams] = {}
+    for k in sorted(set(categories.values())):
+        members = [c for c in classes if categories[c] == k]
+        if len(members) == 1:  # the category's setting is the class's (the study reuses it)
+            cluster[members[0]] = tuned[members[0]]
+            continue
+        say(f"tuning stiffness for category {k} ({', '.join(members)})")
+        setting, _ = tune_stiffness(members, seed=seed + 2000 + k, **kw)
+        cluster.update({c: setting for c in members})
+    return {"generic": generic, "tuned": tuned, "categories": categories, "cluster": cluster}
+
+
+def mpc_cut(
+    model: Any,
+    items: dict[str, np.ndarray],
+    warmup: StiffnessParams,
+    start_height: float,
+    rng: np.random.Generator,
+    *,
+    cost: Any,
+    horizon: int = 50,
+    iterations_per_step: int = 12,
+    max_seconds: float = 15.0,
+) -> dict[str, float]:
+    """One cut by DeepMPC: a synchronous stand-in for the two-process system.
+
+    Every 10 ms step the optimiser runs ``iterations_per_step`` AdaGrad iterations (12: the
+    study's 1.2 kHz optimiser beside a 100 Hz model) and the planned force of the current step
+    is held for its 10 substeps at 1 kHz; at every block (0.1 s) the latent state is re-warmed
+    on the last 0.7 s and the plan shifted. As in the study, the ``warmup`` stiffness setting
+    makes the first 0.7 s of motion while the optimiser has no context. ``items`` holds one item.
+    Returns the trial's figures (keys of :data:`METRICS` in SI and the rate in cm/s).
+    """
+    from robomodel.control.mpc import MPCOptimizer
+
+    physics = CuttingPhysics(items, np.array([[0.0, start_height]]))
+    cutter = StiffnessCutter(
+        warmup.as_array()[None],
+        physics.pos.copy(),
+        -items["thickness"] - 0.05,
+        saw_range=SAW_RANGE,
+        mass=CONSTANTS["mass"],
+    )
+    opt = MPCOptimizer(model, cost, horizon=horizon)
+    rate = CONSTANTS["obs_rate"]
+    n_obs = round(max_seconds * rate)
+    X, U = np.zeros((n_obs, 2)), np.zeros((n_obs, 2))
+    contact = done_at = None
+    ctx = -1
+    excursion = 0.0
+    end = n_obs
+    B = opt.rollout.B
+    for k in range(n_obs):
+        f_sum = np.zeros(2)
+        if k >= WARMUP_STEPS:
+            if (k - WARMUP_STEPS) % B == 0:
+                past = slice(k - WARMUP_STEPS, k)
+                opt.new_context(X[past], U[past], elapsed=0 if ctx < 0 else k - ctx)
+                ctx = k
+            opt.step(iterations_per_step)
+            f = opt.U[k - ctx][None]
+            for _ in range(SUBSTEPS):
+                physics.step(f)
+                f_sum += physics.force[0]
+        else:
+            for _ in range(SUBSTEPS):
+                force, _ = cutter.step(physics.pos, physics.vel)
+                physics.step(force)
+                f_sum += physics.force[0]
+        t = (k + 1) / rate
+        pos = physics.pos[0]
+        X[k] = pos + CONSTANTS["position_noise"] * rng.standard_normal(2)
+        U[k] = f_sum / SUBSTEPS
+        excursion = max(excursion, abs(pos[0]))
+        if contact is None and pos[1] < 0:
+            contact = t
+        if done_at is None and physics.done[0]:
+            done_at = t
+            end = min(n_obs, k + 1 + 30)
+        if k + 1 >= end:
+            break
+    seconds = done_at if done_at is not None else (k + 1) / rate
+    contact = contact if contact is not None else seconds
+    depth = float(-physics.front[0])
+    impact = float(physics.impact_speed[0])
+    ok = (
+        done_at is not None
+        and seconds <= SUCCESS["max_seconds"]
+        and np.nan_to_num(impact, nan=np.inf) <= SUCCESS["max_impact_speed"]
+        and excursion <= SUCCESS["max_excursion"]
+    )
+    return {
+        "cut_rate_cm_s": 100.0 * depth / max(seconds - contact, 1e-9),
+        "success": float(ok),
+        "through": float(done_at is not None),
+        "seconds": float(seconds),
+        "impact_speed_m_s": impact,
+        "excursion_cm": 100.0 * excursion,
+    }
+
+
+def _trial_items(c: str, ci: int, seed: int, trials: int) -> tuple[dict[str, np.ndarray], Any]:
+    rng = np.random.default_rng([seed, 31, ci])
+    items = sample_items([c] * trials, rng)
+    return items, rng.uniform(0.005, 0.02, trials)
+
+
+def _stiffness_trials(
+    items: dict[str, np.ndarray], heights: np.ndarray, setting: StiffnessParams, seed: int,
+    max_seconds: float,
+) -> list[dict[str, float]]:  # fmt: skip
+    n = len(heights)
+    res = run_stiffness(
+        items,
+        np.tile(setting.as_array(), (n, 1)),
+        np.random.default_rng([seed, 7]),
+        start_height=heights,
+        max_seconds=max_seconds,
+        record=False,
+    )
+    ok = res.success(dict(SUCCESS, max_seconds=max_seconds))
+    return [
+        {
+            "cut_rate_cm_s": 100.0 * float(res.cut_rate[i]),
+            "success": float(ok[i]),
+            "through": float(res.done[i]),
+            "seconds": float(res.seconds[i]),
+            "impact_speed_m_s": float(res.impact_speed[i]),
+            "excursion_cm": 100.0 * float(res.excursion[i]),
+        }
+        for i in range(n)
+    ]
+
+
+def hardest_classes(records: list[dict[str, Any]], n: int = 4) -> list[str]:
+    """The ``n`` classes where the tuned stiffness controller's mean cutting rate is lowest
+    (the study's "four materials for which stiffness control gave the weakest results")."""
+    rates: dict[str, list[float]] = {}
+    for r in records:
+        if r["controller"] == "tuned" and r["metric"] == "cut_rate_cm_s":
+            rates.setdefault(r["class"], []).append(r["value"])
+    return sorted(rates, key=lambda c: float(np.mean(rates[c])))[:n]
+
+
+def summarise(
+    records: list[dict[str, Any]], controllers: Sequence[str], classes: Sequence[str]
+) -> dict[str, dict[str, dict[str, float]]]:
+    """controller -> class -> {mean, std of the rate, success fraction, n}."""
+    out: dict[str, dict[str, dict[str, float]]] = {}
+    for ctl in controllers:
+        for c in classes:
+            rate = [r["value"] for r in records if r["controller"] == ctl and r["class"] == c
+                    and r["metric"] == "cut_rate_cm_s"]  # fmt: skip
+            succ = [r["value"] for r in records if r["controller"] == ctl and r["class"] == c
+                    and r["metric"] == "success"]  # fmt: skip
+            if rate:
+                out.setdefault(ctl, {})[c] = {
+                    "mean": float(np.mean(rate)),
+                    "std": float(np.std(rate)),
+                    "success": float(np.mean(succ)),
+                    "n": float(len(rate)),
+                }
+    return out
+
+
+def _table(
+    records: list[dict[str, Any]],
+    controllers: Sequence[str],
+    classes: Sequence[str],
+    settings: dict[str, Any],
+    note: str,
+) -> str:
+    s = summarise(records, controllers, classes)
+    lines = [
+        "# Cutting: cutting rate of stiffness controllers and DeepMPC",
+        "",
+        note,
+        "",
+        "Mean cutting rate in cm/s ± standard deviation over the trials (successful trials / "
+        "trials).",
+        "",
+        "| class | " + " | ".join(controllers) + " |",
+        "|---" * (len(controllers) + 1) + "|",
+    ]
+    for c in classes:
+        cells = []
+        for ctl in controllers:
+            v = s.get(ctl, {}).get(c)
+            if v is None:
+                cells.append("-")
+                continue
+            n_ok = round(v["success"] * v["n"])
+            cells.append(f"{v['mean']:.2f} ± {v['std']:.2f} ({n_ok}/{int(v['n'])})")
+        lines.append(f"| {c} | " + " | ".join(cells) + " |")
+    hard = hardest_classes(records)
+    if hard:
+        lines += ["", f"Four hardest classes (lowest tuned-stiffness rate): {', '.join(hard)}.", ""]
+        lines += ["| controller | mean rate on the four (cm/s) | success | × generic |",
+                  "|---|---|---|---|"]  # fmt: skip
+        g = np.mean([s["generic"][c]["mean"] for c in hard]) if "generic" in s else np.nan
+        for ctl in controllers:
+            if ctl not in s or not all(c in s[ctl] for c in hard):
+                continue
+            m = float(np.mean([s[ctl][c]["mean"] for c in hard]))
+            ok = float(np.mean([s[ctl][c]["success"] for c in hard]))
+            lines.append(f"| {ctl} | {m:.2f} | {ok:.0%} | {m / g:.2f} |")
+    lines += ["", "Stiffness settings [cut rate m/s, sawing speed m/s, kx N/m, kz N/m]:", ""]
+    lines.append(f"- generic: {settings['generic']}")
+    for c in classes:
+        lines.append(
+            f"- {c}: tuned {settings['tuned'][c]}, category {settings['categories'][c]} "
+            f"{settings['cluster'][c]}"
+        )
+    return "\n".join(lines) + "\n"
+
+
+def _figure(
+    records: list[dict[str, Any]], controllers: Sequence[str], classes: Sequence[str], path: Path
+) -> Path:
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    s = summarise(records, controllers, classes)
+    colours = {"generic": "tab:red", "cluster": "tab:blue", "tuned": "tab:purple",
+               "deepmpc": "tab:green"}  # fmt: skip
+    fig, ax = plt.subplots(figsize=(10, 4.5))
+    width = 0.8 / max(len(controllers), 1)
+    x = np.arange(len(classes))
+    for j, ctl in enumerate(controllers):
+        mean = [s.get(ctl, {}).get(c, {}).get("mean", np.nan) for c in classes]
+        std = [s.get(ctl, {}).get(c, {}).get("std", np.nan) for c in classes]
+        ax.bar(x + (j - (len(controllers) - 1) / 2) * width, mean, width, yerr=std, capsize=2,
+               label=ctl, color=colours.get(ctl))  # fmt: skip
+    ax.set_xticks(x, classes, rotation=30, ha="right")
+    ax.set_ylabel("cutting rate (cm/s)")
+    ax.set_title("Cutting rate per class: mean ± std over trials")
+    ax.grid(axis="y", alpha=0.3)
+    ax.legend(fontsize=8)
+    fig.tight_layout()
+    fig.savefig(path, dpi=120)
+    plt.close(fig)
+    return path
+
+
+def run_cutting_control(
+    out: Path,
+    *,
+    seed: int = 0,
+    trials: int = 5,
+    classes: Sequence[str] = CONTROL_CLASSES,
+    model: Path | None = None,
+    items_per_class: int = 5,
+    horizon: int = 50,
+    iterations_per_step: int = 12,
+    cost: dict[str, float] | None = None,
+    max_seconds: float = 15.0,
+    grid: dict[str, tuple[float, ...]] = TUNING_GRID,
+    progress: Callable[[str], None] | None = None,
+) -> list[dict[str, Any]]:
+    """Tune the stiffness controllers, cut ``trials`` items of each class with every controller.
+
+    Writes ``results.json`` (records: controller, class, trial, metric, value), ``results.md``,
+    ``settings.json`` (the tuned stiffness settings and the haptic categories) and
+    ``cutting_rate.png``. ``model``: a saved DeepMPC (``model.save``); None skips ``deepmpc``.
+    ``cost``: :class:`~robomodel.control.mpc.CuttingCost` fields over :data:`DEEPMPC_COST`.
+    ``grid``: the stiffness candidates of the tuning (a smaller grid for quick checks).
+    """
+    classes = list(classes)
+    for c in classes:
+        if c not in MATERIALS:
+            raise ConfigError(f"unknown material {c!r}; known: {', '.join(MATERIALS)}")
+    if len(classes) < N_CATEGORIES:
+        raise ConfigError(f"at least {N_CATEGORIES} classes are needed (one per category)")
+    if trials < 1 or items_per_class < 1:
+        raise ConfigError("trials and items_per_class must be >= 1")
+    say = progress or (lambda _msg: None)
+    mpc_model = None
+    mpc_cost = None
+    if model is not None:
+        import torch
+
+        from robomodel import load
+        from robomodel.control.mpc import CuttingCost
+
+        torch.set_num_threads(1)
+        mpc_model = load(model)
+        mpc_cost = CuttingCost(**{"saw_center": 0.0, **DEEPMPC_COST, **(cost or {})})
+    out = Path(out)
+    out.mkdir(parents=True, exist_ok=True)
+    t0 = time.perf_counter()
+    settings = tune_controllers(
+        classes, seed=seed, items_per_class=items_per_class, max_seconds=max_seconds,
+        grid=grid, progress=say,
+    )  # fmt: skip
+    tune_s = time.perf_counter() - t0
+    controllers = ["generic", "cluster", "tuned"] + (["deepmpc"] if mpc_model is not None else [])
+    records: list[dict[str, Any]] = []
+
+    def add(ctl: str, c: str, i: int, figures: dict[str, float]) -> None:
+        records.extend(
+            {"controller": ctl, "class": c, "trial": i, "metric": m, "value": figures[m]}
+            for m in METRICS
+        )
+
+    for ci, c in enumerate(classes):
+        items, heights = _trial_items(c, ci, seed, trials)
+        for ctl in ("generic", "cluster", "tuned"):
+            setting = settings["generic"] if ctl == "generic" else settings[ctl][c]
+            say(f"{ctl} stiffness on {c}")
+            for i, fig in enumerate(_stiffness_trials(items, heights, setting, seed, max_seconds)):
+                add(ctl, c, i, fig)
+        if mpc_model is not None:
+            for i in range(trials):
+                say(f"deepmpc on {c} ({i + 1}/{trials})")
+                one = {k: v[i : i + 1] for k, v in items.items()}
+                fig = mpc_cut(
+                    mpc_model, one, settings["generic"], float(heights[i]),
+                    np.random.default_rng([seed, 53, ci, i]), cost=mpc_cost, horizon=horizon,
+                    iterations_per_step=iterations_per_step, max_seconds=max_seconds,
+                )  # fmt: skip
+                add("deepmpc", c, i, fig)
+    write_json_atomic(out / "results.json", records)
+    plain = {
+        "generic": settings["generic"].as_array().tolist(),
+        "tuned": {c: p.as_array().tolist() for c, p in settings["tuned"].items()},
+        "categories": settings["categories"],
+        "cluster": {c: p.as_array().tolist() for c, p in settings["cluster"].items()},
+        "seed": seed,
+        "trials": trials,
+        "tuning_items_per_class": items_per_class,
+        "tuning_seconds": tune_s,
+        "model": str(model) if model is not None else None,
+        "deepmpc": None if mpc_model is None else {
+            "horizon": horizon, "iterations_per_step": iterations_per_step,
+            "cost": {**DEEPMPC_COST, **(cost or {})},
+        },
+    }  # fmt: skip
+    (out / "settings.json").write_text(json.dumps(plain, indent=1) + "\n")
+    note = (
+        f"{trials} trials per class (seed {seed}); stiffness settings tuned on "
+        f"{items_per_class} other items per class (>= 90 % success); "
+        + (f"DeepMPC from {Path(model).name}, horizon {horizon} steps, "
+           f"{iterations_per_step} AdaGrad iterations per 10 ms step."
+           if mpc_model is not None else "DeepMPC skipped (no --model given).")
+    )  # fmt: skip
+    (out / "results.md").write_text(_table(records, controllers, classes, plain, note))
+    _figure(records, controllers, classes, out / "cutting_rate.png")
+    return records
