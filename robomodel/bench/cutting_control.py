@@ -64,7 +64,15 @@ __all__ = [
 
 CONTROLLERS = ("generic", "cluster", "tuned", "deepmpc")
 N_CATEGORIES = 5
-METRICS = ("cut_rate_cm_s", "success", "through", "seconds", "impact_speed_m_s", "excursion_cm")
+METRICS = (
+    "cut_rate_cm_s",
+    "success",
+    "through",
+    "split",
+    "seconds",
+    "impact_speed_m_s",
+    "excursion_cm",
+)
 DEEPMPC_COST: dict[str, float] = {"fz_max": 0.0, "beta": 2.0e5, "saw_margin": 0.01}
 """CuttingCost fields of the bench's MPC (the rest are CuttingCost's defaults): no upward force
 (the model has hardly seen one), a stiffer sawing-range penalty from 1 cm inside the edge.
@@ -216,11 +224,13 @@ def mpc_cut(
         and seconds <= SUCCESS["max_seconds"]
         and np.nan_to_num(impact, nan=np.inf) <= SUCCESS["max_impact_speed"]
         and excursion <= SUCCESS["max_excursion"]
+        and not physics.split[0]
     )
     return {
         "cut_rate_cm_s": 100.0 * depth / max(seconds - contact, 1e-9),
         "success": float(ok),
         "through": float(done_at is not None),
+        "split": float(physics.split[0]),
         "seconds": float(seconds),
         "impact_speed_m_s": impact,
         "excursion_cm": 100.0 * excursion,
@@ -252,6 +262,7 @@ def _stiffness_trials(
             "cut_rate_cm_s": 100.0 * float(res.cut_rate[i]),
             "success": float(ok[i]),
             "through": float(res.done[i]),
+            "split": float(res.split[i]),
             "seconds": float(res.seconds[i]),
             "impact_speed_m_s": float(res.impact_speed[i]),
             "excursion_cm": 100.0 * float(res.excursion[i]),

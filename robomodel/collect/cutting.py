@@ -75,15 +75,16 @@ RANDOM_RANGES: dict[str, tuple[float, float]] = {
 }
 """Uniform ranges of the random setting, drawn per stroke (m/s, m/s, N/m, N/m)."""
 TUNING_GRID: dict[str, tuple[float, ...]] = {
-    "cut_rate": (0.005, 0.01, 0.02, 0.03, 0.045, 0.06),
+    "cut_rate": (0.005, 0.01, 0.015, 0.02, 0.03, 0.045, 0.06),
     "saw_speed": (0.04, 0.08, 0.12),
     "stiffness": (200.0, 400.0, 600.0, 800.0),
 }
 """Candidates of :func:`tune_stiffness` (kx = kz = stiffness)."""
 SUCCESS: dict[str, float] = {"max_seconds": 15.0, "max_impact_speed": 0.1, "max_excursion": 0.03}
 """A cut succeeds when it reaches the board within ``max_seconds``, hits the board no faster
-than ``max_impact_speed`` (m/s, a slam would damage the board or knife) and the blade never
-leaves ``max_excursion`` (m) of the sawing range's centre (the tip would leave the item)."""
+than ``max_impact_speed`` (m/s, a slam would damage the board or knife), the blade never
+leaves ``max_excursion`` (m) of the sawing range's centre (the tip would leave the item) and
+the item did not split or crush (:attr:`~robomodel.envs.cutting.CuttingPhysics.split`)."""
 SAW_RANGE = 0.04
 TAIL_SECONDS = 0.3
 
@@ -100,6 +101,7 @@ class CutResult:
     impact_speed: np.ndarray
     excursion: np.ndarray
     contact_time: np.ndarray
+    split: np.ndarray
 
     @property
     def cut_rate(self) -> np.ndarray:
@@ -113,6 +115,7 @@ class CutResult:
             & (self.seconds <= criteria["max_seconds"] + 1e-9)
             & (np.nan_to_num(self.impact_speed, nan=np.inf) <= criteria["max_impact_speed"])
             & (self.excursion <= criteria["max_excursion"])
+            & ~self.split
         )
 
 
@@ -211,6 +214,7 @@ def run_stiffness(
         impact_speed=physics.impact_speed,
         excursion=excursion,
         contact_time=contact,
+        split=physics.split.copy(),
     )
 
 

@@ -35,14 +35,36 @@ Forces on the knife (mass ``m``), with the enclosed blade depth
   slides along X, leaves little friction along Z; pushing down faster raises
   N and with it the resistance to sawing (so the sawing error grows);
 - **viscous** resistance ``c e v`` of the enclosing material, arm damping
-  ``b v``, and a stiff board :math:`F_{board} = k_B (-h - P_z)^+ - d_B v_z`.
+  ``b v``, and a stiff board :math:`F_{board} = k_B (-h - P_z)^+ - d_B v_z`;
+- **binding** (kerf closure): dense material displaced by the blade's wedge
+  presses back on its faces. A clamp force :math:`N_c` adds to the normal force
+  N above; it builds with descent through fresh material, relaxes with the
+  material's stress-relaxation time :math:`\tau` and is cleared by sliding the
+  blade along X over a distance of order ``saw_clear`` :math:`l_{saw}`:
+
+  .. math::
+
+      \dot N_c = \kappa\, (-v_z)^+\, [F_{el} > 0]
+                 - N_c \left(1/\tau + |v_x| / l_{saw}\right),
+
+  so that pushing down fast builds a large clamp (the blade binds and stiction
+  grips it), cutting slowly gives it time to relax, and sawing clears it;
+- **splitting** (a failed cut): when the wedging load on the kerf,
+  :math:`N_c + w F_{el}`, exceeds the item's splitting load, dense brittle
+  items (potato, carrot, apple, pear, cheddar) split ahead of the blade and
+  fruit under a rind (lemon, orange) is crushed; the item falls apart (no
+  fracture force, no side pressure: the knife drops through) and
+  :attr:`CuttingPhysics.split` is set. Fast fixed-trajectory stiffness cutting
+  of the hard classes therefore fails, as on the study's PR2, where the knife
+  bound in dense food pushed down fast without enough sawing, and a per-class
+  tuning has to slow it down; the soft classes never split.
 
 The item is done when the front reaches the board. Each of the 20 material
 classes (:data:`MATERIALS`) is a distribution over the hidden properties:
 each property is drawn uniformly from its class's ``[low, high]`` range
 (:class:`Material`); an Env never shows them, only the (noisy) positions.
 
-Parameters of every class (uniform ranges; ``-`` = no skin or no core):
+Parameters of every class (uniform ranges; ``-`` = none):
 
 ============ ======= ======= ======= =========== ====== ======= ======= ======= ========= =======
 class        h cm    k kN/m  flesh N skin mm;N   core N mu_s    mu_k    p N/m   c Ns/m2   alpha
@@ -69,6 +91,27 @@ carrot       1.5-4   6-10    10-14   0.5-1;11-15 13-17  .6-.7   .35-.45 450-700 
 sweet-potato 4-6     7-10    12-16   1-2;14-18   -      .6-.75  .35-.45 500-750 1500-2500 .65-.75
 ============ ======= ======= ======= =========== ====== ======= ======= ======= ========= =======
 
+Binding and splitting (classes not listed neither bind nor split):
+
+============ ============ ======= =============
+class        kappa kN/m   tau s   splitting N
+============ ============ ======= =============
+mozzarella   0.2-0.4      0.5-1   never
+eggplant     0.3-0.6      0.5-1   never
+cucumber     0.5-1        0.5-1   15-20
+zucchini     0.5-1        0.5-1   16-21
+cheddar      1-1.5        0.5-1   18-24
+sausage      0.3-0.6      0.5-1   never
+onion        0.5-1        0.5-1   16-22
+orange       0.5-1        0.5-1   15-19
+pear         1-1.5        0.5-1   17-23
+lemon        1-2          0.5-1   16-20
+apple        1-2          0.5-1   17-21
+potato       1.5-2.5      0.5-1   20-26
+carrot       2-3          0.5-1   18-24
+sweet-potato 2-3          0.5-1   22-28
+============ ============ ======= =============
+
 Core band: 35 % to 65 % of the thickness for the cored classes (pear, apple, carrot).
 The same table in Markdown is :func:`material_table` (printed in ``docs/cutting.md``).
 Constants shared by every class (:data:`CONSTANTS`):
@@ -81,6 +124,7 @@ arm_damping             4 N s/m   viscous loss of the arm
 rate_squeeze (eta / p)  30 s/m    side pressure gained per m/s of vertical speed
 wedge                   0.5       side normal force per newton of fracture load
 slice_v0                0.01 m/s  v_0 of the slice/push ratio
+saw_clear               0.02 m    l_saw: sliding distance that clears the clamp
 stick_speed             1e-4 m/s  below this speed the blade can stick
 board_stiffness         5e4 N/m   cutting board
 board_damping           150 N s/m cutting board
@@ -143,6 +187,16 @@ class Material:
         Viscous resistance c per metre of enclosed depth (N s/m^2).
     slicing
         alpha: the fraction of the fracture force that sliding the blade removes.
+    binding
+        kappa: clamp force (N) that the kerf's faces build on the blade per metre of descent
+        through fresh material (dense material displaced by the blade's wedge pushes back).
+    relax
+        tau: stress-relaxation time of that clamp (s).
+    strength
+        Splitting (or crushing) load of the item (N): when the blade's wedging load, the clamp
+        plus ``wedge`` times the fracture load, exceeds it, the item splits ahead of the blade
+        (brittle roots and tubers) or is crushed (a fruit under its rind): the cut has failed.
+        (0, 0): the item never splits (the physics stores +inf).
     core_band
         (lo, hi) fractions of the thickness where the core is (fixed per class).
     """
@@ -158,6 +212,9 @@ class Material:
     pressure: tuple[float, float]
     viscosity: tuple[float, float]
     slicing: tuple[float, float]
+    binding: tuple[float, float] = (0.0, 0.0)
+    relax: tuple[float, float] = (1.0, 1.0)
+    strength: tuple[float, float] = (np.inf, np.inf)
     core_band: tuple[float, float] = (0.35, 0.65)
 
 
@@ -166,7 +223,8 @@ PROPERTY_NAMES = tuple(f.name for f in fields(Material) if f.name != "core_band"
 
 
 def _m(h, k, flesh, skin_mm=(0, 0), skin=(0, 0), core=(0, 0), mu_s=(0, 0), mu_k=(0, 0),
-       p=(0, 0), c=(0, 0), alpha=(0, 0)) -> Material:  # fmt: skip
+       p=(0, 0), c=(0, 0), alpha=(0, 0), bind=(0, 0), tau=(1, 1), split=(0, 0)
+       ) -> Material:  # fmt: skip
     # Table units (cm, kN/m, mm) to SI.
     return Material(
         thickness=(h[0] / 100, h[1] / 100),
@@ -180,6 +238,9 @@ def _m(h, k, flesh, skin_mm=(0, 0), skin=(0, 0), core=(0, 0), mu_s=(0, 0), mu_k=
         pressure=p,
         viscosity=c,
         slicing=alpha,
+        binding=(bind[0] * 1e3, bind[1] * 1e3),
+        relax=tau,
+        strength=(np.inf, np.inf) if split == (0, 0) else split,
     )
 
 
@@ -200,33 +261,47 @@ MATERIALS: dict[str, Material] = {
     "bread": _m((4, 7), (0.3, 0.6), (1, 2), (2, 4), (5, 9), mu_s=(0.4, 0.5), mu_k=(0.3, 0.35),
                 p=(30, 80), c=(200, 400), alpha=(0.8, 0.9)),
     "mozzarella": _m((2, 4), (0.8, 1.5), (2, 4), mu_s=(0.5, 0.7), mu_k=(0.4, 0.5),
-                     p=(150, 250), c=(3000, 5000), alpha=(0.45, 0.55)),
+                     p=(150, 250), c=(3000, 5000), alpha=(0.45, 0.55),
+                bind=(0.2, 0.4), tau=(0.5, 1)),
     "eggplant": _m((5, 7), (1, 2), (2, 3.5), (1, 2), (6, 9), mu_s=(0.35, 0.45),
-                   mu_k=(0.2, 0.3), p=(100, 200), c=(400, 800), alpha=(0.55, 0.65)),
+                   mu_k=(0.2, 0.3), p=(100, 200), c=(400, 800), alpha=(0.55, 0.65),
+                bind=(0.3, 0.6), tau=(0.5, 1)),
     "cucumber": _m((3, 4.5), (2.5, 4), (3, 5), (1, 2), (5, 8), mu_s=(0.3, 0.4),
-                   mu_k=(0.2, 0.25), p=(150, 250), c=(500, 900), alpha=(0.55, 0.65)),
+                   mu_k=(0.2, 0.25), p=(150, 250), c=(500, 900), alpha=(0.55, 0.65),
+                bind=(0.5, 1), tau=(0.5, 1), split=(15, 20)),
     "zucchini": _m((3, 5), (2.5, 4), (3.5, 5.5), (1, 2), (6, 9), mu_s=(0.35, 0.45),
-                   mu_k=(0.2, 0.3), p=(150, 250), c=(500, 900), alpha=(0.55, 0.65)),
+                   mu_k=(0.2, 0.3), p=(150, 250), c=(500, 900), alpha=(0.55, 0.65),
+                bind=(0.5, 1), tau=(0.5, 1), split=(16, 21)),
     "cheddar": _m((2, 4), (2, 4), (4, 7), mu_s=(0.5, 0.6), mu_k=(0.35, 0.45), p=(200, 350),
-                  c=(1500, 3000), alpha=(0.55, 0.65)),
+                  c=(1500, 3000), alpha=(0.55, 0.65),
+                bind=(1, 1.5), tau=(0.5, 1), split=(18, 24)),
     "sausage": _m((2.5, 4), (1.5, 3), (3, 5), (0.5, 1), (8, 12), mu_s=(0.45, 0.55),
-                  mu_k=(0.3, 0.4), p=(200, 300), c=(1500, 2500), alpha=(0.65, 0.75)),
+                  mu_k=(0.3, 0.4), p=(200, 300), c=(1500, 2500), alpha=(0.65, 0.75),
+                bind=(0.3, 0.6), tau=(0.5, 1)),
     "onion": _m((5, 7), (2, 3.5), (3, 5), (0.5, 1), (4, 6), mu_s=(0.35, 0.45),
-                mu_k=(0.2, 0.25), p=(150, 250), c=(500, 1000), alpha=(0.55, 0.65)),
+                mu_k=(0.2, 0.25), p=(150, 250), c=(500, 1000), alpha=(0.55, 0.65),
+                bind=(0.5, 1), tau=(0.5, 1), split=(16, 22)),
     "orange": _m((6, 8), (1.5, 3), (2, 3.5), (4, 6), (10, 15), mu_s=(0.4, 0.5),
-                 mu_k=(0.25, 0.3), p=(200, 300), c=(800, 1500), alpha=(0.6, 0.7)),
+                 mu_k=(0.25, 0.3), p=(200, 300), c=(800, 1500), alpha=(0.6, 0.7),
+                bind=(0.5, 1), tau=(0.5, 1), split=(15, 19)),
     "pear": _m((6, 8), (3, 5), (4, 7), (0.5, 1), (7, 10), (10, 14), mu_s=(0.45, 0.55),
-               mu_k=(0.25, 0.3), p=(250, 350), c=(800, 1500), alpha=(0.6, 0.7)),
+               mu_k=(0.25, 0.3), p=(250, 350), c=(800, 1500), alpha=(0.6, 0.7),
+                bind=(1, 1.5), tau=(0.5, 1), split=(17, 23)),
     "lemon": _m((5, 6.5), (2, 3.5), (2, 4), (3, 5), (14, 20), mu_s=(0.45, 0.55),
-                mu_k=(0.3, 0.35), p=(250, 400), c=(800, 1500), alpha=(0.6, 0.7)),
+                mu_k=(0.3, 0.35), p=(250, 400), c=(800, 1500), alpha=(0.6, 0.7),
+                bind=(1, 2), tau=(0.5, 1), split=(16, 20)),
     "apple": _m((6, 8), (4, 6), (6, 9), (0.5, 1), (9, 13), (14, 20), mu_s=(0.5, 0.6),
-                mu_k=(0.3, 0.35), p=(300, 450), c=(800, 1500), alpha=(0.65, 0.75)),
+                mu_k=(0.3, 0.35), p=(300, 450), c=(800, 1500), alpha=(0.65, 0.75),
+                bind=(1, 2), tau=(0.5, 1), split=(17, 21)),
     "potato": _m((4, 7), (5, 8), (8, 12), (1, 1.5), (10, 14), mu_s=(0.55, 0.7),
-                 mu_k=(0.3, 0.4), p=(350, 550), c=(1000, 2000), alpha=(0.65, 0.75)),
+                 mu_k=(0.3, 0.4), p=(350, 550), c=(1000, 2000), alpha=(0.65, 0.75),
+                bind=(1.5, 2.5), tau=(0.5, 1), split=(20, 26)),
     "carrot": _m((1.5, 4), (6, 10), (10, 14), (0.5, 1), (11, 15), (13, 17), mu_s=(0.6, 0.7),
-                 mu_k=(0.35, 0.45), p=(450, 700), c=(1000, 2000), alpha=(0.65, 0.75)),
+                 mu_k=(0.35, 0.45), p=(450, 700), c=(1000, 2000), alpha=(0.65, 0.75),
+                bind=(2, 3), tau=(0.5, 1), split=(18, 24)),
     "sweet-potato": _m((4, 6), (7, 10), (12, 16), (1, 2), (14, 18), mu_s=(0.6, 0.75),
-                       mu_k=(0.35, 0.45), p=(500, 750), c=(1500, 2500), alpha=(0.65, 0.75)),
+                       mu_k=(0.35, 0.45), p=(500, 750), c=(1500, 2500), alpha=(0.65, 0.75),
+                bind=(2, 3), tau=(0.5, 1), split=(22, 28)),
 }  # fmt: skip
 
 CONTROL_CLASSES = (
@@ -249,6 +324,7 @@ CONSTANTS: dict[str, float] = {
     "rate_squeeze": 30.0,
     "wedge": 0.5,
     "slice_v0": 0.01,
+    "saw_clear": 0.02,
     "stick_speed": 1e-4,
     "board_stiffness": 5e4,
     "board_damping": 150.0,
@@ -266,12 +342,12 @@ def material_table() -> str:
     """The class table in Markdown, in the units of the docs (cm, kN/m, mm)."""
     head = (
         "| class | h (cm) | k (kN/m) | flesh (N) | skin (mm) | skin (N) | core (N) | mu_s | mu_k "
-        "| p (N/m) | c (N s/m^2) | alpha |"
+        "| p (N/m) | c (N s/m^2) | alpha | kappa (kN/m) | tau (s) | split (N) |"
     )
-    lines = [head, "|---" * 12 + "|"]
+    lines = [head, "|---" * 15 + "|"]
 
     def r(pair: tuple[float, float], scale: float = 1.0) -> str:
-        if pair == (0, 0):
+        if pair == (0, 0) or not np.isfinite(pair[0]):
             return "-"
         return f"{pair[0] * scale:g}-{pair[1] * scale:g}"
 
@@ -279,7 +355,8 @@ def material_table() -> str:
         lines.append(
             f"| {name} | {r(m.thickness, 100)} | {r(m.stiffness, 1e-3)} | {r(m.flesh)} "
             f"| {r(m.skin_depth, 1e3)} | {r(m.skin)} | {r(m.core)} | {r(m.mu_s)} | {r(m.mu_k)} "
-            f"| {r(m.pressure)} | {r(m.viscosity)} | {r(m.slicing)} |"
+            f"| {r(m.pressure)} | {r(m.viscosity)} | {r(m.slicing)} | {r(m.binding, 1e-3)} "
+            f"| {r(m.relax) if m.binding != (0, 0) else '-'} | {r(m.strength)} |"
         )
     return "\n".join(lines)
 
@@ -303,7 +380,9 @@ def sample_items(classes: str | Sequence[str], rng: np.random.Generator) -> dict
     for prop in PROPERTY_NAMES:
         lo = np.array([getattr(MATERIALS[n], prop)[0] for n in names], dtype=np.float64)
         hi = np.array([getattr(MATERIALS[n], prop)[1] for n in names], dtype=np.float64)
-        out[prop] = lo + (hi - lo) * rng.random(len(names))
+        draw = rng.random(len(names))
+        with np.errstate(invalid="ignore"):  # (inf, inf): the item never splits
+            out[prop] = np.where(hi > lo, lo + (hi - lo) * draw, lo)
     has_core = np.array([MATERIALS[n].core != (0, 0) for n in names])
     band = np.array([MATERIALS[n].core_band for n in names], dtype=np.float64).reshape(-1, 2)
     out["core_lo"] = np.where(has_core, band[:, 0] * out["thickness"], np.inf)
@@ -363,6 +442,8 @@ class CuttingPhysics:
         self.force = np.zeros((b, 2))
         self.resistance = np.zeros((b, 2))
         self.impact_speed = np.full(b, np.nan)
+        self.clamp = np.zeros(b)
+        self.split = np.zeros(b, dtype=bool)
         self.time = 0.0
         self.dt = 1.0 / self.c["sim_rate"]
 
@@ -396,8 +477,19 @@ class CuttingPhysics:
         # Fracture: a spring up to the (slicing-reduced) fracture force, then the front moves.
         xi2 = (vx / (np.abs(vz) + c["slice_v0"])) ** 2
         f_frac = self.fracture_force(-self.front) * (1.0 - it["slicing"] * xi2 / (1.0 + xi2))
+        # A split item falls apart: nothing ahead of the blade, nothing pressing on its sides.
+        f_frac = np.where(self.split, 0.0, f_frac)
         material_left = self.front > -h + 1e-9
         f_el = np.where(material_left, it["stiffness"] * np.maximum(self.front - pz, 0.0), 0.0)
+        # Kerf closure: descending through fresh material builds a clamp on the blade's faces,
+        # which relaxes with time and is cleared by sliding the blade (implicit Euler).
+        growth = np.where(f_el > 0, it["binding"] * np.maximum(-vz, 0.0), 0.0)
+        relief = 1.0 / it["relax"] + np.abs(vx) / c["saw_clear"]
+        self.clamp = np.where(
+            (enclosed > 0) & ~self.split, (self.clamp + dt * growth) / (1.0 + dt * relief), 0.0
+        )
+        wedging = self.clamp + c["wedge"] * np.minimum(f_el, f_frac)
+        self.split |= material_left & (wedging > it["strength"])
         broke = f_el > f_frac
         self.front = np.where(broke, np.maximum(pz + f_frac / it["stiffness"], -h), self.front)
         f_el = np.minimum(f_el, f_frac)
@@ -416,9 +508,11 @@ class CuttingPhysics:
         rest_z = f[:, 1] - loss * vz + f_el + f_board
 
         # Coulomb friction with stiction in the blade plane.
-        normal = enclosed * it["pressure"] * (1.0 + c["rate_squeeze"] * np.abs(vz)) + (
-            c["wedge"] * f_el
-        )
+        normal = (
+            enclosed * it["pressure"] * (1.0 + c["rate_squeeze"] * np.abs(vz))
+            + c["wedge"] * f_el
+            + self.clamp
+        ) * ~self.split
         speed = np.hypot(vx, vz)
         moving = speed > c["stick_speed"]
         rest_norm = np.hypot(rest_x, rest_z)

@@ -97,3 +97,36 @@ def test_bad_options_raise():
         CuttingEnv("lemon", max_seconds=0)
     with pytest.raises(ConfigError, match="reset"):
         CuttingEnv("lemon").step(np.zeros(2))
+
+
+def _stiffness(names, setting, seed=0):
+    items = sample_items(names, np.random.default_rng(seed))
+    params = np.tile(np.asarray(setting, dtype=np.float64), (len(names), 1))
+    return run_stiffness(items, params, np.random.default_rng(seed + 1), record=False)
+
+
+def test_fast_stiffness_cutting_splits_dense_items_but_not_soft_ones():
+    fastest = (0.06, 0.12, 800.0, 800.0)  # the tuning grid's fastest point
+    potato = _stiffness(["potato"] * 6, fastest)
+    tofu = _stiffness(["tofu"] * 6, fastest)
+    assert potato.split.all() and not potato.success().any()
+    assert tofu.success().all() and not tofu.split.any()
+    # Slowly, with the same sawing and stiffness, the potato is cut cleanly.
+    slow = _stiffness(["potato"] * 6, (0.015, 0.12, 800.0, 800.0))
+    assert slow.success().mean() >= 5 / 6
+
+
+def test_kerf_clamp_grows_with_descent_speed_and_sawing_clears_it():
+    items = sample_items(["potato"] * 3, np.random.default_rng(3))
+    items["strength"][:] = np.inf  # measure the clamp, do not let the item split
+    peak = {}
+    for name, vz, vx in (("slow", -0.01, 0.0), ("fast", -0.04, 0.0), ("fast-saw", -0.04, 0.1)):
+        p = CuttingPhysics(items, np.zeros((3, 2)))
+        top = np.zeros(3)
+        for _ in range(400):  # prescribe the knife's velocity: the clamp's kinematics alone
+            p.vel[:] = (vx, vz)
+            p.step(np.zeros((3, 2)))
+            top = np.maximum(top, p.clamp)
+        peak[name] = top
+    assert np.all(peak["fast"] > 2 * peak["slow"])
+    assert np.all(peak["fast-saw"] < 0.5 * peak["fast"])
