@@ -94,3 +94,13 @@ def test_constant_velocity_beats_persistence_short_term(cuts):
     X, U, w = cuts
     base = _error(sb.Persistence().fit(X, U), w, step=9)
     assert _error(sb.ConstantVelocity().fit(X, U), w, step=9) < base
+
+
+def test_gru_training_raises_no_warning(cuts):
+    # Reading the loss of a graph that requires grad (float(loss)) warns once per batch.
+    import warnings
+
+    X, U, _ = cuts
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        sb.GRUSequence(hidden=8, stride=40, max_epochs=2).fit(X, U)
