@@ -86,20 +86,22 @@ def haptic_categories(
     """Group classes into haptic categories: k-means on their standardised log mean properties.
 
     Each class is described by the mid-points of its hidden properties' ranges (stiffness,
-    fracture forces, friction, side pressure, viscosity, slicing, thickness), log-scaled
-    (``log1p`` of SI values) and standardised across ``classes``.
+    fracture forces, friction, side pressure, viscosity, slicing, binding, thickness in cm,
+    and 1/splitting load), log-scaled (``log1p``) and standardised across ``classes``.
     """
     from sklearn.cluster import KMeans
 
     names = list(classes)
     if not 1 <= n_categories <= len(names):
         raise ConfigError(f"n_categories must be in 1..{len(names)}, got {n_categories}")
-    feats = np.array(
-        [[np.mean(getattr(MATERIALS[c], p)) for p in PROPERTY_NAMES] for c in names],
-        dtype=np.float64,
-    )
-    feats = np.log1p(np.abs(feats) * np.array([100.0 if p in ("thickness", "skin_depth") else 1.0
-                                                for p in PROPERTY_NAMES]))  # fmt: skip
+
+    def feature(c: str, prop: str) -> float:
+        mid = float(np.mean(getattr(MATERIALS[c], prop)))
+        if prop == "strength":  # brittleness 1/strength: 0 for items that never split
+            return 1.0 / mid
+        return mid * (100.0 if prop in ("thickness", "skin_depth") else 1.0)
+
+    feats = np.log1p(np.array([[feature(c, p) for p in PROPERTY_NAMES] for c in names]))
     std = feats.std(axis=0)
     feats = (feats - feats.mean(axis=0)) / np.where(std > 0, std, 1.0)
     km = KMeans(n_clusters=n_categories, n_init=20, random_state=seed).fit(feats)
