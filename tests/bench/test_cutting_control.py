@@ -16,7 +16,7 @@ from robomodel.cli import app
 from robomodel.envs.cutting import CONTROL_CLASSES
 from robomodel.errors import ConfigError
 
-SMALL_GRID = {"cut_rate": (0.015, 0.04), "saw_speed": (0.08,), "stiffness": (400.0,)}
+SMALL_GRID = {"cut_rate": (0.01, 0.015, 0.06), "saw_speed": (0.12,), "stiffness": (800.0,)}
 FIVE = ["tofu", "butter", "tomato", "lemon", "potato"]
 
 
@@ -61,6 +61,9 @@ def test_generic_is_never_faster_to_tune_than_per_class(small_run):
     out, recs = small_run
     s = json.loads((out / "settings.json").read_text())
     assert s["generic"][0] <= max(p[0] for p in s["tuned"].values())
+    # Per-class tuning matters: tofu takes the grid's fastest rate, potato (which splits) not.
+    assert s["tuned"]["tofu"][0] == 0.06 and s["tuned"]["potato"][0] < 0.06
+    assert s["generic"][0] <= s["tuned"]["potato"][0]
     assert len(hardest_classes(recs)) == 4
 
 
