@@ -43,9 +43,9 @@ def test_bad_input_errors():
 
 @pytest.fixture(scope="module")
 def cuts():
-    tuned = {"potato": StiffnessParams(0.03, 0.08, 600, 600)}
+    tuned = {"potato": StiffnessParams(0.015, 0.12, 800, 800)}  # slow enough not to split
     data = collect_cuts(
-        10, seed=0, classes=("tofu", "cheddar", "potato"), tuned_classes=("potato",), tuned=tuned
+        16, seed=0, classes=("tofu", "cheddar", "potato"), tuned_classes=("potato",), tuned=tuned
     )
     X, U, _ = data.cuts("train")
     Xt, Ut, _ = data.cuts("test")
