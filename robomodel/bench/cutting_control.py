@@ -304,6 +304,34 @@ def summarise(
     return out
 
 
+def _failure_table(records: list[dict[str, Any]], controllers: Sequence[str]) -> list[str]:
+    """Why the trials failed, per controller (a trial may fail for several reasons)."""
+    trials: dict[tuple[str, str, int], dict[str, float]] = {}
+    for r in records:
+        trials.setdefault((r["controller"], r["class"], r["trial"]), {})[r["metric"]] = r["value"]
+    lines = [
+        "Failures over all classes (a trial may count in several columns):",
+        "",
+        "| controller | trials | failed | not through in time | split | board hit > "
+        f"{SUCCESS['max_impact_speed']:g} m/s | blade > {100 * SUCCESS['max_excursion']:g} cm "
+        "off the sawing centre |",
+        "|---|---|---|---|---|---|---|",
+    ]
+    for ctl in controllers:
+        t = [v for k, v in trials.items() if k[0] == ctl]
+        if not t:
+            continue
+        late = sum(v["through"] < 1 or v["seconds"] > SUCCESS["max_seconds"] for v in t)
+        fast = sum(np.nan_to_num(v["impact_speed_m_s"], nan=0.0) > SUCCESS["max_impact_speed"]
+                   for v in t)  # fmt: skip
+        wide = sum(v["excursion_cm"] > 100 * SUCCESS["max_excursion"] for v in t)
+        lines.append(
+            f"| {ctl} | {len(t)} | {sum(v['success'] < 1 for v in t)} | {late} "
+            f"| {sum(v['split'] > 0 for v in t)} | {fast} | {wide} |"
+        )
+    return lines
+
+
 def _table(
     records: list[dict[str, Any]],
     controllers: Sequence[str],
@@ -345,6 +373,7 @@ def _table(
             m = float(np.mean([s[ctl][c]["mean"] for c in hard]))
             ok = float(np.mean([s[ctl][c]["success"] for c in hard]))
             lines.append(f"| {ctl} | {m:.2f} | {ok:.0%} | {m / g:.2f} |")
+    lines += ["", *_failure_table(records, controllers)]
     lines += ["", "Stiffness settings [cut rate m/s, sawing speed m/s, kx N/m, kz N/m]:", ""]
     lines.append(f"- generic: {settings['generic']}")
     for c in classes:
