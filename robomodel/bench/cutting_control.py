@@ -55,10 +55,13 @@ from robomodel.errors import ConfigError
 __all__ = [
     "CONTROLLERS",
     "DEEPMPC_COST",
+    "METRICS",
     "N_CATEGORIES",
     "haptic_categories",
+    "hardest_classes",
     "mpc_cut",
     "run_cutting_control",
+    "summarise",
     "tune_controllers",
 ]
 
