@@ -34,7 +34,12 @@ Protocol (every number seeded):
    home hand; ``far``, configurations drawn anywhere in the babbling span (so the learned
    Jacobian has data there), 30-80 cm (planar) or 8-15 cm (iCub) away, which includes
    near-stretched, near-singular postures. Each goal is one trial of
-   :class:`~robomodel.envs.ReachingEnv` from the home posture (a step goal).
+   :class:`~robomodel.envs.ReachingEnv` from the home posture. The reference
+   (``reference``) is by default a straight minimum-jerk path of the hand from the home hand
+   position to the goal in ``movement_time`` s (1.5 s), its velocity fed forward
+   (:class:`~robomodel.control.rmrc.MinimumJerkReference`), then the goal held to the end of
+   the trial; ``step`` gives the goal at once (the attractor ``nu = Kp (x_goal - x)``, which
+   asks for the attractor's top speed and large accelerations at the start).
 4. **Controllers**: ``true`` (true J and inverse dynamics: the upper bound), ``constant-J``
    (the true Jacobian of the home posture, frozen: the trivial baseline), ``learned-J``
    (learned J, true dynamics), ``learned`` (learned J and each learned inverse dynamics, named
@@ -77,6 +82,7 @@ from robomodel.control.rmrc import (
     RMRC,
     JointTask,
     LearnedKinematics,
+    MinimumJerkReference,
     OnlineInverseDynamics,
     OperationalReference,
     RobotKinematics,
@@ -97,6 +103,7 @@ __all__ = [
     "ARMS",
     "CONTROLLERS",
     "GOAL_SETS",
+    "REFERENCES",
     "RMRCSettings",
     "jacobian_learner",
     "perturbed_robot",
@@ -108,6 +115,7 @@ ARMS = ("planar-2r", "planar-3r", "anthropomorphic-3r", "icub-left-arm")
 CONTROLLERS = ("true", "constant-J", "learned-J", "learned", "learned-fk")
 JACOBIAN_LEARNERS = ("xcsf", "lwpr")
 GOAL_SETS = ("near", "far")
+REFERENCES = ("minimum-jerk", "step")
 # MLP, GP, LWR and GMR standardise their own columns, LWPR normalises its inputs; the others
 # get the shared Standardised wrapper.
 SELF_SCALING = ("mlp", "gp", "lwr", "gmr", "lwpr")
@@ -149,6 +157,8 @@ class RMRCSettings:
         goal_sets: tuple[str, ...] | str = ("near",),
         practice: int = 10,
         prior_error: float = 0.5,
+        reference: str = "minimum-jerk",
+        movement_time: float = 1.5,
     ) -> None:
         if arm not in ARMS:
             raise ConfigError(f"unknown arm {arm!r}; choose from {', '.join(ARMS)}")
@@ -174,6 +184,14 @@ class RMRCSettings:
             )
         if duration <= 0 or trajectory_duration <= 0 or rate_hz <= 0:
             raise ConfigError("durations and the sampling rate must be positive")
+        if reference not in REFERENCES:
+            raise ConfigError(
+                f"unknown reference {reference!r}; choose from {', '.join(REFERENCES)}"
+            )
+        if not 0 < movement_time <= duration:
+            raise ConfigError(
+                f"movement_time must be in (0, duration = {duration:g}] s, got {movement_time}"
+            )
         if not 0 <= prior_error < 1:
             raise ConfigError(f"prior_error must be in [0, 1), got {prior_error}")
         self.arm, self.seed, self.controllers = arm, seed, tuple(controllers)
@@ -182,6 +200,17 @@ class RMRCSettings:
         self.trajectories, self.trajectory_duration = trajectories, trajectory_duration
         self.rate_hz, self.duration = rate_hz, duration
         self.goal_sets, self.practice, self.prior_error = goal_sets, practice, prior_error
+        self.reference, self.movement_time = reference, float(movement_time)
+
+    def reference_for(
+        self, start: np.ndarray, goal: np.ndarray
+    ) -> Callable[[float], OperationalReference]:
+        """The operational reference of a trial from ``start`` to ``goal``: a minimum-jerk path
+        of ``movement_time`` s with its velocity fed forward, or the step goal."""
+        if self.reference == "step":
+            step = OperationalReference.goal(goal)
+            return lambda t: step
+        return MinimumJerkReference(start, goal, self.movement_time)
 
     @property
     def planar(self) -> bool:
@@ -443,42 +472,6 @@ def run_trial(
     return {"t": t_log, "hand": hand, "q": np.array(qs), "step_s": np.array(times)}
 
 
-def _goals(env: ReachingEnv, settings: RMRCSettings, count: int, rng: np.random.Generator):
-    """(goal (d,), the configuration it came from (n,)) pairs, around the home posture."""
-    robot, lo, hi = env.robot, *settings.goal_distance
-    limits = robot.limits
-    out = []
-    for _ in range(1000 * count):
-        q = env.home + rng.uniform(-settings.goal_spread, settings.goal_spread, robot.n_joints)
-        if np.any(q < limits.lower + 0.05) or np.any(q > limits.upper - 0.05):
-            continue
-        x = robot.position(q)[list(env.axes)]
-        if lo <= np.linalg.norm(x - env.centre) <= hi:
-            out.append((x, q))
-            if len(out) == count:
-                return out
-    raise ConfigError(f"{robot.name}: found only {len(out)} test goals around the home posture")
-
-
-def _compatible_task(robot: Robot, axes: tuple[int, ...], q: np.ndarray) -> JointTask:
-    n = robot.n_joints
-    if robot.name.startswith("planar"):
-        return JointTask.planar_orientation(n, float(np.sum(q)))
-    P = null_space_projector(robot.jacobian(q)[list(axes)])
-    j = int(np.argmax(np.diag(P)))
-    return JointTask.joints(n, [j], [q[j]])
-
-
-def _time_to(t: np.ndarray, dist: np.ndarray, tol: float) -> float:
-    """First time after which the distance stays below ``tol`` (nan if it never does)."""
-    above = np.flatnonzero(dist >= tol)
-    if above.size == 0:
-        return 0.0
-    if above[-1] == len(dist) - 1:
-        return float("nan")
-    return float(t[above[-1] + 1])
-
-
 def _goals(
     env: ReachingEnv,
     settings: RMRCSettings,
@@ -611,7 +604,7 @@ def run_rmrc_bench(
             log = run_trial(
                 env,
                 ctrl,
-                lambda t, x=goal: OperationalReference.goal(x),
+                settings.reference_for(env.centre, goal),
                 goal=goal,
                 learn=True,
                 seed=settings.seed + 1000 + k,
@@ -644,7 +637,7 @@ def run_rmrc_bench(
                 log = run_trial(
                     env,
                     ctrl,
-                    lambda t, x=goal: OperationalReference.goal(x),
+                    settings.reference_for(env.centre, goal),
                     goal=goal,
                     seed=settings.seed + g,
                 )
@@ -691,7 +684,7 @@ def run_rmrc_bench(
                 log = run_trial(
                     env,
                     ctrl,
-                    lambda t, x=goal: OperationalReference.goal(x),
+                    settings.reference_for(env.centre, goal),
                     goal=goal,
                     seed=settings.seed + 100 + g,
                 )

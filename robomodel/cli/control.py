@@ -72,6 +72,15 @@ def control_bench_rmrc_cmd(
         30.0, "--trajectory-duration", min=1.0, help="Seconds per babbling trajectory."
     ),
     duration: float = typer.Option(3.0, "--duration", min=0.1, help="Seconds per reaching trial."),
+    reference: str = typer.Option(
+        "minimum-jerk",
+        "--reference",
+        help="minimum-jerk (a straight hand path to the goal in --movement-time s, its velocity "
+        "fed forward) or step (the goal at once).",
+    ),
+    movement_time: float = typer.Option(
+        1.5, "--movement-time", min=0.01, help="Seconds of the minimum-jerk path to the goal."
+    ),
     seed: int = typer.Option(0, "--seed", help="Seed of the data, the learners and the goals."),
     quiet: bool = typer.Option(False, "--quiet", help="No progress bar."),
 ) -> None:
@@ -95,6 +104,8 @@ def control_bench_rmrc_cmd(
             duration=duration,
             goal_sets=split(goal_sets),
             practice=practice,
+            reference=reference,
+            movement_time=movement_time,
         )
         with Progress(console=err_console, disable=quiet, transient=True) as bar:
             task = bar.add_task(f"rmrc on {arm}", total=None)

@@ -39,6 +39,7 @@ from typing import Any, NamedTuple, Protocol
 import numpy as np
 from scipy.signal import savgol_coeffs
 
+from robomodel.collect.references import PEAK_SPEED, minimum_jerk
 from robomodel.errors import ConfigError, ModelError
 from robomodel.robots import Robot
 
@@ -47,6 +48,7 @@ __all__ = [
     "AdaptiveRMRC",
     "JointTask",
     "LearnedKinematics",
+    "MinimumJerkReference",
     "OnlineInverseDynamics",
     "OperationalReference",
     "RobotKinematics",
@@ -71,6 +73,42 @@ class OperationalReference(NamedTuple):
     def goal(cls, x: Sequence[float]) -> OperationalReference:
         x = np.asarray(x, dtype=np.float64)
         return cls(x, np.zeros_like(x))
+
+
+class MinimumJerkReference:
+    r"""A straight minimum-jerk path of the task position from ``start`` to ``goal``, then the
+    goal held (Flash and Hogan 1985)::
+
+        x_d(t) = x_0 + (x_1 - x_0)(10 s^3 - 15 s^4 + 6 s^5),  s = min(t / T, 1),
+
+    with its velocity ``dx_d`` fed forward, so that RMRC's attractor is
+    ``nu = dx_d + Kp (x_d - x)``. Against a step goal (``nu = Kp (x_1 - x)`` at once, clipped
+    at the attractor's speed limit) the commanded speeds rise from rest and the commanded
+    accelerations stay small: the peak task speed is 1.875 d / T and the peak task
+    acceleration 5.77 d / T^2 for a distance d, which keeps a learned inverse-dynamics model
+    where its training data (motor babbling) went.
+
+    Parameters
+    ----------
+    start, goal : task positions (d,) in m.
+    duration : T, the movement time (s); the goal is held after it.
+    """
+
+    def __init__(self, start: Sequence[float], goal: Sequence[float], duration: float) -> None:
+        self.start = np.asarray(start, dtype=np.float64)
+        self.goal = np.asarray(goal, dtype=np.float64)
+        if self.start.shape != self.goal.shape or self.start.ndim != 1:
+            raise ConfigError(f"start {self.start.shape} and goal {self.goal.shape} disagree")
+        self.duration = _positive("duration", duration)
+
+    @property
+    def peak_speed(self) -> float:
+        """The largest task speed of the path (m/s)."""
+        return PEAK_SPEED * float(np.linalg.norm(self.goal - self.start)) / self.duration
+
+    def __call__(self, t: float, state: np.ndarray | None = None) -> OperationalReference:
+        ref = minimum_jerk(self.start, self.goal, self.duration, t)
+        return OperationalReference(ref.q, ref.dq)
 
 
 # -- linear algebra ----------------------------------------------------------------------------

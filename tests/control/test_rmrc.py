@@ -214,3 +214,38 @@ def test_online_inverse_dynamics_learns_where_the_arm_moves_and_freezes():
     np.testing.assert_allclose(online(q[0], dq[0], ddq[0]), model.predict_arrays(q, dq, ddq)[0])
     with pytest.raises(ConfigError):
         OnlineInverseDynamics(InverseDynamics(Standardised(Ridge())).fit(traj))
+
+
+def test_minimum_jerk_reference_starts_at_rest_ends_at_the_goal_and_bounds_the_command():
+    from robomodel.control.rmrc import MinimumJerkReference
+
+    env = ReachingEnv("planar-3r", duration=2.0)
+    robot = env.robot
+    goal = robot.position(env.home + np.array([0.3, -0.4, 0.2]))[:2]
+    path = MinimumJerkReference(env.centre, goal, 1.0)
+    np.testing.assert_allclose(path(0.0).x, env.centre)
+    np.testing.assert_allclose(path(0.0).dx, 0.0)
+    np.testing.assert_allclose(path(1.5).x, goal)  # held after the movement
+    speeds = [np.linalg.norm(path(t).dx) for t in np.linspace(0, 1, 101)]
+    assert max(speeds) == pytest.approx(path.peak_speed, rel=1e-6)
+    with pytest.raises(ConfigError):
+        MinimumJerkReference(env.centre, goal, 0.0)
+
+    def peak_command(reference):
+        ctrl = RMRC(RobotKinematics(robot, (0, 1)), robot)
+        obs, _ = env.reset(seed=0, options={"goal": goal})
+        ctrl.reset()
+        peak, truncated = 0.0, False
+        while not truncated:
+            t = env.plant.t
+            ddq = ctrl.command(t, obs[:3], obs[3:6], reference(t))
+            peak = max(peak, float(np.abs(ddq).max()))
+            tau = ctrl.torque(obs[:3], obs[3:6], ddq)
+            obs, _, _, truncated, info = env.step(tau)
+        return peak, info["distance"]
+
+    peak_path, dist_path = peak_command(path)
+    peak_step, _ = peak_command(lambda t: OperationalReference.goal(goal))
+    # The path reaches as well as the step and asks for far smaller accelerations.
+    assert dist_path < 1e-3
+    assert peak_path < 0.2 * peak_step
