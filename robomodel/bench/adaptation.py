@@ -36,7 +36,7 @@ import numpy as np
 
 from robomodel.bench.engine import write_json_atomic
 from robomodel.bench.rmrc import Progress, run_trial
-from robomodel.control.rmrc import RMRC, AdaptiveRMRC, OperationalReference, RobotKinematics
+from robomodel.control.rmrc import RMRC, AdaptiveRMRC, MinimumJerkReference, RobotKinematics
 from robomodel.envs import ReachingEnv
 from robomodel.errors import ConfigError
 from robomodel.robots import ViscousForceField
@@ -108,18 +108,6 @@ def residual_learner(name: str, n_joints: int, seed: int) -> Any:
     raise ConfigError(f"unknown learner {name!r}; choose from {', '.join(ADAPTATION_LEARNERS)}")
 
 
-def _minimum_jerk_line(start: np.ndarray, goal: np.ndarray, duration: float):
-    delta = goal - start
-
-    def reference(t: float) -> OperationalReference:
-        s = min(max(t / duration, 0.0), 1.0)
-        shape = 10 * s**3 - 15 * s**4 + 6 * s**5
-        speed = (30 * s**2 - 60 * s**3 + 30 * s**4) / duration
-        return OperationalReference(start + delta * shape, delta * speed)
-
-    return reference
-
-
 def _signed_deviation(path: np.ndarray, start: np.ndarray, goal: np.ndarray) -> float:
     """The largest distance from the start-goal line, signed (+ left of the motion)."""
     u = (goal - start) / np.linalg.norm(goal - start)
@@ -188,7 +176,7 @@ def run_adaptation_bench(
             log = run_trial(
                 env,
                 ctrl,
-                _minimum_jerk_line(env.centre, goal, s.movement_time),
+                MinimumJerkReference(env.centre, goal, s.movement_time),
                 goal=goal,
                 trial=k,
                 learn=learn,
