@@ -46,7 +46,10 @@ Protocol (every number seeded):
    ``learned:DYN``; the hand position measured, as a tracker gives it) and ``learned-fk``
    (also the learned forward kinematics in the loop, with the first frozen dynamics model).
    Every controller clips its torque at the motors' limits with conditional-integration
-   anti-wind-up.
+   anti-wind-up. With ``broyden`` (the default) every learned Jacobian is corrected online
+   within each trial by Broyden's secant update from the measured hand motion
+   (:class:`~robomodel.control.rmrc.BroydenKinematics`: alpha 0.5 every 10 ms, steps above
+   2 mrad), reset at the start of every trial.
 5. **Redundancy** (arms with more joints than task axes; goals of the first goal set): the
    ``true`` and every ``learned:DYN`` controller with no secondary task, a compatible one
    (``planar-3r``: the hand orientation of the configuration the goal came from; other arms:
@@ -80,6 +83,7 @@ from robomodel.bench.engine import write_json_atomic
 from robomodel.collect import babbling
 from robomodel.control.rmrc import (
     RMRC,
+    BroydenKinematics,
     JointTask,
     LearnedKinematics,
     MinimumJerkReference,
@@ -159,6 +163,7 @@ class RMRCSettings:
         prior_error: float = 0.5,
         reference: str = "minimum-jerk",
         movement_time: float = 1.5,
+        broyden: bool = True,
     ) -> None:
         if arm not in ARMS:
             raise ConfigError(f"unknown arm {arm!r}; choose from {', '.join(ARMS)}")
@@ -201,6 +206,7 @@ class RMRCSettings:
         self.rate_hz, self.duration = rate_hz, duration
         self.goal_sets, self.practice, self.prior_error = goal_sets, practice, prior_error
         self.reference, self.movement_time = reference, float(movement_time)
+        self.broyden = bool(broyden)
 
     def reference_for(
         self, start: np.ndarray, goal: np.ndarray
@@ -415,6 +421,7 @@ def _controller(
     env: ReachingEnv,
     models: _Models | None,
     secondary: JointTask | None = None,
+    broyden: bool = False,
 ) -> RMRC:
     robot, axes, limit = env.robot, env.axes, env.plant.torque_limit
     if name == "true":
@@ -426,6 +433,8 @@ def _controller(
     kind, _, spec = name.partition(":")
     forward = models.forward if kind == "learned-fk" else None
     kin = LearnedKinematics(models.velocity, forward=forward, robot=robot, axes=axes)
+    if broyden:
+        kin = BroydenKinematics(kin)
     dynamics = robot if kind == "learned-J" else models.dynamics[spec]
     return RMRC(kin, dynamics, secondary=secondary, torque_limit=limit)
 
@@ -599,7 +608,7 @@ def run_rmrc_bench(
     for name in online:
         assert models is not None
         spec = name.partition(":")[2]
-        ctrl = _controller(name, env, models)
+        ctrl = _controller(name, env, models, broyden=settings.broyden)
         for k, (goal, _) in enumerate(practice_goals):
             log = run_trial(
                 env,
@@ -631,7 +640,7 @@ def run_rmrc_bench(
     paths: dict[str, dict[str, list[np.ndarray]]] = {}
     errors_t: dict[str, dict[str, list[tuple[np.ndarray, np.ndarray]]]] = {}
     for name in names:
-        ctrl = _controller(name, env, models)
+        ctrl = _controller(name, env, models, broyden=settings.broyden)
         for goal_set, set_goals in goals.items():
             for g, (goal, q_goal) in enumerate(set_goals):
                 log = run_trial(
@@ -680,7 +689,7 @@ def run_rmrc_bench(
                 ("compatible", compatible),
                 ("incompatible", incompatible),
             ):
-                ctrl = _controller(name, env, models, secondary=task)
+                ctrl = _controller(name, env, models, secondary=task, broyden=settings.broyden)
                 log = run_trial(
                     env,
                     ctrl,
@@ -838,7 +847,14 @@ def _write_markdown(path: Path, records, settings: RMRCSettings, figures: list[s
         f"{s.jacobian}; inverse dynamics: {', '.join(s.dynamics)} (rbd and residual priors "
         f"wrong by up to {s.prior_error:.0%}; +online: refined during {s.practice} practice "
         f"trials, then frozen). {s.n_goals} test goals per goal set ({', '.join(s.goal_sets)}), "
-        f"{s.duration:g} s trials at 1 kHz.",
+        f"{s.duration:g} s trials at 1 kHz. Reference: "
+        + (
+            "step goal"
+            if s.reference == "step"
+            else f"minimum-jerk hand path of {s.movement_time:g} s, velocity fed forward"
+        )
+        + "; learned Jacobians "
+        + ("corrected online by Broyden's update." if s.broyden else "used as learned."),
         "",
     ]
     acc = [r for r in records if r["experiment"] == "models"]

@@ -81,6 +81,12 @@ def control_bench_rmrc_cmd(
     movement_time: float = typer.Option(
         1.5, "--movement-time", min=0.01, help="Seconds of the minimum-jerk path to the goal."
     ),
+    broyden: bool = typer.Option(
+        True,
+        "--broyden/--no-broyden",
+        help="Correct the learned Jacobians online within each trial by Broyden's secant "
+        "update from the measured hand motion.",
+    ),
     seed: int = typer.Option(0, "--seed", help="Seed of the data, the learners and the goals."),
     quiet: bool = typer.Option(False, "--quiet", help="No progress bar."),
 ) -> None:
@@ -106,6 +112,7 @@ def control_bench_rmrc_cmd(
             practice=practice,
             reference=reference,
             movement_time=movement_time,
+            broyden=broyden,
         )
         with Progress(console=err_console, disable=quiet, transient=True) as bar:
             task = bar.add_task(f"rmrc on {arm}", total=None)

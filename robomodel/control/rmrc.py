@@ -46,6 +46,7 @@ from robomodel.robots import Robot
 __all__ = [
     "RMRC",
     "AdaptiveRMRC",
+    "BroydenKinematics",
     "JointTask",
     "LearnedKinematics",
     "MinimumJerkReference",
@@ -233,6 +234,71 @@ class LearnedKinematics:
         return J[self._rows]
 
 
+class BroydenKinematics:
+    r"""A task model whose Jacobian is corrected online from the measured hand motion.
+
+    ``J(q) = J_0(q) + dJ``, with ``J_0`` the wrapped model (a learned Jacobian) and ``dJ`` a
+    correction updated by Broyden's rank-one secant rule (Broyden 1965), as in uncalibrated
+    visual servoing (Hosoda and Asada 1994; Jagersand, Fuentes and Nelson 1997): every
+    ``every`` calls of :meth:`position`, with the joint step ``Dq`` and the measured task
+    step ``Dx`` since the last update,
+
+        dJ <- dJ + alpha (Dx - J(q_mid) Dq) Dq^T / (Dq^T Dq)     if |Dq| > min_step,
+
+    so that the corrected Jacobian maps the step it has just seen onto the motion measured.
+    ``min_step`` keeps the sensor noise of q out of the secant. :meth:`reset` (called by
+    :meth:`RMRC.reset`) clears the correction: it is local to one movement.
+
+    Why: a learned Jacobian 20-40 % off is enough for the primary task alone (the loop gain
+    ``J J_0^+`` stays positive definite), but with a compatible secondary task the resolved
+    velocity is that of the extended Jacobian ``[J_0; J_2]^{-1}``, and ``J [J_0; J_2]^{-1}``
+    can have eigenvalues of negative real part: the hand is then driven away from the goal.
+    The secant update makes ``J_0 + dJ`` agree with the true Jacobian along the directions
+    the arm moves, null-space motion included.
+    """
+
+    def __init__(
+        self, base: TaskKinematics, *, alpha: float = 0.5, every: int = 10, min_step: float = 2e-3
+    ) -> None:
+        if not 0 < float(alpha) <= 1:
+            raise ConfigError(f"alpha must be in (0, 1], got {alpha}")
+        if int(every) < 1:
+            raise ConfigError(f"every must be >= 1, got {every}")
+        self.base, self.alpha, self.every = base, float(alpha), int(every)
+        self.min_step = _positive("min_step", min_step)
+        self.axes = base.axes
+        self.reset()
+
+    def reset(self) -> None:
+        """Forget the correction (a new movement)."""
+        self.correction: np.ndarray | None = None
+        self._last: tuple[np.ndarray, np.ndarray] | None = None
+        self._calls = 0
+        self.n_updates = 0
+
+    def position(self, q: np.ndarray) -> np.ndarray:
+        """The task position of the wrapped model; records the step for the secant update."""
+        x = self.base.position(q)
+        if self.correction is None:
+            self.correction = np.zeros((x.size, q.size))
+        self._calls += 1
+        if self._last is None:
+            self._last = (q.copy(), x.copy())
+        elif self._calls % self.every == 0:
+            q0, x0 = self._last
+            dq, dx = q - q0, x - x0
+            if np.linalg.norm(dq) > self.min_step:
+                J = self.base.jacobian(0.5 * (q + q0)) + self.correction
+                self.correction += self.alpha * np.outer(dx - J @ dq, dq) / (dq @ dq)
+                self.n_updates += 1
+            self._last = (q.copy(), x.copy())
+        return x
+
+    def jacobian(self, q: np.ndarray) -> np.ndarray:
+        J = self.base.jacobian(q)
+        return J if self.correction is None else J + self.correction
+
+
 def _xcsf_jacobian(learner: Any, n: int) -> Callable[[np.ndarray], np.ndarray] | None:
     """J(q) from an XCSF population with conditions on q and linear models on dq, else None."""
     from robomodel.learners.xcsf import XCSF
@@ -392,6 +458,8 @@ class RMRC:
         """Clear the integral of the velocity loop (and the buffer of an online model)."""
         if hasattr(self.dynamics, "observe") and hasattr(self.dynamics, "reset"):
             self.dynamics.reset()
+        if hasattr(self.kinematics, "reset"):
+            self.kinematics.reset()
         self._integral: np.ndarray | None = None
         self._t_last: float | None = None
         self._error = np.zeros(0)

@@ -249,3 +249,31 @@ def test_minimum_jerk_reference_starts_at_rest_ends_at_the_goal_and_bounds_the_c
     # The path reaches as well as the step and asks for far smaller accelerations.
     assert dist_path < 1e-3
     assert peak_path < 0.2 * peak_step
+
+
+def test_broyden_correction_makes_a_wrong_jacobian_hold_a_compatible_task():
+    from robomodel.control.rmrc import BroydenKinematics
+
+    env = ReachingEnv("planar-3r", duration=3.0)
+    robot = env.robot
+
+    class Skewed(RobotKinematics):
+        # The true Jacobian with joint 3 leaking into joint 2: 50 % off, full rank.
+        def jacobian(self, q):
+            return super().jacobian(q) @ np.array([[1, 0, 0], [0, 1, 0.8], [0, 0, 1]])
+
+    q_goal = env.home + np.array([0.25, -0.35, 0.3])
+    goal = robot.position(q_goal)[:2]
+    task = JointTask.planar_orientation(3, float(q_goal.sum()))
+    home = Skewed(robot, (0, 1))
+    gain = robot.jacobian(env.home)[:2] @ np.linalg.inv(
+        np.vstack([home.jacobian(env.home), task.matrix])
+    )
+    assert np.linalg.eigvals(gain[:2, :2]).real.min() < 0  # the extended loop is unstable
+    dist, _ = _reach(env, RMRC(Skewed(robot, (0, 1)), robot, secondary=task), goal)
+    assert dist > 0.05
+    kin = BroydenKinematics(Skewed(robot, (0, 1)))
+    dist, q = _reach(env, RMRC(kin, robot, secondary=task), goal)
+    assert dist < 1e-2 and abs(task.error(q)[0]) < 1e-2 and kin.n_updates > 10
+    with pytest.raises(ConfigError):
+        BroydenKinematics(home, alpha=0.0)
