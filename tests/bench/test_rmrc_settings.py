@@ -33,6 +33,8 @@ def test_learned_expands_to_one_controller_per_dynamics_model():
         {"goal_sets": ("farther",)},
         {"prior_error": 1.0},
         {"practice": -1},
+        {"reference": "ramp"},
+        {"movement_time": 5.0},  # longer than the 3 s trial
     ],
 )
 def test_bad_settings_raise_config_error(kwargs):
