@@ -34,14 +34,22 @@ Protocol (every number seeded):
    home hand; ``far``, configurations drawn anywhere in the babbling span (so the learned
    Jacobian has data there), 30-80 cm (planar) or 8-15 cm (iCub) away, which includes
    near-stretched, near-singular postures. Each goal is one trial of
-   :class:`~robomodel.envs.ReachingEnv` from the home posture (a step goal).
+   :class:`~robomodel.envs.ReachingEnv` from the home posture. The reference
+   (``reference``) is by default a straight minimum-jerk path of the hand from the home hand
+   position to the goal in ``movement_time`` s (1.5 s), its velocity fed forward
+   (:class:`~robomodel.control.rmrc.MinimumJerkReference`), then the goal held to the end of
+   the trial; ``step`` gives the goal at once (the attractor ``nu = Kp (x_goal - x)``, which
+   asks for the attractor's top speed and large accelerations at the start).
 4. **Controllers**: ``true`` (true J and inverse dynamics: the upper bound), ``constant-J``
    (the true Jacobian of the home posture, frozen: the trivial baseline), ``learned-J``
    (learned J, true dynamics), ``learned`` (learned J and each learned inverse dynamics, named
    ``learned:DYN``; the hand position measured, as a tracker gives it) and ``learned-fk``
    (also the learned forward kinematics in the loop, with the first frozen dynamics model).
    Every controller clips its torque at the motors' limits with conditional-integration
-   anti-wind-up.
+   anti-wind-up. With ``broyden`` (the default) every learned Jacobian is corrected online
+   within each trial by Broyden's secant update from the measured hand motion
+   (:class:`~robomodel.control.rmrc.BroydenKinematics`: alpha 0.5 every 10 ms, steps above
+   2 mrad), reset at the start of every trial.
 5. **Redundancy** (arms with more joints than task axes; goals of the first goal set): the
    ``true`` and every ``learned:DYN`` controller with no secondary task, a compatible one
    (``planar-3r``: the hand orientation of the configuration the goal came from; other arms:
@@ -75,8 +83,10 @@ from robomodel.bench.engine import write_json_atomic
 from robomodel.collect import babbling
 from robomodel.control.rmrc import (
     RMRC,
+    BroydenKinematics,
     JointTask,
     LearnedKinematics,
+    MinimumJerkReference,
     OnlineInverseDynamics,
     OperationalReference,
     RobotKinematics,
@@ -97,6 +107,7 @@ __all__ = [
     "ARMS",
     "CONTROLLERS",
     "GOAL_SETS",
+    "REFERENCES",
     "RMRCSettings",
     "jacobian_learner",
     "perturbed_robot",
@@ -108,6 +119,7 @@ ARMS = ("planar-2r", "planar-3r", "anthropomorphic-3r", "icub-left-arm")
 CONTROLLERS = ("true", "constant-J", "learned-J", "learned", "learned-fk")
 JACOBIAN_LEARNERS = ("xcsf", "lwpr")
 GOAL_SETS = ("near", "far")
+REFERENCES = ("minimum-jerk", "step")
 # MLP, GP, LWR and GMR standardise their own columns, LWPR normalises its inputs; the others
 # get the shared Standardised wrapper.
 SELF_SCALING = ("mlp", "gp", "lwr", "gmr", "lwpr")
@@ -149,6 +161,9 @@ class RMRCSettings:
         goal_sets: tuple[str, ...] | str = ("near",),
         practice: int = 10,
         prior_error: float = 0.5,
+        reference: str = "minimum-jerk",
+        movement_time: float = 1.5,
+        broyden: bool = True,
     ) -> None:
         if arm not in ARMS:
             raise ConfigError(f"unknown arm {arm!r}; choose from {', '.join(ARMS)}")
@@ -174,6 +189,14 @@ class RMRCSettings:
             )
         if duration <= 0 or trajectory_duration <= 0 or rate_hz <= 0:
             raise ConfigError("durations and the sampling rate must be positive")
+        if reference not in REFERENCES:
+            raise ConfigError(
+                f"unknown reference {reference!r}; choose from {', '.join(REFERENCES)}"
+            )
+        if not 0 < movement_time <= duration:
+            raise ConfigError(
+                f"movement_time must be in (0, duration = {duration:g}] s, got {movement_time}"
+            )
         if not 0 <= prior_error < 1:
             raise ConfigError(f"prior_error must be in [0, 1), got {prior_error}")
         self.arm, self.seed, self.controllers = arm, seed, tuple(controllers)
@@ -182,6 +205,18 @@ class RMRCSettings:
         self.trajectories, self.trajectory_duration = trajectories, trajectory_duration
         self.rate_hz, self.duration = rate_hz, duration
         self.goal_sets, self.practice, self.prior_error = goal_sets, practice, prior_error
+        self.reference, self.movement_time = reference, float(movement_time)
+        self.broyden = bool(broyden)
+
+    def reference_for(
+        self, start: np.ndarray, goal: np.ndarray
+    ) -> Callable[[float], OperationalReference]:
+        """The operational reference of a trial from ``start`` to ``goal``: a minimum-jerk path
+        of ``movement_time`` s with its velocity fed forward, or the step goal."""
+        if self.reference == "step":
+            step = OperationalReference.goal(goal)
+            return lambda t: step
+        return MinimumJerkReference(start, goal, self.movement_time)
 
     @property
     def planar(self) -> bool:
@@ -386,6 +421,7 @@ def _controller(
     env: ReachingEnv,
     models: _Models | None,
     secondary: JointTask | None = None,
+    broyden: bool = False,
 ) -> RMRC:
     robot, axes, limit = env.robot, env.axes, env.plant.torque_limit
     if name == "true":
@@ -397,6 +433,8 @@ def _controller(
     kind, _, spec = name.partition(":")
     forward = models.forward if kind == "learned-fk" else None
     kin = LearnedKinematics(models.velocity, forward=forward, robot=robot, axes=axes)
+    if broyden:
+        kin = BroydenKinematics(kin)
     dynamics = robot if kind == "learned-J" else models.dynamics[spec]
     return RMRC(kin, dynamics, secondary=secondary, torque_limit=limit)
 
@@ -441,42 +479,6 @@ def run_trial(
             t_log, hand = t_log[: k + 2], hand[: k + 2]
             break
     return {"t": t_log, "hand": hand, "q": np.array(qs), "step_s": np.array(times)}
-
-
-def _goals(env: ReachingEnv, settings: RMRCSettings, count: int, rng: np.random.Generator):
-    """(goal (d,), the configuration it came from (n,)) pairs, around the home posture."""
-    robot, lo, hi = env.robot, *settings.goal_distance
-    limits = robot.limits
-    out = []
-    for _ in range(1000 * count):
-        q = env.home + rng.uniform(-settings.goal_spread, settings.goal_spread, robot.n_joints)
-        if np.any(q < limits.lower + 0.05) or np.any(q > limits.upper - 0.05):
-            continue
-        x = robot.position(q)[list(env.axes)]
-        if lo <= np.linalg.norm(x - env.centre) <= hi:
-            out.append((x, q))
-            if len(out) == count:
-                return out
-    raise ConfigError(f"{robot.name}: found only {len(out)} test goals around the home posture")
-
-
-def _compatible_task(robot: Robot, axes: tuple[int, ...], q: np.ndarray) -> JointTask:
-    n = robot.n_joints
-    if robot.name.startswith("planar"):
-        return JointTask.planar_orientation(n, float(np.sum(q)))
-    P = null_space_projector(robot.jacobian(q)[list(axes)])
-    j = int(np.argmax(np.diag(P)))
-    return JointTask.joints(n, [j], [q[j]])
-
-
-def _time_to(t: np.ndarray, dist: np.ndarray, tol: float) -> float:
-    """First time after which the distance stays below ``tol`` (nan if it never does)."""
-    above = np.flatnonzero(dist >= tol)
-    if above.size == 0:
-        return 0.0
-    if above[-1] == len(dist) - 1:
-        return float("nan")
-    return float(t[above[-1] + 1])
 
 
 def _goals(
@@ -606,12 +608,12 @@ def run_rmrc_bench(
     for name in online:
         assert models is not None
         spec = name.partition(":")[2]
-        ctrl = _controller(name, env, models)
+        ctrl = _controller(name, env, models, broyden=settings.broyden)
         for k, (goal, _) in enumerate(practice_goals):
             log = run_trial(
                 env,
                 ctrl,
-                lambda t, x=goal: OperationalReference.goal(x),
+                settings.reference_for(env.centre, goal),
                 goal=goal,
                 learn=True,
                 seed=settings.seed + 1000 + k,
@@ -638,13 +640,13 @@ def run_rmrc_bench(
     paths: dict[str, dict[str, list[np.ndarray]]] = {}
     errors_t: dict[str, dict[str, list[tuple[np.ndarray, np.ndarray]]]] = {}
     for name in names:
-        ctrl = _controller(name, env, models)
+        ctrl = _controller(name, env, models, broyden=settings.broyden)
         for goal_set, set_goals in goals.items():
             for g, (goal, q_goal) in enumerate(set_goals):
                 log = run_trial(
                     env,
                     ctrl,
-                    lambda t, x=goal: OperationalReference.goal(x),
+                    settings.reference_for(env.centre, goal),
                     goal=goal,
                     seed=settings.seed + g,
                 )
@@ -687,11 +689,11 @@ def run_rmrc_bench(
                 ("compatible", compatible),
                 ("incompatible", incompatible),
             ):
-                ctrl = _controller(name, env, models, secondary=task)
+                ctrl = _controller(name, env, models, secondary=task, broyden=settings.broyden)
                 log = run_trial(
                     env,
                     ctrl,
-                    lambda t, x=goal: OperationalReference.goal(x),
+                    settings.reference_for(env.centre, goal),
                     goal=goal,
                     seed=settings.seed + 100 + g,
                 )
@@ -845,7 +847,14 @@ def _write_markdown(path: Path, records, settings: RMRCSettings, figures: list[s
         f"{s.jacobian}; inverse dynamics: {', '.join(s.dynamics)} (rbd and residual priors "
         f"wrong by up to {s.prior_error:.0%}; +online: refined during {s.practice} practice "
         f"trials, then frozen). {s.n_goals} test goals per goal set ({', '.join(s.goal_sets)}), "
-        f"{s.duration:g} s trials at 1 kHz.",
+        f"{s.duration:g} s trials at 1 kHz. Reference: "
+        + (
+            "step goal"
+            if s.reference == "step"
+            else f"minimum-jerk hand path of {s.movement_time:g} s, velocity fed forward"
+        )
+        + "; learned Jacobians "
+        + ("corrected online by Broyden's update." if s.broyden else "used as learned."),
         "",
     ]
     acc = [r for r in records if r["experiment"] == "models"]

@@ -39,14 +39,17 @@ from typing import Any, NamedTuple, Protocol
 import numpy as np
 from scipy.signal import savgol_coeffs
 
+from robomodel.collect.references import PEAK_SPEED, minimum_jerk
 from robomodel.errors import ConfigError, ModelError
 from robomodel.robots import Robot
 
 __all__ = [
     "RMRC",
     "AdaptiveRMRC",
+    "BroydenKinematics",
     "JointTask",
     "LearnedKinematics",
+    "MinimumJerkReference",
     "OnlineInverseDynamics",
     "OperationalReference",
     "RobotKinematics",
@@ -71,6 +74,42 @@ class OperationalReference(NamedTuple):
     def goal(cls, x: Sequence[float]) -> OperationalReference:
         x = np.asarray(x, dtype=np.float64)
         return cls(x, np.zeros_like(x))
+
+
+class MinimumJerkReference:
+    r"""A straight minimum-jerk path of the task position from ``start`` to ``goal``, then the
+    goal held (Flash and Hogan 1985)::
+
+        x_d(t) = x_0 + (x_1 - x_0)(10 s^3 - 15 s^4 + 6 s^5),  s = min(t / T, 1),
+
+    with its velocity ``dx_d`` fed forward, so that RMRC's attractor is
+    ``nu = dx_d + Kp (x_d - x)``. Against a step goal (``nu = Kp (x_1 - x)`` at once, clipped
+    at the attractor's speed limit) the commanded speeds rise from rest and the commanded
+    accelerations stay small: the peak task speed is 1.875 d / T and the peak task
+    acceleration 5.77 d / T^2 for a distance d, which keeps a learned inverse-dynamics model
+    where its training data (motor babbling) went.
+
+    Parameters
+    ----------
+    start, goal : task positions (d,) in m.
+    duration : T, the movement time (s); the goal is held after it.
+    """
+
+    def __init__(self, start: Sequence[float], goal: Sequence[float], duration: float) -> None:
+        self.start = np.asarray(start, dtype=np.float64)
+        self.goal = np.asarray(goal, dtype=np.float64)
+        if self.start.shape != self.goal.shape or self.start.ndim != 1:
+            raise ConfigError(f"start {self.start.shape} and goal {self.goal.shape} disagree")
+        self.duration = _positive("duration", duration)
+
+    @property
+    def peak_speed(self) -> float:
+        """The largest task speed of the path (m/s)."""
+        return PEAK_SPEED * float(np.linalg.norm(self.goal - self.start)) / self.duration
+
+    def __call__(self, t: float, state: np.ndarray | None = None) -> OperationalReference:
+        ref = minimum_jerk(self.start, self.goal, self.duration, t)
+        return OperationalReference(ref.q, ref.dq)
 
 
 # -- linear algebra ----------------------------------------------------------------------------
@@ -193,6 +232,71 @@ class LearnedKinematics:
     def jacobian(self, q: np.ndarray) -> np.ndarray:
         J = self._xcsf(q) if self._xcsf is not None else self.velocity.jacobian(q)
         return J[self._rows]
+
+
+class BroydenKinematics:
+    r"""A task model whose Jacobian is corrected online from the measured hand motion.
+
+    ``J(q) = J_0(q) + dJ``, with ``J_0`` the wrapped model (a learned Jacobian) and ``dJ`` a
+    correction updated by Broyden's rank-one secant rule (Broyden 1965), as in uncalibrated
+    visual servoing (Hosoda and Asada 1994; Jagersand, Fuentes and Nelson 1997): every
+    ``every`` calls of :meth:`position`, with the joint step ``Dq`` and the measured task
+    step ``Dx`` since the last update,
+
+        dJ <- dJ + alpha (Dx - J(q_mid) Dq) Dq^T / (Dq^T Dq)     if |Dq| > min_step,
+
+    so that the corrected Jacobian maps the step it has just seen onto the motion measured.
+    ``min_step`` keeps the sensor noise of q out of the secant. :meth:`reset` (called by
+    :meth:`RMRC.reset`) clears the correction: it is local to one movement.
+
+    Why: a learned Jacobian 20-40 % off is enough for the primary task alone (the loop gain
+    ``J J_0^+`` stays positive definite), but with a compatible secondary task the resolved
+    velocity is that of the extended Jacobian ``[J_0; J_2]^{-1}``, and ``J [J_0; J_2]^{-1}``
+    can have eigenvalues of negative real part: the hand is then driven away from the goal.
+    The secant update makes ``J_0 + dJ`` agree with the true Jacobian along the directions
+    the arm moves, null-space motion included.
+    """
+
+    def __init__(
+        self, base: TaskKinematics, *, alpha: float = 0.5, every: int = 10, min_step: float = 2e-3
+    ) -> None:
+        if not 0 < float(alpha) <= 1:
+            raise ConfigError(f"alpha must be in (0, 1], got {alpha}")
+        if int(every) < 1:
+            raise ConfigError(f"every must be >= 1, got {every}")
+        self.base, self.alpha, self.every = base, float(alpha), int(every)
+        self.min_step = _positive("min_step", min_step)
+        self.axes = base.axes
+        self.reset()
+
+    def reset(self) -> None:
+        """Forget the correction (a new movement)."""
+        self.correction: np.ndarray | None = None
+        self._last: tuple[np.ndarray, np.ndarray] | None = None
+        self._calls = 0
+        self.n_updates = 0
+
+    def position(self, q: np.ndarray) -> np.ndarray:
+        """The task position of the wrapped model; records the step for the secant update."""
+        x = self.base.position(q)
+        if self.correction is None:
+            self.correction = np.zeros((x.size, q.size))
+        self._calls += 1
+        if self._last is None:
+            self._last = (q.copy(), x.copy())
+        elif self._calls % self.every == 0:
+            q0, x0 = self._last
+            dq, dx = q - q0, x - x0
+            if np.linalg.norm(dq) > self.min_step:
+                J = self.base.jacobian(0.5 * (q + q0)) + self.correction
+                self.correction += self.alpha * np.outer(dx - J @ dq, dq) / (dq @ dq)
+                self.n_updates += 1
+            self._last = (q.copy(), x.copy())
+        return x
+
+    def jacobian(self, q: np.ndarray) -> np.ndarray:
+        J = self.base.jacobian(q)
+        return J if self.correction is None else J + self.correction
 
 
 def _xcsf_jacobian(learner: Any, n: int) -> Callable[[np.ndarray], np.ndarray] | None:
@@ -354,6 +458,8 @@ class RMRC:
         """Clear the integral of the velocity loop (and the buffer of an online model)."""
         if hasattr(self.dynamics, "observe") and hasattr(self.dynamics, "reset"):
             self.dynamics.reset()
+        if hasattr(self.kinematics, "reset"):
+            self.kinematics.reset()
         self._integral: np.ndarray | None = None
         self._t_last: float | None = None
         self._error = np.zeros(0)
