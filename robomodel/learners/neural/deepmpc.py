@@ -15,8 +15,7 @@ and gradient that model-predictive control uses (:mod:`robomodel.control.mpc`).
 from __future__ import annotations
 
 import math
-from collections.abc import Callable, Iterator, Sequence
-from contextlib import contextmanager
+from collections.abc import Callable, Sequence
 from numbers import Integral, Real
 from typing import Any
 
@@ -25,6 +24,7 @@ import torch
 from sklearn.base import BaseEstimator
 
 from robomodel.errors import ConfigError, DataError, ModelError
+from robomodel.learners.neural.mlp import _torch_threads
 from robomodel.saving import Saveable
 
 __all__ = ["DeepMPC", "deepmpc_variant"]
@@ -36,20 +36,6 @@ _PARAMS = (
 )  # fmt: skip
 _TRU = ("W_lc", "b_lc", "W_lp", "b_lp", "W_lo", "b_lo")
 _DECAYED = ("W_c", "W_f", "W_l", "W_o", "W_lc", "W_lp", "W_lo", "W_ll")
-
-
-@contextmanager
-def _torch_threads(n: int | None) -> Iterator[None]:
-    """Run the block with ``n`` torch intra-op threads, then restore the previous count."""
-    if n is None:
-        yield
-        return
-    before = torch.get_num_threads()
-    torch.set_num_threads(int(n))
-    try:
-        yield
-    finally:
-        torch.set_num_threads(before)
 
 
 def _check_pair(x: Any, u: Any, where: str) -> tuple[np.ndarray, np.ndarray]:
