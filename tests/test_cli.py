@@ -170,3 +170,12 @@ def test_import_a_foreign_csv_with_a_column_map(tmp_path):
     assert traj.q[5].tolist() == pytest.approx([0.5, -0.5])
     bad = runner.invoke(app, ["data", "import", str(log), "--out", str(out), "--column", "q"])
     assert bad.exit_code == 1
+
+
+def test_control_bench_adaptation_writes_results_and_names_a_bad_arm(tmp_path):
+    args = ["control", "bench", "adaptation", "--baseline", "1", "--field", "1", "--after", "1"]
+    ok = runner.invoke(app, [*args, "--learner", "rls", "--quiet", "--out", str(tmp_path)])
+    assert ok.exit_code == 0, ok.output
+    assert (tmp_path / "results.json").exists() and (tmp_path / "results.md").exists()
+    bad = runner.invoke(app, [*args, "--arm", "nope", "--out", str(tmp_path / "bad")])
+    assert bad.exit_code == 1 and "nope" in bad.output

@@ -2,7 +2,9 @@
 
 from __future__ import annotations
 
+from collections.abc import Callable
 from pathlib import Path
+from typing import Any
 
 import typer
 
@@ -15,6 +17,31 @@ control_bench_app = typer.Typer(
     no_args_is_help=True,
 )
 control_app.add_typer(control_bench_app, name="bench")
+
+
+def _run_bench(
+    label: str,
+    run: Callable[[Any, Path, Callable[[int, int], None]], Any],
+    make_settings: Callable[[], Any],
+    out: Path,
+    quiet: bool,
+) -> None:
+    """Build a bench's settings and run it under a progress bar fed by its (done, total)
+    callback; print its results.md, or exit 1 with the robomodel error."""
+    from rich.progress import Progress
+
+    from robomodel.cli._common import console, err_console, fail
+    from robomodel.errors import RobomodelError
+
+    try:
+        settings = make_settings()
+        with Progress(console=err_console, disable=quiet, transient=True) as bar:
+            task = bar.add_task(label, total=None)
+            run(settings, out, lambda d, t: bar.update(task, completed=d, total=t))
+    except RobomodelError as error:
+        fail(error)
+    console.print((out / "results.md").read_text(), highlight=False)
+    console.print(f"[green]wrote[/] {out}/results.json, results.md and figures", highlight=False)
 
 
 # -- resolved-motion-rate control (self-contained: the tracking commands live beside it) -------
@@ -90,14 +117,13 @@ def control_bench_rmrc_cmd(
     seed: int = typer.Option(0, "--seed", help="Seed of the data, the learners and the goals."),
     quiet: bool = typer.Option(False, "--quiet", help="No progress bar."),
 ) -> None:
-    from rich.progress import Progress
-
     from robomodel.bench.rmrc import RMRCSettings, run_rmrc_bench
-    from robomodel.cli._common import console, err_console, fail, split
-    from robomodel.errors import RobomodelError
+    from robomodel.cli._common import split
 
-    try:
-        settings = RMRCSettings(
+    _run_bench(
+        f"rmrc on {arm}",
+        run_rmrc_bench,
+        lambda: RMRCSettings(
             arm,
             seed,
             split(controllers),
@@ -113,14 +139,10 @@ def control_bench_rmrc_cmd(
             reference=reference,
             movement_time=movement_time,
             broyden=broyden,
-        )
-        with Progress(console=err_console, disable=quiet, transient=True) as bar:
-            task = bar.add_task(f"rmrc on {arm}", total=None)
-            run_rmrc_bench(settings, out, lambda d, t: bar.update(task, completed=d, total=t))
-    except RobomodelError as error:
-        fail(error)
-    console.print((out / "results.md").read_text(), highlight=False)
-    console.print(f"[green]wrote[/] {out}/results.json, results.md and figures", highlight=False)
+        ),
+        out,
+        quiet,
+    )
 
 
 _ADAPTATION_HELP = (
@@ -149,21 +171,15 @@ def control_bench_adaptation_cmd(
     seed: int = typer.Option(0, "--seed", help="Seed of the target order and sensor noise."),
     quiet: bool = typer.Option(False, "--quiet", help="No progress bar."),
 ) -> None:
-    from rich.progress import Progress
-
     from robomodel.bench.adaptation import AdaptationSettings, run_adaptation_bench
-    from robomodel.cli._common import console, err_console, fail
-    from robomodel.errors import RobomodelError
 
-    try:
-        settings = AdaptationSettings(arm, seed, learner, baseline, field, after, strength=strength)
-        with Progress(console=err_console, disable=quiet, transient=True) as bar:
-            task = bar.add_task(f"adaptation on {arm}", total=None)
-            run_adaptation_bench(settings, out, lambda d, t: bar.update(task, completed=d, total=t))
-    except RobomodelError as error:
-        fail(error)
-    console.print((out / "results.md").read_text(), highlight=False)
-    console.print(f"[green]wrote[/] {out}/results.json, results.md and figures", highlight=False)
+    _run_bench(
+        f"adaptation on {arm}",
+        run_adaptation_bench,
+        lambda: AdaptationSettings(arm, seed, learner, baseline, field, after, strength=strength),
+        out,
+        quiet,
+    )
 
 
 @control_bench_app.command("tracking")
