@@ -332,6 +332,14 @@ def run_tracking(
         curves[name] = curve
         if isinstance(controller, NeuroEvolution):
             controller.use_best()
+            # Algorithm 1's bookkeeping: how often each kind of trial was kept.
+            search = {"final_sigma": controller.sigma}
+            for mode, (tried, accepted) in controller.acceptance().items():
+                search[f"trials_{mode}"] = float(tried)
+                search[f"accepted_{mode}"] = float(accepted)
+            records += _metric_records(
+                {"arm": arm, "controller": name, "trajectory": "train", "index": 0}, search
+            )
         # Frozen: what was learned, on the trajectory the curve ends on and on unseen ones.
         last_index = 0 if name == "evolution" else (n_episodes - 1) % N_TRAIN
         final[name] = run_episode(

@@ -81,6 +81,23 @@ def write_tables(run: Any, spec: dict[str, Any], path: Path) -> None:
             f"mean Kp {np.mean(spec['gains']['kp']):.1f}, mean Kd "
             f"{np.mean(spec['gains']['kd']):.2f} (gains_schedule.png).",
         ]
+    for name in [n for n in spec["controllers"] if n == "evolution"]:
+        counts = {
+            m: (
+                _value(records, controller=name, metric=f"trials_{m}"),
+                _value(records, controller=name, metric=f"accepted_{m}"),
+            )
+            for m in ("new", "repeat", "half")
+        }
+        if not all(t and a for t, a in counts.values()):
+            continue
+        parts = ", ".join(f"{m} {int(a[0])}/{int(t[0])}" for m, (t, a) in counts.items())
+        sigma = _value(records, controller=name, metric="final_sigma")[0]
+        lines += [
+            "",
+            f"{name}'s search (Algorithm 1), trials kept / tried: {parts}; "
+            f"final step sigma {sigma:.3f}.",
+        ]
     lines += [
         "",
         "Step time: the controller's call plus its online update, on every step "

@@ -1,17 +1,21 @@
 """Neuro-evolution beside PD: the study's Algorithm 1, one trial per episode on one robot.
 
-    tau = Kp e_p + Kd e_v + N_w(q / pi, dq / v_s, e_p / e_s, e_v / v_e) * tau_s,
+    tau = Kp e_p + Kd e_v + N_w(q / q_s, dq / v_s, e_p / e_s, e_v / v_e) * tau_s,
 
 with N_w a network of two tanh hidden layers and a linear output (about 150 weights).
 The weights evolve one episode at a time by a (1+1) strategy whose fitness is the
 episode's integrated error E (lower is better):
 
-1. try w = w_best + d, with d = sigma_k * N(0, I) a fresh Gaussian direction;
+1. try w = w_best + d, with d = sigma_k * S * N(0, I) a fresh Gaussian direction;
 2. if E < E_best, keep w (w_best <- w) and try the same direction again next episode;
 3. otherwise try w_best + d / 2, the same direction at half the step, and if that
    fails as well, go back to 1;
 4. sigma_k = max(sigma_min, sigma_0 * decay^k) falls exponentially with the episode k
    (large steps first, to leave poor basins).
+
+S is the noise's shape, diagonal: 1 on the output layer, ``hidden_step`` on the hidden
+layers (their effect on the torque is multiplied by the output weights, so at equal steps
+they would dominate every trial once the output layer has grown).
 
 The network starts with a zero output layer, so the first episode is PD alone and
 E_best starts at PD's error.
@@ -20,6 +24,7 @@ E_best starts at PD's error.
 from __future__ import annotations
 
 from collections.abc import Sequence
+from dataclasses import dataclass
 from typing import TYPE_CHECKING
 
 import numpy as np
@@ -32,7 +37,24 @@ from robomodel.errors import ConfigError
 if TYPE_CHECKING:  # envs build on control.base: no import cycle at run time
     from robomodel.envs.tracking import Episode
 
-__all__ = ["NeuroEvolution"]
+__all__ = ["NeuroEvolution", "Trial"]
+
+MODES = ("first", "new", "repeat", "half")
+
+
+@dataclass(frozen=True)
+class Trial:
+    """One episode of the search: the weights tried, how they came, what they scored.
+
+    ``mode``: ``first`` (the initial weights: PD alone), ``new`` (w_best + a fresh d),
+    ``repeat`` (the last accepted d again) or ``half`` (w_best + d / 2 after a failure);
+    ``sigma`` the step sigma_k the trial's direction was drawn with.
+    """
+
+    error: float
+    accepted: bool
+    mode: str
+    sigma: float
 
 
 class NeuroEvolution:
@@ -45,18 +67,18 @@ class NeuroEvolution:
     hidden : sizes of the two hidden layers; (8, 6) gives 140 weights on a 2R arm,
         (8, 5) 167 on a 3R arm.
     torque_scale : tau_s (N m), per joint, the torque of a unit network output.
-    step, decay, min_step : sigma_0, the per-episode decay and the floor of sigma. With
-        decay 0.97 sigma fell to 0.04 by episode 70 while the best error was still falling
-        steadily (planar-2r, train trajectory 0: 0.53 of PD at 70); 0.985 keeps it above
-        0.1 and halved PD's error by episode 41 on the same training task.
-    input_scale : (v_s, e_s, v_e), the velocity, position-error and velocity-error
-        scales that normalise the inputs.
+    step, decay, min_step : sigma_0, the per-episode decay and the floor of sigma.
+    hidden_step : the hidden layers' share of the step (the output layer's is 1).
+    input_scale : (q_s, v_s, e_s, v_e), the scales (rad, rad/s, rad, rad/s) that divide
+        q, dq, e_p and e_v. The defaults make the network an error-feedback network first
+        (a unit input is an error of 0.025 rad or 0.075 rad/s, the size of PD's tracking
+        errors) with the state as a weak modulation (a unit input is 10 rad or 10 rad/s).
     seed : seeds the initial hidden weights and the directions.
 
     Attributes
     ----------
-    best_error : E_best; ``best`` the weights that achieved it; ``trials`` per episode
-        (error, accepted).
+    best_error : E_best; ``best`` the weights that achieved it; ``trials`` one
+        :class:`Trial` per episode.
     """
 
     def __init__(
@@ -67,35 +89,43 @@ class NeuroEvolution:
         *,
         hidden: Sequence[int] = (8, 6),
         torque_scale: float | Sequence[float] = 1.0,
-        step: float = 0.3,
+        step: float = 0.4,
         decay: float = 0.985,
         min_step: float = 0.02,
-        input_scale: Sequence[float] = (2.0, 0.1, 1.0),
+        hidden_step: float = 0.3,
+        input_scale: Sequence[float] = (10.0, 10.0, 0.025, 0.075),
         seed: int | None = 0,
     ) -> None:
         if len(hidden) < 1 or any(int(h) < 1 for h in hidden):
             raise ConfigError(f"hidden must be positive layer sizes, got {hidden}")
         if not (step > 0 and 0 < decay <= 1 and min_step >= 0):
             raise ConfigError("need step > 0, 0 < decay <= 1 and min_step >= 0")
-        if len(input_scale) != 3 or any(s <= 0 for s in input_scale):
-            raise ConfigError(f"input_scale must be three positive scales, got {input_scale}")
+        if not hidden_step >= 0:
+            raise ConfigError(f"hidden_step must be >= 0, got {hidden_step}")
+        if len(input_scale) != 4 or any(not s > 0 for s in input_scale):
+            raise ConfigError(
+                f"input_scale must be four positive scales (q, dq, e_p, e_v), got {input_scale}"
+            )
         n = int(n_joints)
         self.pd = PD(kp, kd, n_joints=n)
         self.n_joints = n
         self.torque_scale = np.broadcast_to(np.asarray(torque_scale, dtype=np.float64), (n,))
         self.step, self.decay, self.min_step = float(step), float(decay), float(min_step)
+        self.hidden_step = float(hidden_step)
+        self.input_scale = tuple(float(s) for s in input_scale)
         self._rng = np.random.default_rng(seed)
         self.network = TanhNetwork([4 * n, *hidden, n], self._rng, output_scale=0.0)
         self.best = self.network.params.copy()
         self.best_error = np.inf
-        scale = np.ones(4 * n)
-        scale[:n] = np.pi
-        scale[n : 2 * n], scale[2 * n : 3 * n], scale[3 * n :] = input_scale
-        self._inv_scale = 1.0 / scale
+        self._inv_scale = 1.0 / np.repeat(self.input_scale, n)
+        shape = [np.full(o * i + o, self.hidden_step) for o, i in self.network.shapes[:-1]]
+        o, i = self.network.shapes[-1]
+        self._shape = np.concatenate([*shape, np.ones(o * i + o)])
         self._direction = np.zeros_like(self.best)
-        self._mode = "first"  # what the weights being tried are: first, new, repeat, half
+        self._mode = "first"
+        self._sigma_tried = 0.0
         self.episodes = 0
-        self.trials: list[tuple[float, bool]] = []
+        self.trials: list[Trial] = []
         self.learning = True
         self.feedback = np.zeros(n)
         self.feedforward = np.zeros(n)
@@ -104,6 +134,14 @@ class NeuroEvolution:
     def sigma(self) -> float:
         """The current step sigma_k."""
         return max(self.min_step, self.step * self.decay**self.episodes)
+
+    def acceptance(self) -> dict[str, tuple[int, int]]:
+        """(tried, accepted) per mode over the trials so far."""
+        out = {m: (0, 0) for m in MODES}
+        for trial in self.trials:
+            tried, accepted = out[trial.mode]
+            out[trial.mode] = (tried + 1, accepted + int(trial.accepted))
+        return out
 
     def reset(self) -> None:
         """Start an episode with the weights being tried."""
@@ -122,7 +160,7 @@ class NeuroEvolution:
             return
         error = float(episode.metrics["integrated_error"])
         improved = error < self.best_error
-        self.trials.append((error, improved))
+        self.trials.append(Trial(error, improved, self._mode, self._sigma_tried))
         if improved:
             self.best_error = error
             self.best = self.network.params.copy()
@@ -133,7 +171,9 @@ class NeuroEvolution:
             self._mode, self._direction = "half", self._direction / 2
         else:
             self._mode = "new"
-            self._direction = self.sigma * self._rng.standard_normal(self.best.size)
+            self._sigma_tried = self.sigma
+            noise = self._rng.standard_normal(self.best.size)
+            self._direction = self._sigma_tried * self._shape * noise
         self.network.params = self.best + self._direction
 
     def use_best(self) -> None:

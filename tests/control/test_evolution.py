@@ -35,6 +35,58 @@ def test_starts_as_pd_and_best_error_never_rises():
     assert evo.best_error < pd_error
 
 
+def test_improves_on_pd_on_a_3r_arm():
+    # A short run of the 3R arm with the bench's settings: the search must find at least
+    # a fifth less error than PD within 40 trials (0.66 of PD here; on the bench's 3 s
+    # episodes it reaches about half of PD's error in 70).
+    env = TrackingEnv("anthropomorphic-3r", duration=0.6)
+    kp, kd = GAINS["anthropomorphic-3r"]
+    pd_error = error(env, PD(kp, kd))
+    evo = NeuroEvolution(kp, kd, 3, hidden=(8, 5), torque_scale=env.robot.limits.effort / 4, seed=2)
+    assert 140 <= evo.network.n_params <= 180
+    for _ in range(40):
+        error(env, evo)
+    assert evo.best_error < 0.8 * pd_error
+
+
+def test_trials_follow_algorithm_1():
+    env = TrackingEnv("planar-2r", duration=0.3)
+    kp, kd = GAINS["planar-2r"]
+    evo = NeuroEvolution(kp, kd, 2, torque_scale=env.robot.limits.effort / 4, seed=2)
+    tried = []  # the offset from w_best of the weights each episode runs
+    for _ in range(25):
+        tried.append(evo.network.params - evo.best)
+        error(env, evo)
+    trials = evo.trials
+    assert trials[0].mode == "first" and trials[0].accepted
+    assert np.all(tried[0] == 0)
+    for k in range(1, len(trials)):
+        before, now = trials[k - 1], trials[k]
+        if before.accepted and before.mode != "first":
+            assert now.mode == "repeat"
+            assert np.allclose(tried[k], tried[k - 1])  # the same direction again
+        elif not before.accepted and before.mode in ("new", "repeat"):
+            assert now.mode == "half"
+            assert np.allclose(tried[k], tried[k - 1] / 2)
+        else:
+            assert now.mode == "new"
+    # A kept trial lowers the best error, a rejected one leaves it.
+    best = np.inf
+    for trial in trials:
+        assert trial.accepted == (trial.error < best)
+        best = min(best, trial.error)
+    assert evo.best_error == best
+    counts = evo.acceptance()
+    assert sum(t for t, _ in counts.values()) == len(trials)
+    assert sum(a for _, a in counts.values()) == sum(t.accepted for t in trials)
+    # Hidden layers step at hidden_step of the output layer's size.
+    fresh = [k for k in range(1, len(trials)) if trials[k].mode == "new"]
+    d = np.concatenate([tried[k] for k in fresh[:5]]).reshape(len(fresh[:5]), -1)
+    n_out = evo.network.shapes[-1][0] * (evo.network.shapes[-1][1] + 1)
+    ratio = np.std(d[:, :-n_out]) / np.std(d[:, -n_out:])
+    assert 0.2 < ratio < 0.4  # hidden_step = 0.3
+
+
 def test_same_seed_same_search():
     env = TrackingEnv("planar-2r", duration=0.2)
     runs = []
@@ -44,7 +96,17 @@ def test_same_seed_same_search():
     assert np.array_equal(runs[0], runs[1])
 
 
-@pytest.mark.parametrize("kwargs", [{"step": 0}, {"decay": 1.5}, {"hidden": ()}])
+@pytest.mark.parametrize(
+    "kwargs",
+    [
+        {"step": 0},
+        {"decay": 1.5},
+        {"hidden": ()},
+        {"hidden_step": -0.1},
+        {"input_scale": (2.0, 0.1, 1.0)},
+        {"input_scale": (10.0, 10.0, 0.0, 0.1)},
+    ],
+)
 def test_bad_options_raise(kwargs):
     with pytest.raises(ConfigError):
         NeuroEvolution(60.0, 6.0, 2, **kwargs)
