@@ -5,10 +5,12 @@ Controllers (``--controllers``):
 - ``pd``: fixed-gain PD, the reference (no model, no gravity compensation);
 - ``ct-true``: computed torque with the hidden plant's rigid body and friction (an
   oracle upper bound);
-- ``ct-learned``: computed torque through an ISSGPR inverse-dynamics model fitted on
-  five identification episodes of PD tracking train-family trajectories (indices
-  100-104, never tracked in the study), ddq by a Savitzky-Golay filter;
-- ``evolution``: :class:`~robomodel.control.evolution.NeuroEvolution` (Algorithm 1);
+- ``ct-learned``: computed torque through an ISSGPR inverse-dynamics model identified on
+  train-family trajectories 100-104 (never tracked in the study): first under PD, then
+  ``CT_ROUNDS`` times under computed torque through the model so far, refitted on all
+  the episodes each time; ddq by a Savitzky-Golay filter;
+- ``evolution``: :class:`~robomodel.control.evolution.NeuroEvolution` (Algorithm 1 with
+  mirrored trials); ``evolution-half`` the same with the study's rule for failed trials;
 - ``qlearning``: :class:`~robomodel.control.qlearning.QLearningGains` (Algorithm 2), the
   study's reward; ``qlearning-torque`` the same with a torque cost in the reward
   (``TORQUE_COST``);
@@ -19,7 +21,7 @@ Controllers (``--controllers``):
   with a robomodel learner (``issgpr``, ``lwpr``, ``rls``, ...).
 
 Protocol. Episode e of a learning controller tracks train-family trajectory
-e mod 5 (``evolution`` always trajectory 0: Algorithm 1 compares episodes, so they
+e mod 5 (evolution always trajectory 0: Algorithm 1 compares episodes, so they
 must be the same task) and learns; PD tracks the same trajectories, so every
 learning-curve point is a ratio to PD on the same task. After training, learning is
 frozen and each controller tracks unseen-family trajectories 0-2. Per-step compute
@@ -54,13 +56,15 @@ CONTROLLERS = (
     "ct-true",
     "ct-learned",
     "evolution",
+    "evolution-half",
     "qlearning",
     "qlearning-torque",
     "actor-critic",
     "fel-trig",
     "fel:LEARNER",
 )
-LEARNING = ("evolution", "qlearning", "qlearning-torque", "actor-critic", "fel-trig")
+EVOLUTION = ("evolution", "evolution-half")
+LEARNING = (*EVOLUTION, "qlearning", "qlearning-torque", "actor-critic", "fel-trig")
 # PD gains per arm (Kp N m/rad, Kd N m s/rad): about 1.5-2 Hz of bandwidth on each joint's
 # own inertia, stiff enough to be stable under the torque limits, loose enough to leave a
 # clear tracking error for the learners to remove.
@@ -71,6 +75,7 @@ GAINS = {
 }
 DEFAULT_EPISODES = {
     "evolution": 70,
+    "evolution-half": 70,
     "qlearning": 30,
     "qlearning-torque": 30,
     "actor-critic": 100,
@@ -83,6 +88,12 @@ TORQUE_COST = 0.5
 N_TRAIN = 5
 N_UNSEEN = 3
 IDENTIFICATION = range(100, 105)
+# Identification rounds of ct-learned with computed torque in the loop (after PD's round):
+# on train trajectories 0-2 of seeds 1 and 2, one round left planar-2r unstable on one of
+# them (3.2x PD) and two or three brought every arm to 0.16-0.31x (three: 0.16, 0.30, 0.24
+# of PD on planar-2r, planar-3r, anthropomorphic-3r at seed 2); PD's round alone gave
+# 0.2-75x (seed 1).
+CT_ROUNDS = 3
 # Online learners in the FEL loop see raw [q_d, dq_d, ddq_d] and are told to move their
 # prediction by the feedback torque (targets f(x_d) + tau_fb). A learner that fits its
 # targets at once turns this into an integrator along the path, and with little
@@ -214,28 +225,44 @@ class _TrueComputedTorque(ComputedTorque):
         return super().__call__(t, state, reference) + self._plant.friction(state[n:])
 
 
-def _learned_ct(env: TrackingEnv, arm: str, seed: int) -> LearnedComputedTorque:
+def _learned_ct(
+    env: TrackingEnv, arm: str, seed: int, rounds: int = CT_ROUNDS
+) -> LearnedComputedTorque:
+    """Computed torque through ISSGPR, identified with the controller in the loop.
+
+    Round 0: PD tracks the identification trajectories (train family, indices 100-104,
+    never tracked in the study) and ISSGPR is fitted on what it recorded. Each of the
+    ``rounds`` that follow (default ``CT_ROUNDS``): computed torque through the current
+    model tracks the same trajectories, its episodes join the data and the model is
+    refitted on all of it. PD alone does not visit the states and accelerations computed
+    torque commands (the 5 Hz error dynamics ask for ddq_d + Kp e_p + Kd e_v, tens to
+    hundreds of rad/s^2 at the start error); a GP fitted on PD's episodes falls back to its
+    prior mean there, so the feedback vanishes where it is needed.
+    """
     from robomodel.bench.regression import make_learner
     from robomodel.data import Trajectory
     from robomodel.models import InverseDynamics
 
     kp, kd = GAINS[arm]
-    trajs = []
-    for index in IDENTIFICATION:
-        log = run_episode(env, PD(kp, kd), family="train", index=index, seed=seed)
-        ep = log.episode
-        trajs.append(
-            Trajectory(
-                t=ep.t,
-                q=ep.q,
-                dq=ep.dq,
-                tau=ep.applied,
-                joint_names=env.robot.joint_names,
-                rate_hz=1.0 / env.dt,
-                robot=arm,
-            )
+
+    def record(controller: Any, index: int) -> Trajectory:
+        ep = run_episode(env, controller, family="train", index=index, seed=seed).episode
+        return Trajectory(
+            t=ep.t,
+            q=ep.q,
+            dq=ep.dq,
+            tau=ep.applied,
+            joint_names=env.robot.joint_names,
+            rate_hz=1.0 / env.dt,
+            robot=arm,
         )
+
+    trajs = [record(PD(kp, kd), index) for index in IDENTIFICATION]
     model = InverseDynamics(make_learner("issgpr", seed)).fit(trajs)
+    for _ in range(rounds):
+        controller = LearnedComputedTorque(model, env.n_joints)
+        trajs += [record(controller, index) for index in IDENTIFICATION]
+        model = InverseDynamics(make_learner("issgpr", seed)).fit(trajs)
     return LearnedComputedTorque(model, env.n_joints)
 
 
@@ -250,9 +277,12 @@ def make_controller(name: str, env: TrackingEnv, arm: str, seed: int) -> Any:
         return _TrueComputedTorque(env)
     if name == "ct-learned":
         return _learned_ct(env, arm, seed)
-    if name == "evolution":
+    if name in EVOLUTION:
         hidden = (8, 6) if n == 2 else (8, 5)
-        return NeuroEvolution(kp, kd, n, hidden=hidden, torque_scale=limit / 4, seed=seed)
+        rule = "half" if name == "evolution-half" else "mirror"
+        return NeuroEvolution(
+            kp, kd, n, hidden=hidden, torque_scale=limit / 4, on_failure=rule, seed=seed
+        )
     if name in ("qlearning", "qlearning-torque"):
         cost = TORQUE_COST if name == "qlearning-torque" else 0.0
         return QLearningGains(kp, kd, n, torque_cost=cost, torque_scale=limit / 4, seed=seed)
@@ -318,7 +348,7 @@ def run_tracking(
         n_episodes = episodes.get(name, 1)
         curve, seconds = [], []
         for e in range(n_episodes):
-            index = 0 if name == "evolution" else e % N_TRAIN
+            index = 0 if name in EVOLUTION else e % N_TRAIN
             log = run_episode(env, controller, family="train", index=index, seed=seed)
             seconds.append(log.step_seconds)
             metrics = log.episode.metrics
@@ -341,7 +371,7 @@ def run_tracking(
                 {"arm": arm, "controller": name, "trajectory": "train", "index": 0}, search
             )
         # Frozen: what was learned, on the trajectory the curve ends on and on unseen ones.
-        last_index = 0 if name == "evolution" else (n_episodes - 1) % N_TRAIN
+        last_index = 0 if name in EVOLUTION else (n_episodes - 1) % N_TRAIN
         final[name] = run_episode(
             env, controller, family="train", index=last_index, learn=False, seed=seed
         )

@@ -8,6 +8,7 @@ from typing import Any
 import numpy as np
 
 from robomodel.bench.tables import _fmt
+from robomodel.control.evolution import MODES
 
 __all__ = ["write_figures", "write_tables"]
 
@@ -81,13 +82,13 @@ def write_tables(run: Any, spec: dict[str, Any], path: Path) -> None:
             f"mean Kp {np.mean(spec['gains']['kp']):.1f}, mean Kd "
             f"{np.mean(spec['gains']['kd']):.2f} (gains_schedule.png).",
         ]
-    for name in [n for n in spec["controllers"] if n == "evolution"]:
+    for name in [n for n in spec["controllers"] if n.startswith("evolution")]:
         counts = {
             m: (
                 _value(records, controller=name, metric=f"trials_{m}"),
                 _value(records, controller=name, metric=f"accepted_{m}"),
             )
-            for m in ("new", "repeat", "half")
+            for m in MODES[1:]
         }
         if not all(t and a for t, a in counts.values()):
             continue

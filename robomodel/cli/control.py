@@ -190,7 +190,8 @@ def tracking_bench_cmd(
     controllers: str = typer.Option(
         "pd,ct-true,ct-learned,evolution,qlearning,actor-critic,fel-trig,fel:lwpr",
         "--controllers",
-        help="Comma-separated: pd, ct-true, ct-learned, evolution, qlearning, "
+        help="Comma-separated: pd, ct-true, ct-learned, evolution (mirrored trials), "
+        "evolution-half (the study's half step after a failed trial), qlearning, "
         "qlearning-torque (reward with a torque cost), actor-critic, fel-trig, "
         "fel:LEARNER (issgpr, lwpr).",
     ),
@@ -198,7 +199,7 @@ def tracking_bench_cmd(
         "",
         "--episodes",
         help="Training episodes: N for every learning controller, or name=N,... (defaults: "
-        "evolution 70, qlearning 30, qlearning-torque 30, actor-critic 100, fel 10).",
+        "evolution 70, evolution-half 70, qlearning 30, qlearning-torque 30, actor-critic 100, fel 10).",
     ),
     duration: float = typer.Option(3.0, "--duration", help="Episode length (s) at 1 kHz."),
     seed: int = typer.Option(0, "--seed", help="Seeds the trajectories and the learners."),

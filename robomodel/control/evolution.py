@@ -13,6 +13,13 @@ episode's integrated error E (lower is better):
 4. sigma_k = max(sigma_min, sigma_0 * decay^k) falls exponentially with the episode k
    (large steps first, to leave poor basins).
 
+With ``on_failure="mirror"`` (the default, ours) a fresh direction that fails is tried
+the other way, w_best - d, before a new one is drawn (mirrored sampling; Brockhoff et al.
+2010): where E is smooth, one of E(w + d) and E(w - d) is below E(w) unless the step
+overshoots both ways, so a failure costs at most one more episode and carries information.
+A repeated direction that fails still goes to d / 2 as in step 3; ``on_failure="half"``
+is the study's rule for fresh directions too.
+
 S is the noise's shape, diagonal: 1 on the output layer, ``hidden_step`` on the hidden
 layers (their effect on the torque is multiplied by the output weights, so at equal steps
 they would dominate every trial once the output layer has grown).
@@ -39,7 +46,8 @@ if TYPE_CHECKING:  # envs build on control.base: no import cycle at run time
 
 __all__ = ["NeuroEvolution", "Trial"]
 
-MODES = ("first", "new", "repeat", "half")
+MODES = ("first", "new", "mirror", "repeat", "half")
+FAILURE_RULES = ("mirror", "half")
 
 
 @dataclass(frozen=True)
@@ -47,7 +55,8 @@ class Trial:
     """One episode of the search: the weights tried, how they came, what they scored.
 
     ``mode``: ``first`` (the initial weights: PD alone), ``new`` (w_best + a fresh d),
-    ``repeat`` (the last accepted d again) or ``half`` (w_best + d / 2 after a failure);
+    ``mirror`` (w_best - d after a fresh d failed), ``repeat`` (the last accepted d
+    again) or ``half`` (w_best + d / 2 after a failure);
     ``sigma`` the step sigma_k the trial's direction was drawn with.
     """
 
@@ -69,6 +78,10 @@ class NeuroEvolution:
     torque_scale : tau_s (N m), per joint, the torque of a unit network output.
     step, decay, min_step : sigma_0, the per-episode decay and the floor of sigma.
     hidden_step : the hidden layers' share of the step (the output layer's is 1).
+    on_failure : what follows a fresh direction that failed: ``"mirror"`` (try -d) or
+        ``"half"`` (the study's d / 2). On anthropomorphic-3r's train trajectory 0, seeds
+        1-6, 70 episodes: best 0.27-0.45 of PD (mean 0.34) with ``"mirror"``, 0.33-0.62
+        (mean 0.44) with ``"half"``.
     input_scale : (q_s, v_s, e_s, v_e), the scales (rad, rad/s, rad, rad/s) that divide
         q, dq, e_p and e_v. The defaults make the network an error-feedback network first
         (a unit input is an error of 0.025 rad or 0.075 rad/s, the size of PD's tracking
@@ -93,6 +106,7 @@ class NeuroEvolution:
         decay: float = 0.985,
         min_step: float = 0.02,
         hidden_step: float = 0.3,
+        on_failure: str = "mirror",
         input_scale: Sequence[float] = (10.0, 10.0, 0.025, 0.075),
         seed: int | None = 0,
     ) -> None:
@@ -100,6 +114,8 @@ class NeuroEvolution:
             raise ConfigError(f"hidden must be positive layer sizes, got {hidden}")
         if not (step > 0 and 0 < decay <= 1 and min_step >= 0):
             raise ConfigError("need step > 0, 0 < decay <= 1 and min_step >= 0")
+        if on_failure not in FAILURE_RULES:
+            raise ConfigError(f"on_failure must be one of {FAILURE_RULES}, got {on_failure!r}")
         if not hidden_step >= 0:
             raise ConfigError(f"hidden_step must be >= 0, got {hidden_step}")
         if len(input_scale) != 4 or any(not s > 0 for s in input_scale):
@@ -112,6 +128,7 @@ class NeuroEvolution:
         self.torque_scale = np.broadcast_to(np.asarray(torque_scale, dtype=np.float64), (n,))
         self.step, self.decay, self.min_step = float(step), float(decay), float(min_step)
         self.hidden_step = float(hidden_step)
+        self.on_failure = on_failure
         self.input_scale = tuple(float(s) for s in input_scale)
         self._rng = np.random.default_rng(seed)
         self.network = TanhNetwork([4 * n, *hidden, n], self._rng, output_scale=0.0)
@@ -167,6 +184,8 @@ class NeuroEvolution:
         self.episodes += 1
         if improved and self._mode != "first":
             self._mode = "repeat"
+        elif self._mode == "new" and not improved and self.on_failure == "mirror":
+            self._mode, self._direction = "mirror", -self._direction
         elif self._mode in ("new", "repeat") and not improved:
             self._mode, self._direction = "half", self._direction / 2
         else:

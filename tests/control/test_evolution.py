@@ -37,7 +37,7 @@ def test_starts_as_pd_and_best_error_never_rises():
 
 def test_improves_on_pd_on_a_3r_arm():
     # A short run of the 3R arm with the bench's settings: the search must find at least
-    # a fifth less error than PD within 40 trials (0.66 of PD here; on the bench's 3 s
+    # a fifth less error than PD within 40 trials (0.62 of PD here; on the bench's 3 s
     # episodes it reaches about half of PD's error in 70).
     env = TrackingEnv("anthropomorphic-3r", duration=0.6)
     kp, kd = GAINS["anthropomorphic-3r"]
@@ -49,10 +49,13 @@ def test_improves_on_pd_on_a_3r_arm():
     assert evo.best_error < 0.8 * pd_error
 
 
-def test_trials_follow_algorithm_1():
+@pytest.mark.parametrize("rule", ["mirror", "half"])
+def test_trials_follow_algorithm_1(rule):
     env = TrackingEnv("planar-2r", duration=0.3)
     kp, kd = GAINS["planar-2r"]
-    evo = NeuroEvolution(kp, kd, 2, torque_scale=env.robot.limits.effort / 4, seed=2)
+    evo = NeuroEvolution(
+        kp, kd, 2, torque_scale=env.robot.limits.effort / 4, on_failure=rule, seed=2
+    )
     tried = []  # the offset from w_best of the weights each episode runs
     for _ in range(25):
         tried.append(evo.network.params - evo.best)
@@ -65,6 +68,9 @@ def test_trials_follow_algorithm_1():
         if before.accepted and before.mode != "first":
             assert now.mode == "repeat"
             assert np.allclose(tried[k], tried[k - 1])  # the same direction again
+        elif not before.accepted and before.mode == "new" and rule == "mirror":
+            assert now.mode == "mirror"
+            assert np.allclose(tried[k], -tried[k - 1])  # the other way
         elif not before.accepted and before.mode in ("new", "repeat"):
             assert now.mode == "half"
             assert np.allclose(tried[k], tried[k - 1] / 2)
@@ -85,6 +91,8 @@ def test_trials_follow_algorithm_1():
     n_out = evo.network.shapes[-1][0] * (evo.network.shapes[-1][1] + 1)
     ratio = np.std(d[:, :-n_out]) / np.std(d[:, -n_out:])
     assert 0.2 < ratio < 0.4  # hidden_step = 0.3
+    modes = {t.mode for t in trials}
+    assert ("mirror" in modes) == (rule == "mirror")
 
 
 def test_same_seed_same_search():
@@ -103,6 +111,7 @@ def test_same_seed_same_search():
         {"decay": 1.5},
         {"hidden": ()},
         {"hidden_step": -0.1},
+        {"on_failure": "double"},
         {"input_scale": (2.0, 0.1, 1.0)},
         {"input_scale": (10.0, 10.0, 0.0, 0.1)},
     ],
