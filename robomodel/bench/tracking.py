@@ -44,7 +44,7 @@ from robomodel.control.evolution import NeuroEvolution
 from robomodel.control.feedback_error import FeedbackErrorLearning, FeedbackErrorRegression
 from robomodel.control.learned_computed_torque import LearnedComputedTorque
 from robomodel.control.qlearning import QLearningGains
-from robomodel.envs.tracking import ARMS, Episode, TrackingEnv
+from robomodel.envs.tracking import ARMS, Episode, TrackingEnv, desired_trajectory
 from robomodel.errors import ConfigError
 
 __all__ = ["CONTROLLERS", "GAINS", "TrackingRun", "parse_episodes", "run_episode", "run_tracking"]
@@ -95,17 +95,24 @@ IDENTIFICATION = range(100, 105)
 # with the full feedback torque it was still unstable on planar-3r (8.5-25x PD), so the
 # targets carry 0.3 of it: on the train episodes of all three arms that halves PD's error
 # by episode 2-4 (planar-2r 0.26, planar-3r 0.36, anthropomorphic-3r 0.41 at episode 10).
-# LWPR is not stable in this loop on planar-2r (see docs/control-tracking.md): with its "auto" input
-# normalisation (the spread of the first 20 ms batch) its receptive fields are tiny, it
-# learns a repeated trajectory (0.23 of PD by episode 2 on planar-2r) and extrapolates
-# wildly on a new one (50x PD); with fixed scales of the train family's spread, or a tenth
-# of it, it diverged within the first episodes (27x, 6x), and feedback gains 0.3 and 0.1
-# did not help. Left at the reference settings, reported as it is.
+# LWPR went unstable in this loop (up to 190x PD) at its reference settings, for two reasons.
+# (1) Its "auto" input normalisation took the spread of the first 20 ms batch, so its fields
+# were tiny: thousands of them per output after a few episodes (23 ms a control step).
+# Scaling the inputs by the spread of the desired motion over the five train trajectories
+# keeps 1 (planar-2r) to about 170 fields. (2) A new projection's slope is SSYres / SSs2 with SSs2 starting at
+# 1e-10, so the first samples along a path (which spread little across the field) gave
+# slopes that extrapolated wildly; init_S2 = 100 is a ridge prior on each slope that the
+# data must outweigh (SSs2 sums w s^2, s in the normalised units). With the feedback torque
+# at 0.3 in the targets, as for ISSGPR, it is stable on the three arms. Chosen on seed 1's
+# train and unseen trajectories (init_D 0.01-2, init_S2 1-1000, gain 0.02-1), never on
+# seed 0's, which the bench reports.
 FEL_LEARNERS: dict[str, dict[str, Any]] = {
     "issgpr": {"n_frequencies": 100, "signal_std": 5.0, "noise_std": 5.0, "length_scale": 10.0},
-    "lwpr": {"init_D": 0.5},
+    "lwpr": {"init_D": 0.02, "init_S2": 100.0},
 }
-FEL_GAIN = {"issgpr": 0.3, "lwpr": 1.0}
+FEL_GAIN = {"issgpr": 0.3, "lwpr": 0.3}
+# Learners whose input scales are set to the desired motion's spread on the train family.
+FEL_SCALED = ("lwpr",)
 
 
 def parse_episodes(value: str, controllers: Sequence[str]) -> dict[str, int]:
@@ -239,6 +246,17 @@ def _learned_ct(env: TrackingEnv, arm: str, seed: int) -> LearnedComputedTorque:
     return LearnedComputedTorque(model, env.n_joints)
 
 
+def _train_family_spread(env: TrackingEnv) -> np.ndarray:
+    """Std of [q_d, dq_d, ddq_d] over the train trajectories the learners train on."""
+    rows = [
+        desired_trajectory(
+            env.arm, "train", i, duration=env.duration, dt=env.dt, seed=env.trajectory_seed
+        )
+        for i in range(N_TRAIN)
+    ]
+    return np.vstack([np.hstack([d.q, d.dq, d.ddq]) for d in rows]).std(axis=0)
+
+
 def make_controller(name: str, env: TrackingEnv, arm: str, seed: int) -> Any:
     """The controller ``name`` for ``arm`` with the study's settings (stated in the docs)."""
     kp, kd = GAINS[arm]
@@ -264,7 +282,10 @@ def make_controller(name: str, env: TrackingEnv, arm: str, seed: int) -> Any:
         from robomodel.bench.regression import LEARNERS
 
         learner_name = name[4:]
-        learner = LEARNERS[learner_name](seed, **FEL_LEARNERS[learner_name])
+        params = dict(FEL_LEARNERS[learner_name])
+        if learner_name in FEL_SCALED:
+            params["norm_in"] = _train_family_spread(env)
+        learner = LEARNERS[learner_name](seed, **params)
         return FeedbackErrorRegression(learner, kp, kd, n, gain=FEL_GAIN[learner_name])
     raise ConfigError(f"unknown controller {name!r}")
 

@@ -71,3 +71,19 @@ def test_fel_issgpr_with_the_bench_settings_is_stable_and_beats_pd():
     curve = [error(env, fel) for _ in range(2)]
     assert max(curve) < 1.5 * pd_error
     assert error(env, fel, learn=False) < pd_error
+
+
+def test_fel_lwpr_with_the_bench_settings_is_stable_beats_pd_and_stays_small():
+    # At the reference settings ("auto" input scales of the first batch, init_S2 1e-10) this
+    # loop grew thousands of fields per output and diverged on new trajectories.
+    from robomodel.bench.tracking import make_controller
+
+    env = TrackingEnv("planar-3r", duration=1.5)
+    kp, kd = GAINS["planar-3r"]
+    pd_errors = [error(env, PD(kp, kd), index=i) for i in range(3)]
+    fel = make_controller("fel:lwpr", env, "planar-3r", 0)
+    curve = [error(env, fel, index=i) for i in range(3)]
+    assert max(c / p for c, p in zip(curve, pd_errors, strict=True)) < 1.2
+    assert error(env, fel, index=2, learn=False) < pd_errors[2]
+    assert error(env, fel, family="unseen", learn=False) < error(env, PD(kp, kd), family="unseen")
+    assert fel.model.n_receptive_fields_.max() < 400
