@@ -197,7 +197,7 @@ class Plant:
     def acceleration(self, t: float, q: np.ndarray, dq: np.ndarray, tau: np.ndarray) -> np.ndarray:
         """ddq of the true plant under the applied torque ``tau`` (already saturated)."""
         total = tau - self.friction(dq) + self.external_torque(t, q, dq)
-        return self.body(t).forward_dynamics(q, dq, total)
+        return self.body(t)._aba(q, dq, total)
 
     def saturate(self, tau: np.ndarray) -> np.ndarray:
         """The torque the motors deliver for a command ``tau``."""

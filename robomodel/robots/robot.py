@@ -156,6 +156,14 @@ class Robot:
         self._q_index = np.array([j.idx_q for j in joints])
         self._v_index = np.array([j.idx_v for j in joints])
         self._continuous = np.array([j.nq == 2 for j in joints])
+        n = len(joints)
+        # Our arrays are Pinocchio's own (no reordering, no continuous joint): the
+        # conversions can hand them over as they are.
+        self._native = (
+            self.model.nq == self.model.nv == n
+            and np.array_equal(self._q_index, np.arange(n))
+            and np.array_equal(self._v_index, np.arange(n))
+        )
         self._frame_id = self.model.getFrameId(end_effector)
 
     @classmethod
@@ -218,6 +226,8 @@ class Robot:
     # -- conversions ------------------------------------------------------------------------
 
     def _q(self, q: np.ndarray) -> np.ndarray:
+        if self._native:
+            return np.ascontiguousarray(q)
         q_pin = pin.neutral(self.model)
         plain = ~self._continuous
         q_pin[self._q_index[plain]] = q[plain]
@@ -226,6 +236,8 @@ class Robot:
         return q_pin
 
     def _v(self, v: np.ndarray) -> np.ndarray:
+        if self._native:
+            return np.ascontiguousarray(v)
         v_pin = np.zeros(self.model.nv)
         v_pin[self._v_index] = v
         return v_pin
@@ -287,6 +299,11 @@ class Robot:
     @_batched(3)
     def forward_dynamics(self, q: np.ndarray, dq: np.ndarray, tau: np.ndarray) -> np.ndarray:
         """ddq = M(q)^-1 (tau - C(q, dq) dq - g(q)), by the articulated-body algorithm."""
+        return self._aba(q, dq, tau)
+
+    def _aba(self, q: np.ndarray, dq: np.ndarray, tau: np.ndarray) -> np.ndarray:
+        """``forward_dynamics`` of one state without the input checks: for the simulator's
+        inner loop (four calls a 1 kHz RK4 step), whose arrays are its own, already checked."""
         ddq = pin.aba(self.model, self.data, self._q(q), self._v(dq), self._v(tau))
         return self._from_v(ddq)
 
