@@ -40,6 +40,8 @@ from robomodel.collect.cutting import (
     run_stiffness,
     tune_stiffness,
 )
+from robomodel.control.guard import CuttingGuard, GuardSettings
+from robomodel.control.mpc import SawingStarts
 from robomodel.control.stiffness import StiffnessCutter, StiffnessParams
 from robomodel.envs.cutting import (
     CONSTANTS,
@@ -151,29 +153,18 @@ def tune_controllers(
     return {"generic": generic, "tuned": tuned, "categories": categories, "cluster": cluster}
 
 
-def mpc_cut(
-    model: Any,
+def _guarded_cut(
     items: dict[str, np.ndarray],
     warmup: StiffnessParams,
     start_height: float,
     rng: np.random.Generator,
-    *,
-    cost: Any,
-    horizon: int = 50,
-    iterations_per_step: int = 12,
-    max_seconds: float = 15.0,
+    plan: Callable[[int, np.ndarray, np.ndarray], np.ndarray],
+    guard: GuardSettings | None,
+    max_seconds: float,
 ) -> dict[str, float]:
-    """One cut by DeepMPC: a synchronous stand-in for the two-process system.
-
-    Every 10 ms step the optimiser runs ``iterations_per_step`` AdaGrad iterations (12: the
-    study's 1.2 kHz optimiser beside a 100 Hz model) and the planned force of the current step
-    is held for its 10 substeps at 1 kHz; at every block (0.1 s) the latent state is re-warmed
-    on the last 0.7 s and the plan shifted. As in the study, the ``warmup`` stiffness setting
-    makes the first 0.7 s of motion while the optimiser has no context. ``items`` holds one item.
-    Returns the trial's figures (keys of :data:`METRICS` in SI and the rate in cm/s).
-    """
-    from robomodel.control.mpc import MPCOptimizer
-
+    """One cut: the ``warmup`` stiffness setting for 0.7 s, then ``plan(k, X, U)`` (the force
+    held over 10 ms step k, given the 100 Hz positions X and mean forces U of steps < k), each
+    1 kHz substep through the ``guard`` (None: none), as in the control loop."""
     physics = CuttingPhysics(items, np.array([[0.0, start_height]]))
     cutter = StiffnessCutter(
         warmup.as_array()[None],
@@ -182,32 +173,33 @@ def mpc_cut(
         saw_range=SAW_RANGE,
         mass=CONSTANTS["mass"],
     )
-    opt = MPCOptimizer(model, cost, horizon=horizon)
+    g = None
+    if guard is not None:
+        g = CuttingGuard(
+            guard, 0.0, -float(items["thickness"][0]), dt=1.0 / CONSTANTS["sim_rate"],
+            force_limit=CONSTANTS["force_limit"], mass=CONSTANTS["mass"],
+        )  # fmt: skip
+        g.reset(*physics.pos[0])
     rate = CONSTANTS["obs_rate"]
     n_obs = round(max_seconds * rate)
     X, U = np.zeros((n_obs, 2)), np.zeros((n_obs, 2))
     contact = done_at = None
-    ctx = -1
     excursion = 0.0
     end = n_obs
-    B = opt.rollout.B
+    f = np.zeros((1, 2))
     for k in range(n_obs):
         f_sum = np.zeros(2)
-        if k >= WARMUP_STEPS:
-            if (k - WARMUP_STEPS) % B == 0:
-                past = slice(k - WARMUP_STEPS, k)
-                opt.new_context(X[past], U[past], elapsed=0 if ctx < 0 else k - ctx)
-                ctx = k
-            opt.step(iterations_per_step)
-            f = opt.U[k - ctx][None]
-            for _ in range(SUBSTEPS):
-                physics.step(f)
-                f_sum += physics.force[0]
-        else:
-            for _ in range(SUBSTEPS):
+        planned = plan(k, X, U) if k >= WARMUP_STEPS else None
+        for _ in range(SUBSTEPS):
+            if planned is None:
                 force, _ = cutter.step(physics.pos, physics.vel)
-                physics.step(force)
-                f_sum += physics.force[0]
+                f[0] = force[0]
+            else:
+                f[0] = planned
+            if g is not None:
+                f[0] = g(f[0, 0], f[0, 1], physics.pos[0, 0], physics.pos[0, 1])
+            physics.step(f)
+            f_sum += physics.force[0]
         t = (k + 1) / rate
         pos = physics.pos[0]
         X[k] = pos + CONSTANTS["position_noise"] * rng.standard_normal(2)
@@ -240,6 +232,75 @@ def mpc_cut(
         "impact_speed_m_s": impact,
         "excursion_cm": 100.0 * excursion,
     }
+
+
+def mpc_cut(
+    model: Any,
+    items: dict[str, np.ndarray],
+    warmup: StiffnessParams,
+    start_height: float,
+    rng: np.random.Generator,
+    *,
+    cost: Any,
+    horizon: int = 50,
+    iterations_per_step: int = 12,
+    max_seconds: float = 15.0,
+    guard: GuardSettings | None = None,
+    saw_starts: SawingStarts | None = None,
+) -> dict[str, float]:
+    """One cut by DeepMPC: a synchronous stand-in for the two-process system.
+
+    Every 10 ms step the optimiser runs ``iterations_per_step`` AdaGrad iterations (12: the
+    study's 1.2 kHz optimiser beside a 100 Hz model) and the planned force of the current step
+    is held for its 10 substeps at 1 kHz, through the ``guard`` when one is given (the limits
+    of :mod:`robomodel.control.guard`, as in the control loop); at every block (0.1 s) the
+    latent state is re-warmed on the last 0.7 s and the plan shifted (and, with
+    ``saw_starts``, the start chosen among sawing candidates). As in the study, the ``warmup``
+    stiffness setting makes the first 0.7 s of motion while the optimiser has no context.
+    ``items`` holds one item. Returns the trial's figures (keys of :data:`METRICS`).
+    """
+    from robomodel.control.mpc import MPCOptimizer
+
+    opt = MPCOptimizer(model, cost, horizon=horizon, saw_starts=saw_starts)
+    B = opt.rollout.B
+    state = {"ctx": -1}
+
+    def plan(k: int, X: np.ndarray, U: np.ndarray) -> np.ndarray:
+        if (k - WARMUP_STEPS) % B == 0:
+            ctx = state["ctx"]
+            past = slice(k - WARMUP_STEPS, k)
+            opt.new_context(X[past], U[past], elapsed=0 if ctx < 0 else k - ctx)
+            state["ctx"] = k
+        opt.step(iterations_per_step)
+        return opt.U[k - state["ctx"]]
+
+    return _guarded_cut(items, warmup, start_height, rng, plan, guard, max_seconds)
+
+
+def fixed_saw_cut(
+    items: dict[str, np.ndarray],
+    warmup: StiffnessParams,
+    start_height: float,
+    rng: np.random.Generator,
+    *,
+    amplitude: float,
+    period: int,
+    fz: float,
+    guard: GuardSettings | None,
+    max_seconds: float = 15.0,
+) -> dict[str, float]:
+    """One cut by a fixed force pattern, no model: after the same 0.7 s of stiffness warm-up,
+    a square wave of the sawing force (``amplitude`` N, ``period`` 10 ms steps) and a constant
+    vertical force ``fz`` (N), through the same guard as DeepMPC. The baseline that tells what
+    the guard does without a model."""
+    wave = np.array([amplitude, fz], dtype=np.float64)
+
+    def plan(k: int, X: np.ndarray, U: np.ndarray) -> np.ndarray:
+        phase = (k - WARMUP_STEPS) % period
+        wave[0] = amplitude if phase < period / 2 else -amplitude
+        return wave
+
+    return _guarded_cut(items, warmup, start_height, rng, plan, guard, max_seconds)
 
 
 def _trial_items(c: str, ci: int, seed: int, trials: int) -> tuple[dict[str, np.ndarray], Any]:

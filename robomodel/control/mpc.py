@@ -28,7 +28,11 @@ from scipy.special import expit
 
 from robomodel.errors import ConfigError, DataError, ModelError
 
-__all__ = ["CuttingCost", "DeepMPCRollout", "MPCOptimizer"]
+__all__ = ["CuttingCost", "DeepMPCRollout", "MPCOptimizer", "SawingStarts"]
+
+
+_OPTIONAL = ("saw_center", "fz_max", "fz_min", "fx_max", "rate_x", "rate_z")
+_SIGNED = ("saw_center", "fz_max", "fz_min")
 
 
 @dataclass(frozen=True)
@@ -55,6 +59,16 @@ class CuttingCost:
         Tighter upper bound on the vertical force (N), e.g. 0 to forbid lifting the knife:
         a model learned from stiffness-controlled cuts has seldom seen upward forces, and
         an optimiser exploits a model where it is wrong. ``None``: ``force_limit``.
+    fz_min, fx_max : float or None
+        A trust region on the force box (not in the study): the most downward vertical force
+        (N, negative) and the bound on :math:`|F_x|` (N). ``None``: ``force_limit``.
+    rate_x, rate_z : float or None
+        A trust region on the force rate (not in the study): steps of :math:`F_x` / :math:`F_z`
+        larger than this (N per 10 ms step) cost
+        ``w_rate * sum(max(0, |dU| - rate)^2)``; the stiffness-controlled training cuts hold
+        99 % of their steps within 1.5 N (X) and 0.6 N (Z). ``None``: no penalty.
+    w_rate : float
+        Weight of that penalty (per N^2).
     """
 
     gamma: float = 10.0
@@ -67,26 +81,85 @@ class CuttingCost:
     w_l2: float = 1.0e-6
     force_limit: float = 30.0
     fz_max: float | None = None
+    fz_min: float | None = None
+    fx_max: float | None = None
+    rate_x: float | None = None
+    rate_z: float | None = None
+    w_rate: float = 1.0
 
     def __post_init__(self) -> None:
         for f in fields(self):
             value = getattr(self, f.name)
-            if f.name in ("saw_center", "fz_max") and value is None:
+            if f.name in _OPTIONAL and value is None:
                 continue
             if not isinstance(value, int | float) or isinstance(value, bool):
                 raise ConfigError(f"CuttingCost.{f.name} must be a number; got {value!r}")
-            if not math.isfinite(value) or (f.name not in ("saw_center", "fz_max") and value < 0):
+            if not math.isfinite(value) or (f.name not in _SIGNED and value < 0):
                 raise ConfigError(f"CuttingCost.{f.name} must be finite and >= 0; got {value!r}")
         if self.force_limit <= 0:
             raise ConfigError(f"CuttingCost.force_limit must be > 0; got {self.force_limit!r}")
-        if self.fz_max is not None and abs(self.fz_max) > self.force_limit:
-            raise ConfigError("CuttingCost.fz_max must lie within +-force_limit")
+        for name in ("fz_max", "fz_min", "fx_max"):
+            value = getattr(self, name)
+            if value is not None and abs(value) > self.force_limit:
+                raise ConfigError(f"CuttingCost.{name} must lie within +-force_limit")
+        lo, hi = self.bounds()
+        if np.any(lo > hi):
+            raise ConfigError(f"CuttingCost force bounds are empty: lower {lo}, upper {hi}")
 
     def bounds(self) -> tuple[np.ndarray, np.ndarray]:
         """Lower and upper force bounds (2,) of (Fx, Fz)."""
         lim = self.force_limit
+        fx = lim if self.fx_max is None else self.fx_max
         hi = lim if self.fz_max is None else self.fz_max
-        return np.array([-lim, -lim]), np.array([lim, hi])
+        lo = -lim if self.fz_min is None else self.fz_min
+        return np.array([-fx, lo]), np.array([fx, hi])
+
+
+@dataclass(frozen=True)
+class SawingStarts:
+    r"""Sawing candidates for the optimiser's start at each new block (not in the study).
+
+    At every new context the shifted plan competes with square waves of the sawing force,
+    :math:`F_x(k) = A\,\mathrm{sgn}\,\sin(2\pi (k + \phi + 1/2) / P)` for every amplitude
+    ``A``, period ``P`` (10 ms steps) and ``phases`` phases :math:`\phi = jP/phases`, each with
+    the shifted plan's vertical forces; the one of lowest cost under the model becomes the
+    start of AdaGrad. Gradient steps from a plan that barely saws do not find sawing (the
+    cost is not convex in it); the candidates let the model choose it.
+
+    Parameters
+    ----------
+    amplitudes : tuple of float
+        A (N).
+    periods : tuple of int
+        P (steps of 10 ms).
+    phases : int
+        Phases per period.
+    """
+
+    amplitudes: tuple[float, ...] = (15.0, 20.0, 25.0)
+    periods: tuple[int, ...] = (12, 16, 24)
+    phases: int = 4
+
+    def __post_init__(self) -> None:
+        if not self.amplitudes or not self.periods:
+            raise ConfigError("SawingStarts needs at least one amplitude and one period")
+        if any(not (math.isfinite(a) and a > 0) for a in self.amplitudes):
+            raise ConfigError(f"SawingStarts.amplitudes must be > 0; got {self.amplitudes!r}")
+        if any(isinstance(p, bool) or not isinstance(p, int) or p < 2 for p in self.periods):
+            raise ConfigError(f"SawingStarts.periods must be integers >= 2; got {self.periods!r}")
+        if isinstance(self.phases, bool) or not isinstance(self.phases, int) or self.phases < 1:
+            raise ConfigError(f"SawingStarts.phases must be an integer >= 1; got {self.phases!r}")
+
+    def waves(self, horizon: int) -> np.ndarray:
+        """(n_candidates, horizon) sawing forces."""
+        k = np.arange(horizon, dtype=np.float64)
+        out = [
+            a * np.sign(np.sin(2.0 * np.pi * (k + p * j / self.phases + 0.5) / p))
+            for a in self.amplitudes
+            for p in self.periods
+            for j in range(self.phases)
+        ]
+        return np.array(out)
 
 
 class DeepMPCRollout:
@@ -280,6 +353,9 @@ class MPCOptimizer:
         :math:`\eta` (N).
     eps : float, default=1e-8
         AdaGrad's :math:`\epsilon`.
+    saw_starts : SawingStarts or None, default=None
+        Sawing candidates for the start of each block's optimisation (None: the shifted plan
+        alone, as in the study).
     """
 
     def __init__(
@@ -289,6 +365,7 @@ class MPCOptimizer:
         horizon: int = 100,
         learning_rate: float = 1.0,
         eps: float = 1e-8,
+        saw_starts: SawingStarts | None = None,
     ) -> None:
         self.rollout = DeepMPCRollout(model)
         self.cost = cost if cost is not None else CuttingCost()
@@ -305,6 +382,9 @@ class MPCOptimizer:
         self.u_prev = np.zeros(2)
         self.saw_center: float | None = self.cost.saw_center
         self.n_iter = 0
+        self.saw_starts = saw_starts
+        self._waves = None if saw_starts is None else saw_starts.waves(horizon)
+        self.start_choice = -1  # index of the sawing candidate chosen at the last context
 
     def new_context(
         self, past_x: np.ndarray, past_u: np.ndarray, elapsed: int | None = None
@@ -319,6 +399,22 @@ class MPCOptimizer:
             self.U = np.concatenate([self.U[n:], np.repeat(self.U[-1:], n, axis=0)])
         self.G[:] = 0.0
         self.u_prev = np.asarray(past_u, dtype=np.float64)[-1].copy()
+        if self._waves is not None:
+            self._choose_start()
+
+    def _choose_start(self) -> None:
+        # the shifted plan against the sawing candidates, by the model's cost (forward only)
+        lo, hi = self.cost.bounds()
+        best, best_cost = -1, self.cost_and_grad(self.U, grad=False)[0]
+        cand = self.U.copy()
+        for i, wave in enumerate(self._waves):
+            cand[:, 0] = np.clip(wave, lo[0], hi[0])
+            c = self.cost_and_grad(cand, grad=False)[0]
+            if c < best_cost:
+                best, best_cost = i, c
+        if best >= 0:
+            self.U[:, 0] = np.clip(self._waves[best], lo[0], hi[0])
+        self.start_choice = best
 
     def initialise(self, U: np.ndarray) -> None:
         """Set the current solution (T, 2), clipped to the limits."""
@@ -328,33 +424,46 @@ class MPCOptimizer:
         lo, hi = self.cost.bounds()
         self.U = np.clip(U, lo, hi)
 
-    def cost_and_grad(self, U: np.ndarray) -> tuple[float, np.ndarray, np.ndarray]:
-        """Cost, its gradient with respect to U, and the predicted positions."""
+    def cost_and_grad(
+        self, U: np.ndarray, grad: bool = True
+    ) -> tuple[float, np.ndarray | None, np.ndarray]:
+        """Cost, its gradient with respect to U (None when ``grad`` is False), and the
+        predicted positions."""
         c = self.cost
         P, cache = self.rollout._forward(U)
         T = len(U)
-        gP = np.zeros((T, 2))
-        gP[:, 1] = 1.0
-        gP[-1, 1] += c.gamma
         total = P[:, 1].sum() + c.gamma * P[-1, 1]
         dx = P[:, 0] - (self.saw_center if self.saw_center is not None else P[0, 0])
         excess = np.maximum(0.0, np.abs(dx) - c.saw_range + c.saw_margin)
         total += c.beta * float(excess @ excess)
-        gP[:, 0] = 2.0 * c.beta * excess * np.sign(dx)
-        gU = self.rollout._backward(cache, gP)
         # smoothing: first differences from the force being applied now, second differences
         ext = np.vstack([self.u_prev, U])
         d1 = np.diff(ext, axis=0)
-        total += c.w_first * float((d1**2).sum())
-        gU += 2.0 * c.w_first * (d1 - np.vstack([d1[1:], np.zeros((1, 2))]))
         d2 = ext[2:] - 2.0 * ext[1:-1] + ext[:-2]
-        total += c.w_second * float((d2**2).sum())
+        total += c.w_first * float((d1**2).sum()) + c.w_second * float((d2**2).sum())
+        total += c.w_l2 * float((U**2).sum())
+        over = None
+        if c.rate_x is not None or c.rate_z is not None:
+            r = np.array([np.inf if c.rate_x is None else c.rate_x,
+                          np.inf if c.rate_z is None else c.rate_z])  # fmt: skip
+            over = np.maximum(0.0, np.abs(d1) - r) * np.sign(d1)
+            total += c.w_rate * float((over**2).sum())
+        if not grad:
+            return float(total), None, P
+        gP = np.zeros((T, 2))
+        gP[:, 1] = 1.0
+        gP[-1, 1] += c.gamma
+        gP[:, 0] = 2.0 * c.beta * excess * np.sign(dx)
+        gU = self.rollout._backward(cache, gP)
+        last = np.zeros((1, 2))
+        gU += 2.0 * c.w_first * (d1 - np.vstack([d1[1:], last]))
         g2 = np.zeros_like(ext)
         g2[2:] += d2
         g2[1:-1] -= 2.0 * d2
         g2[:-2] += d2
         gU += 2.0 * c.w_second * g2[1:]
-        total += c.w_l2 * float((U**2).sum())
+        if over is not None:
+            gU += 2.0 * c.w_rate * (over - np.vstack([over[1:], last]))
         gU += 2.0 * c.w_l2 * U
         return float(total), gU, P
 
