@@ -1,23 +1,31 @@
 """DeepMPC's online optimiser: iterations per second and the 1 kHz loop's deadline misses.
 
     python benchmarks/mpc_speed.py [--model deepmpc.npz] [--iterations 5000] [--realtime-s 10]
+        [--cutting potato] [--no-guard] [--no-pin] [--no-mlock] [--rt-priority 80]
+        [--spin-us 200] [--json out.json]
 
 1. Optimiser speed: projected AdaGrad iterations (model forward, cost, gradient through the
    model, step) with a 1 s (100-step) horizon, in one process with one BLAS and one torch
    thread. Prints iterations per wall-second and per CPU-second of the process: on a shared
    machine the second is what one core gives.
 2. The two-process run (``robomodel.control.realtime``): the optimiser here, the 1 kHz control
-   loop in a child process, for ``--realtime-s`` seconds; prints deadline misses.
+   loop in a child process, for ``--realtime-s`` seconds; prints deadline misses (a tick
+   whose work ends after release + 1 ms), the tick-time percentiles, the worst wake-up delay,
+   which hardening took effect (CPU pinning, SCHED_FIFO, mlockall), the load average before
+   the run and the CPU time the hypervisor stole from this machine during it (from
+   ``/proc/stat``; on a virtual machine a stolen vCPU stalls every process on it).
 
 Without ``--model`` it fits a full-size DeepMPC (N_lh = 50, N_l = 50, N_oh = 100) for a few
 iterations on a synthetic damped mass: speed depends on the sizes, not on the weights. With
-``--cutting`` the realtime run drives the cutting simulator (``robomodel.envs.cutting``).
+``--cutting`` the realtime run drives the cutting simulator (``robomodel.envs.cutting``)
+through the bench's guard (``robomodel.control.guard``; ``--no-guard`` leaves it out).
 """
 
 from __future__ import annotations
 
 import argparse
 import json
+import os
 import platform
 import time
 
@@ -59,6 +67,17 @@ def _synthetic(n: int = 20, T: int = 240) -> tuple[list[np.ndarray], list[np.nda
     return X, U
 
 
+def _cpu_times() -> list[float]:
+    """(user, nice, system, idle, iowait, irq, softirq, steal) seconds of the machine."""
+    try:
+        with open("/proc/stat") as fh:
+            fields = fh.readline().split()[1:9]
+    except OSError:
+        return [float("nan")] * 8
+    tick = os.sysconf("SC_CLK_TCK")
+    return [int(f) / tick for f in fields]
+
+
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--model", default=None, help="a saved DeepMPC (.npz)")
@@ -66,6 +85,11 @@ def main() -> None:
     parser.add_argument("--realtime-s", type=float, default=10.0)
     parser.add_argument("--cutting", default=None, help="material class for the realtime run")
     parser.add_argument("--json", default=None, help="write the figures to this file")
+    parser.add_argument("--no-guard", action="store_true", help="cutting run without the guard")
+    parser.add_argument("--no-pin", action="store_true", help="do not pin the two processes")
+    parser.add_argument("--no-mlock", action="store_true", help="no mlockall in the loop")
+    parser.add_argument("--rt-priority", type=int, default=80, help="SCHED_FIFO priority (0: off)")
+    parser.add_argument("--spin-us", type=float, default=200.0, help="busy-wait margin (us)")
     args = parser.parse_args()
     torch.set_num_threads(1)
     threadpool_limits(1)
@@ -92,6 +116,7 @@ def main() -> None:
     print(f"optimiser: {out['iterations_per_wall_s']:.0f} it/s wall, "
           f"{out['iterations_per_cpu_s']:.0f} it/s per CPU-second (100-step horizon)")  # fmt: skip
 
+    guard_factory = None
     if args.cutting:
         from robomodel.envs.cutting import CuttingEnv
 
@@ -101,13 +126,39 @@ def main() -> None:
             return env
 
         axes = (0, 1)
+        if not args.no_guard:
+            from robomodel.bench.cutting_control import DEEPMPC_GUARD
+            from robomodel.control.guard import CuttingGuard
+
+            def guard_factory() -> CuttingGuard:  # the item of seed 0, as the plant's
+                env = CuttingEnv(material=args.cutting)
+                env.reset(seed=0)
+                return CuttingGuard(DEEPMPC_GUARD, 0.0, -env.physics.items["thickness"][0])
     else:
         factory, axes = _Mass, (0, 2)
     opt = MPCOptimizer(model, CuttingCost(), horizon=100)
+    loadavg = os.getloadavg() if hasattr(os, "getloadavg") else (float("nan"),) * 3
+    cpu0 = _cpu_times()
     res = run_realtime(
-        opt, factory, args.realtime_s, lambda step, pos: np.array([0.0, -2.0]), mpc_axes=axes
-    )
+        opt, factory, args.realtime_s, lambda step, pos: np.array([0.0, -2.0]), mpc_axes=axes,
+        rt_priority=args.rt_priority, pin=not args.no_pin, lock_memory=not args.no_mlock,
+        spin_s=args.spin_us * 1e-6, guard_factory=guard_factory,
+    )  # fmt: skip
+    cpu1 = _cpu_times()
+    steal = cpu1[7] - cpu0[7]
+    busy = sum(cpu1[i] - cpu0[i] for i in (0, 1, 2, 5, 6))
     out.update(
+        load_average_before=list(loadavg),
+        steal_s=steal,
+        machine_busy_cpu_s=busy,
+        guard=bool(guard_factory),
+        control_cpu=res.control_cpu,
+        optimiser_cpu=res.optimiser_cpu,
+        memory_locked=res.memory_locked,
+        long_ticks=res.n_long_ticks,
+        tick_p50_us=1e6 * res.tick_p50_s,
+        tick_p999_us=1e6 * res.tick_p999_s,
+        max_wakeup_late_ms=1e3 * res.max_wakeup_late_s,
         realtime_s=args.realtime_s,
         ticks=res.n_ticks,
         deadline_misses=res.n_misses,
@@ -121,6 +172,14 @@ def main() -> None:
           f"({100 * res.miss_rate:.3f} %), longest tick {1e3 * res.max_tick_s:.3f} ms, "
           f"worst overrun {1e3 * res.max_late_s:.3f} ms; optimiser online "
           f"{res.optimiser_rate_hz:.0f} it/s; SCHED_FIFO: {res.realtime_priority}")  # fmt: skip
+    print(f"  ticks longer than 1 ms: {res.n_long_ticks}; tick work median "
+          f"{1e6 * res.tick_p50_s:.0f} us, 99.9 % {1e6 * res.tick_p999_s:.0f} us; worst start "
+          f"after release {1e3 * res.max_wakeup_late_s:.3f} ms; CPUs control/optimiser "
+          f"{res.control_cpu}/{res.optimiser_cpu}; mlockall: {res.memory_locked}; guard: "
+          f"{bool(guard_factory)}")  # fmt: skip
+    la = " ".join(f"{v:.2f}" for v in loadavg)
+    print(f"  load average before the run {la}; CPU time stolen by the hypervisor during it "
+          f"{steal:.2f} s; machine busy {busy:.1f} CPU-s")  # fmt: skip
     if args.json:
         with open(args.json, "w") as fh:
             json.dump(out, fh, indent=2)

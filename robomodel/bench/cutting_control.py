@@ -12,7 +12,14 @@ Controllers (section VII-C of the study), all on the same seeded items of each c
 - ``tuned``: one setting per class, tuned on that class alone (the best a fixed-trajectory
   stiffness controller can do);
 - ``deepmpc``: model-predictive control through a saved
-  :class:`~robomodel.learners.neural.deepmpc.DeepMPC` (:func:`mpc_cut`).
+  :class:`~robomodel.learners.neural.deepmpc.DeepMPC` (:func:`mpc_cut`), with the 1 kHz
+  loop's :class:`~robomodel.control.guard.CuttingGuard` (:data:`DEEPMPC_GUARD`) and sawing
+  starts for the optimiser (:data:`DEEPMPC_SAW_STARTS`): neither is in the study;
+- ``deepmpc-unguarded``: the same model and optimiser with the study's control loop (no guard,
+  no sawing starts) and the cost :data:`UNGUARDED_COST`;
+- ``saw-guarded``: no model: a fixed force pattern (:data:`SAW_PATTERN`, a square wave of the
+  sawing force and a constant push) through the same guard (:func:`fixed_saw_cut`), the
+  baseline that tells what the guard does on its own.
 
 Tuning uses its own seeded items (never the test items). Each trial is one item drawn from its
 class with a seeded generator shared by all controllers (paired trials). The cutting rate is
@@ -27,6 +34,7 @@ from __future__ import annotations
 import json
 import time
 from collections.abc import Callable, Sequence
+from dataclasses import asdict
 from pathlib import Path
 from typing import Any
 
@@ -57,8 +65,13 @@ from robomodel.errors import ConfigError
 __all__ = [
     "CONTROLLERS",
     "DEEPMPC_COST",
+    "DEEPMPC_GUARD",
+    "DEEPMPC_SAW_STARTS",
     "METRICS",
     "N_CATEGORIES",
+    "SAW_PATTERN",
+    "UNGUARDED_COST",
+    "fixed_saw_cut",
     "haptic_categories",
     "hardest_classes",
     "mpc_cut",
@@ -67,7 +80,7 @@ __all__ = [
     "tune_controllers",
 ]
 
-CONTROLLERS = ("generic", "cluster", "tuned", "deepmpc")
+CONTROLLERS = ("generic", "cluster", "tuned", "saw-guarded", "deepmpc", "deepmpc-unguarded")
 N_CATEGORIES = 5
 METRICS = (
     "cut_rate_cm_s",
@@ -78,10 +91,23 @@ METRICS = (
     "impact_speed_m_s",
     "excursion_cm",
 )
-DEEPMPC_COST: dict[str, float] = {"fz_max": 0.0, "beta": 2.0e5, "saw_margin": 0.01}
-"""CuttingCost fields of the bench's MPC (the rest are CuttingCost's defaults): no upward force
-(the model has hardly seen one), a stiffer sawing-range penalty from 1 cm inside the edge.
-Chosen on one potato item of another seed, not on the test items."""
+UNGUARDED_COST: dict[str, float] = {"fz_max": 0.0, "beta": 2.0e5, "saw_margin": 0.01}
+"""CuttingCost fields of ``deepmpc-unguarded`` (the rest are CuttingCost's defaults): no upward
+force (the model has hardly seen one), a stiffer sawing-range penalty from 1 cm inside the
+edge. Chosen on one potato item of another seed, not on the test items."""
+DEEPMPC_COST: dict[str, float] = {"fz_max": 0.0}
+"""CuttingCost fields of the guarded ``deepmpc``: the study's cost and weights, no upward force.
+Chosen with :data:`DEEPMPC_GUARD` by ``benchmarks/cutting_guard_tuning.py`` on tuning items."""
+DEEPMPC_GUARD = GuardSettings()
+"""The guard of ``deepmpc`` and ``saw-guarded``: sawing range 2 cm either side, descent at
+most min(3 cm/s, 0.5 cm/s + 0.25 x the sliding speed), 5 cm/s within 1 cm of the board. The
+descent limits were chosen by ``benchmarks/cutting_guard_tuning.py`` on tuning items."""
+DEEPMPC_SAW_STARTS = SawingStarts()
+"""Sawing candidates of the guarded ``deepmpc``'s optimiser (square waves of 15, 20 and 25 N,
+periods 0.12, 0.16 and 0.24 s, 4 phases)."""
+SAW_PATTERN: dict[str, float] = {"amplitude": 20.0, "period": 16, "fz": -15.0}
+"""The fixed force pattern of ``saw-guarded``: a 20 N square wave of period 16 steps (0.16 s)
+along X and -15 N along Z. Chosen by ``benchmarks/cutting_guard_tuning.py`` on tuning items."""
 WARMUP_STEPS = 70  # 0.7 s of stiffness control while the optimiser gets its first context
 
 
@@ -458,7 +484,8 @@ def _figure(
 
     s = summarise(records, controllers, classes)
     colours = {"generic": "tab:red", "cluster": "tab:blue", "tuned": "tab:purple",
-               "deepmpc": "tab:green"}  # fmt: skip
+               "saw-guarded": "tab:gray", "deepmpc": "tab:green",
+               "deepmpc-unguarded": "tab:olive"}  # fmt: skip
     fig, ax = plt.subplots(figsize=(10, 4.5))
     width = 0.8 / max(len(controllers), 1)
     x = np.arange(len(classes))
@@ -497,8 +524,10 @@ def run_cutting_control(
 
     Writes ``results.json`` (records: controller, class, trial, metric, value), ``results.md``,
     ``settings.json`` (the tuned stiffness settings and the haptic categories) and
-    ``cutting_rate.png``. ``model``: a saved DeepMPC (``model.save``); None skips ``deepmpc``.
-    ``cost``: :class:`~robomodel.control.mpc.CuttingCost` fields over :data:`DEEPMPC_COST`.
+    ``cutting_rate.png``. ``model``: a saved DeepMPC (``model.save``); None skips ``deepmpc``
+    and ``deepmpc-unguarded`` (``saw-guarded`` needs no model and always runs).
+    ``cost``: :class:`~robomodel.control.mpc.CuttingCost` fields over :data:`DEEPMPC_COST`
+    (the guarded ``deepmpc``'s).
     ``grid``: the stiffness candidates of the tuning (a smaller grid for quick checks).
     """
     classes = list(classes)
@@ -511,7 +540,7 @@ def run_cutting_control(
         raise ConfigError("trials and items_per_class must be >= 1")
     say = progress or (lambda _msg: None)
     mpc_model = None
-    mpc_cost = None
+    mpc_cost = unguarded_cost = None
     if model is not None:
         import torch
 
@@ -521,6 +550,7 @@ def run_cutting_control(
         torch.set_num_threads(1)
         mpc_model = load(model)
         mpc_cost = CuttingCost(**{"saw_center": 0.0, **DEEPMPC_COST, **(cost or {})})
+        unguarded_cost = CuttingCost(**{"saw_center": 0.0, **UNGUARDED_COST})
     out = Path(out)
     out.mkdir(parents=True, exist_ok=True)
     t0 = time.perf_counter()
@@ -529,7 +559,9 @@ def run_cutting_control(
         grid=grid, progress=say,
     )  # fmt: skip
     tune_s = time.perf_counter() - t0
-    controllers = ["generic", "cluster", "tuned"] + (["deepmpc"] if mpc_model is not None else [])
+    controllers = ["generic", "cluster", "tuned", "saw-guarded"]
+    if mpc_model is not None:
+        controllers += ["deepmpc", "deepmpc-unguarded"]
     records: list[dict[str, Any]] = []
 
     def add(ctl: str, c: str, i: int, figures: dict[str, float]) -> None:
@@ -545,16 +577,30 @@ def run_cutting_control(
             say(f"{ctl} stiffness on {c}")
             for i, fig in enumerate(_stiffness_trials(items, heights, setting, seed, max_seconds)):
                 add(ctl, c, i, fig)
-        if mpc_model is not None:
-            for i in range(trials):
-                say(f"deepmpc on {c} ({i + 1}/{trials})")
-                one = {k: v[i : i + 1] for k, v in items.items()}
+        for i in range(trials):
+            one = {k: v[i : i + 1] for k, v in items.items()}
+            h = float(heights[i])
+            noise = [seed, 53, ci, i]  # the same observation noise for every controller
+            say(f"saw-guarded on {c} ({i + 1}/{trials})")
+            fig = fixed_saw_cut(
+                one, settings["generic"], h, np.random.default_rng(noise), **SAW_PATTERN,
+                guard=DEEPMPC_GUARD, max_seconds=max_seconds,
+            )  # fmt: skip
+            add("saw-guarded", c, i, fig)
+            if mpc_model is None:
+                continue
+            for ctl, kw in (
+                ("deepmpc", {"cost": mpc_cost, "guard": DEEPMPC_GUARD,
+                             "saw_starts": DEEPMPC_SAW_STARTS}),
+                ("deepmpc-unguarded", {"cost": unguarded_cost}),
+            ):  # fmt: skip
+                say(f"{ctl} on {c} ({i + 1}/{trials})")
                 fig = mpc_cut(
-                    mpc_model, one, settings["generic"], float(heights[i]),
-                    np.random.default_rng([seed, 53, ci, i]), cost=mpc_cost, horizon=horizon,
-                    iterations_per_step=iterations_per_step, max_seconds=max_seconds,
+                    mpc_model, one, settings["generic"], h, np.random.default_rng(noise),
+                    horizon=horizon, iterations_per_step=iterations_per_step,
+                    max_seconds=max_seconds, **kw,
                 )  # fmt: skip
-                add("deepmpc", c, i, fig)
+                add(ctl, c, i, fig)
     write_json_atomic(out / "results.json", records)
     plain = {
         "generic": settings["generic"].as_array().tolist(),
@@ -566,9 +612,16 @@ def run_cutting_control(
         "tuning_items_per_class": items_per_class,
         "tuning_seconds": tune_s,
         "model": str(model) if model is not None else None,
+        "guard": DEEPMPC_GUARD.as_dict(),
+        "saw_pattern": SAW_PATTERN,
         "deepmpc": None if mpc_model is None else {
             "horizon": horizon, "iterations_per_step": iterations_per_step,
             "cost": {**DEEPMPC_COST, **(cost or {})},
+            "saw_starts": asdict(DEEPMPC_SAW_STARTS),
+        },
+        "deepmpc-unguarded": None if mpc_model is None else {
+            "horizon": horizon, "iterations_per_step": iterations_per_step,
+            "cost": UNGUARDED_COST,
         },
     }  # fmt: skip
     (out / "settings.json").write_text(json.dumps(plain, indent=1) + "\n")
@@ -576,7 +629,8 @@ def run_cutting_control(
         f"{trials} trials per class (seed {seed}); stiffness settings tuned on "
         f"{items_per_class} other items per class (>= 90 % success); "
         + (f"DeepMPC from {Path(model).name}, horizon {horizon} steps, "
-           f"{iterations_per_step} AdaGrad iterations per 10 ms step."
+           f"{iterations_per_step} AdaGrad iterations per 10 ms step; deepmpc and saw-guarded "
+           "through the 1 kHz guard, deepmpc-unguarded without it (the study's loop)."
            if mpc_model is not None else "DeepMPC skipped (no --model given).")
     )  # fmt: skip
     (out / "results.md").write_text(_table(records, controllers, classes, plain, note))

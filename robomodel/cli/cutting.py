@@ -78,8 +78,10 @@ def cutting_control_cmd(
 
     Tunes a class-generic stiffness setting (>= 90 % success on every class), one per haptic
     category (5 k-means categories of the classes' material properties) and one per class,
-    then cuts --trials seeded items of each class with each, and with DeepMPC when --model
-    is given. Rate = vertical distance cut / time from first contact to the board.
+    then cuts --trials seeded items of each class with each, with a fixed sawing pattern
+    through the 1 kHz guard (saw-guarded) and, when --model is given, with DeepMPC through the
+    guard (deepmpc) and without it (deepmpc-unguarded, the study's loop). Rate = vertical
+    distance cut / time from first contact to the board.
 
     Example: robomodel bench cutting-control --out out/control --trials 5 --model deepmpc.npz
     """

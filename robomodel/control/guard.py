@@ -153,6 +153,11 @@ class CuttingGuard:
                     f"{name} {getattr(settings, name)} N s/m is unstable at dt = {dt} s for a "
                     f"{mass} kg knife; use less than 2 m / dt"
                 )
+        if settings.brake_accel * mass > force_limit:
+            raise ConfigError(
+                f"brake_accel {settings.brake_accel} m/s^2 needs more than the force limit "
+                f"{force_limit} N on a {mass} kg knife"
+            )
         self.s = settings
         self.saw_center = float(saw_center)
         self.board_height = float(board_height)

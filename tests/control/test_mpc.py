@@ -6,12 +6,16 @@ stiffness drawn per sequence and never observed; a small DeepMPC is fitted on it
 
 from __future__ import annotations
 
+import gc
+import multiprocessing as mp
+
 import numpy as np
 import pytest
 import torch
 
-from robomodel.control.mpc import CuttingCost, DeepMPCRollout, MPCOptimizer
-from robomodel.control.realtime import run_realtime
+from robomodel.control.guard import CuttingGuard, GuardSettings
+from robomodel.control.mpc import CuttingCost, DeepMPCRollout, MPCOptimizer, SawingStarts
+from robomodel.control.realtime import harden_process, run_realtime
 from robomodel.errors import ConfigError, DataError, ModelError
 from robomodel.learners.neural.deepmpc import DeepMPC
 
@@ -163,3 +167,102 @@ def test_vertical_bound_forbids_lifting(model, context) -> None:
     assert opt.U[:, 1].max() <= 0.0 and opt.U.min() >= -6.0
     with pytest.raises(ConfigError, match="fz_max"):
         CuttingCost(fz_max=40.0)
+
+
+def test_rate_trust_region_gradient_and_effect(model, context) -> None:
+    cost = CuttingCost(saw_center=0.0, rate_x=1.0, rate_z=0.5, w_rate=0.3)
+    opt = MPCOptimizer(model, cost, horizon=30)
+    opt.new_context(*context, elapsed=0)
+    U = np.random.default_rng(4).normal(0.0, 5.0, (30, 2))  # steps far above the rates
+    c, g, _ = opt.cost_and_grad(U)
+    base = MPCOptimizer(model, CuttingCost(saw_center=0.0), horizon=30)
+    base.new_context(*context, elapsed=0)
+    assert c > base.cost_and_grad(U, grad=False)[0] + 1.0  # the rate penalty is active
+    num = np.zeros_like(U)
+    for i in range(30):
+        for j in range(2):
+            d = np.zeros_like(U)
+            d[i, j] = 1e-5
+            num[i, j] = (opt.cost_and_grad(U + d)[0] - opt.cost_and_grad(U - d)[0]) / 2e-5
+    np.testing.assert_allclose(g, num, rtol=1e-5, atol=1e-7 * np.abs(num).max())
+    # the penalty smooths the optimised plan: its steps shrink against the unpenalised one
+    free = MPCOptimizer(model, CuttingCost(saw_center=0.0), horizon=30)
+    for o in (opt, free):
+        o.new_context(*context, elapsed=0)
+        o.initialise(U)
+        o.step(200)
+    assert np.abs(np.diff(opt.U, axis=0)).mean() < 0.5 * np.abs(np.diff(free.U, axis=0)).mean()
+    assert cost.bounds()[0].tolist() == [-30.0, -30.0]
+    box = CuttingCost(fx_max=12.0, fz_min=-20.0, fz_max=0.0)
+    assert box.bounds()[0].tolist() == [-12.0, -20.0] and box.bounds()[1].tolist() == [12.0, 0.0]
+    with pytest.raises(ConfigError, match="empty"):
+        CuttingCost(fz_min=5.0, fz_max=0.0)
+    with pytest.raises(ConfigError):
+        CuttingCost(rate_x=-1.0)
+
+
+def test_sawing_starts_never_start_worse_than_the_shifted_plan(model, context) -> None:
+    starts = SawingStarts(amplitudes=(3.0, 6.0), periods=(10, 20), phases=2)
+    waves = starts.waves(30)
+    assert waves.shape == (8, 30) and set(np.abs(waves).max(axis=1)) == {3.0, 6.0}
+    opt = MPCOptimizer(model, CuttingCost(saw_center=0.0), horizon=30, saw_starts=starts)
+    plain = MPCOptimizer(model, CuttingCost(saw_center=0.0), horizon=30)
+    for o in (opt, plain):
+        o.new_context(*context, elapsed=0)
+    c_start = opt.cost_and_grad(opt.U, grad=False)[0]
+    c_plain = plain.cost_and_grad(plain.U, grad=False)[0]
+    assert c_start <= c_plain
+    if opt.start_choice >= 0:  # a wave won: the plan saws with it, the vertical forces kept
+        np.testing.assert_array_equal(opt.U[:, 0], waves[opt.start_choice])
+        np.testing.assert_array_equal(opt.U[:, 1], plain.U[:, 1])
+    with pytest.raises(ConfigError):
+        SawingStarts(periods=(1,))
+    with pytest.raises(ConfigError):
+        SawingStarts(amplitudes=())
+
+
+def test_hardened_loop_with_a_guard_keeps_the_blade_in_range(model) -> None:
+    # a plan that pushes X out with 5 N; the guard in the 1 kHz loop holds the blade at 2 cm
+    opt = MPCOptimizer(model, CuttingCost(force_limit=5.0, saw_center=0.0), horizon=50)
+    opt.initialise(np.tile([5.0, 0.0], (50, 1)))
+    opt.learning_rate = 1e-9  # keep the plan as it is
+
+    def guard() -> CuttingGuard:
+        # the test's mass is 1 kg and its force limit 5 N: brake at 3 m/s^2
+        return CuttingGuard(GuardSettings(brake_accel=3.0), 0.0, -1.0, force_limit=5.0, mass=1.0)
+
+    res = run_realtime(
+        opt, lambda: _Mass(0.5, 0.0, n_axes=3), 2.0, lambda step, pos: np.array([5.0, 0.0]),
+        mpc_axes=(0, 2), guard_factory=guard,
+    )  # fmt: skip
+    assert np.abs(res.positions[:, 0]).max() < 0.023
+    free = run_realtime(
+        opt, lambda: _Mass(0.5, 0.0, n_axes=3), 1.0, lambda step, pos: np.array([5.0, 0.0]),
+        mpc_axes=(0, 2), pin=False, lock_memory=False, rt_priority=0,
+    )  # fmt: skip
+    assert np.abs(free.positions[:, 0]).max() > 0.05
+    # what the hardening reports is consistent with what was asked
+    assert res.n_ticks == 2000 and 0 <= res.n_long_ticks <= res.n_ticks
+    assert res.tick_p50_s <= res.tick_p999_s <= res.max_tick_s
+    assert res.max_wakeup_late_s >= 0.0
+    if res.control_cpu >= 0 and res.optimiser_cpu >= 0:
+        assert res.control_cpu != res.optimiser_cpu
+    assert free.control_cpu == -1 and free.optimiser_cpu == -1 and not free.memory_locked
+    assert not free.realtime_priority
+
+
+def _harden_child(conn) -> None:
+    got = harden_process(None, 0, lock_memory=False)
+    conn.send((got, gc.isenabled(), gc.get_freeze_count()))
+
+
+def test_harden_process_disables_and_freezes_the_collector() -> None:
+    ctx = mp.get_context("fork")
+    parent, child = ctx.Pipe()
+    p = ctx.Process(target=_harden_child, args=(child,))
+    p.start()
+    got, enabled, frozen = parent.recv()
+    p.join(5)
+    assert got == {"cpu": -1, "fifo": False, "mlocked": False}
+    assert not enabled and frozen > 0
+    assert gc.isenabled()  # the test process itself is untouched
