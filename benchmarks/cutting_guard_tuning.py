@@ -103,30 +103,25 @@ def _run(job: tuple[int, dict[str, Any], str, int, int]) -> list[dict[str, Any]]
     return recs
 
 
-def main() -> None:
-    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("--model", required=True, help="a saved DeepMPC (.npz)")
-    parser.add_argument("--out", required=True)
-    parser.add_argument("--seed", type=int, default=0)
-    parser.add_argument("--items", type=int, default=3, help="tuning items per class")
-    parser.add_argument("--workers", type=int, default=2)
-    args = parser.parse_args()
-    out = Path(args.out)
-    out.mkdir(parents=True, exist_ok=True)
-    cands = candidates()
-    jobs = [(i, c, args.model, args.seed, args.items) for i, c in enumerate(cands)]
-    t0 = time.perf_counter()
-    with mp.get_context("fork").Pool(args.workers) as pool:
-        recs = [r for part in pool.imap(_run, jobs) for r in part]
-    wall = time.perf_counter() - t0
+def summarise(
+    cands: list[dict[str, Any]], recs: list[dict[str, Any]]
+) -> tuple[list[dict[str, Any]], dict[str, int]]:
+    """Per-setting figures and the chosen setting of each controller: the fastest (mean rate
+    over all classes) of those that succeed on >= 90 % of the tuning items of every class, the
+    criterion the bench tunes its stiffness controllers by; the most successful when none
+    does."""
     hard = ("carrot", "potato", "apple", "lemon")
     rows = []
     for i, c in enumerate(cands):
         mine = [r for r in recs if r["setting"] == i]
         h = [r for r in mine if r["class"] in hard]
+        per_class = {}
+        for r in mine:
+            per_class.setdefault(r["class"], []).append(r["success"])
         rows.append({
             "setting": i, "label": _label(c), "candidate": c,
             "success": float(np.mean([r["success"] for r in mine])),
+            "worst_class_success": float(min(np.mean(v) for v in per_class.values())),
             "rate": float(np.mean([r["cut_rate_cm_s"] for r in mine])),
             "hard_success": float(np.mean([r["success"] for r in h])),
             "hard_rate": float(np.mean([r["cut_rate_cm_s"] for r in h])),
@@ -135,29 +130,75 @@ def main() -> None:
     chosen = {}
     for ctl in ("deepmpc", "saw-guarded"):
         mine = [r for r in rows if r["candidate"]["controller"] == ctl]
-        feasible = [r for r in mine if r["success"] >= 0.9]
+        feasible = [r for r in mine if r["worst_class_success"] >= 0.9]
         pick = max(feasible, key=lambda r: r["rate"]) if feasible else max(
             mine, key=lambda r: (r["success"], r["rate"]))  # fmt: skip
         chosen[ctl] = pick["setting"]
-    (out / "tuning.json").write_text(json.dumps(
-        {"rows": rows, "records": recs, "chosen": chosen, "seed": args.seed,
-         "items_per_class": args.items, "wall_seconds": wall}, indent=1) + "\n")  # fmt: skip
+    return rows, chosen
+
+
+def _write(out: Path, rows: list[dict[str, Any]], chosen: dict[str, int], note: str) -> str:
     lines = [
-        f"Tuning items: {args.items} per class of the 10 control classes, seed stream "
-        f"[{args.seed} + 3000, 31, class]; {wall:.0f} s wall on {args.workers} workers.",
+        note,
         "",
-        "| setting | success (all) | rate (all, cm/s) | success (hard 4) | rate (hard 4, cm/s) "
-        "| splits | chosen |",
-        "|---|---|---|---|---|---|---|",
+        "| setting | success (all) | worst class | rate (all, cm/s) | success (hard 4) "
+        "| rate (hard 4, cm/s) | splits | chosen |",
+        "|---|---|---|---|---|---|---|---|",
     ]
     for r in rows:
         mark = "yes" if r["setting"] in chosen.values() else ""
         lines.append(
-            f"| {r['label']} | {r['success']:.0%} | {r['rate']:.2f} | {r['hard_success']:.0%} "
-            f"| {r['hard_rate']:.2f} | {r['split']} | {mark} |"
+            f"| {r['label']} | {r['success']:.0%} | {r['worst_class_success']:.0%} "
+            f"| {r['rate']:.2f} | {r['hard_success']:.0%} | {r['hard_rate']:.2f} "
+            f"| {r['split']} | {mark} |"
         )
-    (out / "tuning.md").write_text("\n".join(lines) + "\n")
-    print("\n".join(lines))
+    text = "\n".join(lines) + "\n"
+    (out / "tuning.md").write_text(text)
+    return text
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--model", default=None, help="a saved DeepMPC (.npz)")
+    parser.add_argument("--out", required=True)
+    parser.add_argument("--seed", type=int, default=0)
+    parser.add_argument("--items", type=int, default=3, help="tuning items per class")
+    parser.add_argument("--workers", type=int, default=2)
+    parser.add_argument(
+        "--rescore", action="store_true",
+        help="recompute the table and the choice from OUT/tuning.json (no cutting)",
+    )  # fmt: skip
+    args = parser.parse_args()
+    out = Path(args.out)
+    out.mkdir(parents=True, exist_ok=True)
+    cands = candidates()
+    if args.rescore:
+        saved = json.loads((out / "tuning.json").read_text())
+        recs, wall = saved["records"], saved["wall_seconds"]
+        seed, items, workers = saved["seed"], saved["items_per_class"], saved.get("workers", 2)
+    else:
+        if args.model is None:
+            parser.error("--model is required unless --rescore")
+        jobs = [(i, c, args.model, args.seed, args.items) for i, c in enumerate(cands)]
+        t0 = time.perf_counter()
+        recs = []
+        with (
+            mp.get_context("fork").Pool(args.workers) as pool,
+            open(out / "partial.jsonl", "w") as fh,
+        ):
+            for part in pool.imap_unordered(_run, jobs):  # kept as they come
+                recs.extend(part)
+                fh.write(json.dumps(part) + "\n")
+                fh.flush()
+        wall = time.perf_counter() - t0
+        seed, items, workers = args.seed, args.items, args.workers
+    rows, chosen = summarise(cands, recs)
+    saved = {"rows": rows, "records": recs, "chosen": chosen, "seed": seed,
+             "items_per_class": items, "workers": workers, "wall_seconds": wall}  # fmt: skip
+    (out / "tuning.json").write_text(json.dumps(saved, indent=1) + "\n")
+    note = (f"Tuning items: {items} per class of the 10 control classes, seed stream "
+            f"[{seed} + 3000, 31, class]; {wall:.0f} s wall on {workers} workers.")  # fmt: skip
+    print(_write(out, rows, chosen, note))
 
 
 if __name__ == "__main__":

@@ -67,15 +67,20 @@ def _synthetic(n: int = 20, T: int = 240) -> tuple[list[np.ndarray], list[np.nda
     return X, U
 
 
-def _cpu_times() -> list[float]:
-    """(user, nice, system, idle, iowait, irq, softirq, steal) seconds of the machine."""
+def _cpu_times(cpu: int | None = None) -> list[float]:
+    """(user, nice, system, idle, iowait, irq, softirq, steal) seconds of the machine, or of
+    one CPU."""
+    name = "cpu" if cpu is None else f"cpu{cpu}"
     try:
         with open("/proc/stat") as fh:
-            fields = fh.readline().split()[1:9]
+            for line in fh:
+                parts = line.split()
+                if parts and parts[0] == name:
+                    tick = os.sysconf("SC_CLK_TCK")
+                    return [int(f) / tick for f in parts[1:9]]
     except OSError:
-        return [float("nan")] * 8
-    tick = os.sysconf("SC_CLK_TCK")
-    return [int(f) / tick for f in fields]
+        pass
+    return [float("nan")] * 8
 
 
 def main() -> None:
@@ -139,17 +144,25 @@ def main() -> None:
     opt = MPCOptimizer(model, CuttingCost(), horizon=100)
     loadavg = os.getloadavg() if hasattr(os, "getloadavg") else (float("nan"),) * 3
     cpu0 = _cpu_times()
+    per0 = [_cpu_times(c) for c in range(os.cpu_count() or 1)]
     res = run_realtime(
         opt, factory, args.realtime_s, lambda step, pos: np.array([0.0, -2.0]), mpc_axes=axes,
         rt_priority=args.rt_priority, pin=not args.no_pin, lock_memory=not args.no_mlock,
         spin_s=args.spin_us * 1e-6, guard_factory=guard_factory,
     )  # fmt: skip
     cpu1 = _cpu_times()
+    per1 = [_cpu_times(c) for c in range(os.cpu_count() or 1)]
     steal = cpu1[7] - cpu0[7]
+    steal_ctl = (
+        per1[res.control_cpu][7] - per0[res.control_cpu][7]
+        if 0 <= res.control_cpu < len(per0)
+        else float("nan")
+    )
     busy = sum(cpu1[i] - cpu0[i] for i in (0, 1, 2, 5, 6))
     out.update(
         load_average_before=list(loadavg),
         steal_s=steal,
+        steal_control_cpu_s=steal_ctl,
         machine_busy_cpu_s=busy,
         guard=bool(guard_factory),
         control_cpu=res.control_cpu,
@@ -179,7 +192,8 @@ def main() -> None:
           f"{bool(guard_factory)}")  # fmt: skip
     la = " ".join(f"{v:.2f}" for v in loadavg)
     print(f"  load average before the run {la}; CPU time stolen by the hypervisor during it "
-          f"{steal:.2f} s; machine busy {busy:.1f} CPU-s")  # fmt: skip
+          f"{steal:.2f} s ({steal_ctl:.2f} s of the control CPU); machine busy "
+          f"{busy:.1f} CPU-s")  # fmt: skip
     if args.json:
         with open(args.json, "w") as fh:
             json.dump(out, fh, indent=2)

@@ -18,8 +18,8 @@ Controllers (section VII-C of the study), all on the same seeded items of each c
 - ``deepmpc-unguarded``: the same model and optimiser with the study's control loop (no guard,
   no sawing starts) and the cost :data:`UNGUARDED_COST`;
 - ``saw-guarded``: no model: a fixed force pattern (:data:`SAW_PATTERN`, a square wave of the
-  sawing force and a constant push) through the same guard (:func:`fixed_saw_cut`), the
-  baseline that tells what the guard does on its own.
+  sawing force and a constant push) through the same kind of guard (:data:`SAW_GUARD`;
+  :func:`fixed_saw_cut`), the baseline that tells what the guard does without a model.
 
 Tuning uses its own seeded items (never the test items). Each trial is one item drawn from its
 class with a seeded generator shared by all controllers (paired trials). The cutting rate is
@@ -69,6 +69,7 @@ __all__ = [
     "DEEPMPC_SAW_STARTS",
     "METRICS",
     "N_CATEGORIES",
+    "SAW_GUARD",
     "SAW_PATTERN",
     "UNGUARDED_COST",
     "fixed_saw_cut",
@@ -95,19 +96,23 @@ UNGUARDED_COST: dict[str, float] = {"fz_max": 0.0, "beta": 2.0e5, "saw_margin": 
 """CuttingCost fields of ``deepmpc-unguarded`` (the rest are CuttingCost's defaults): no upward
 force (the model has hardly seen one), a stiffer sawing-range penalty from 1 cm inside the
 edge. Chosen on one potato item of another seed, not on the test items."""
-DEEPMPC_COST: dict[str, float] = {"fz_max": 0.0}
-"""CuttingCost fields of the guarded ``deepmpc``: the study's cost and weights, no upward force.
-Chosen with :data:`DEEPMPC_GUARD` by ``benchmarks/cutting_guard_tuning.py`` on tuning items."""
-DEEPMPC_GUARD = GuardSettings()
-"""The guard of ``deepmpc`` and ``saw-guarded``: sawing range 2 cm either side, descent at
-most min(3 cm/s, 0.5 cm/s + 0.25 x the sliding speed), 5 cm/s within 1 cm of the board. The
-descent limits were chosen by ``benchmarks/cutting_guard_tuning.py`` on tuning items."""
+DEEPMPC_COST: dict[str, float] = {"fz_max": 0.0, "beta": 2.0e5, "saw_margin": 0.01}
+"""CuttingCost fields of the guarded ``deepmpc`` (those of :data:`UNGUARDED_COST`). Chosen with
+:data:`DEEPMPC_GUARD` and :data:`DEEPMPC_SAW_STARTS` by ``benchmarks/cutting_guard_tuning.py``
+on tuning items (seed stream [seed + 3000, 31, class]), against the study's cost."""
+DEEPMPC_GUARD = GuardSettings(descent_max=0.03)
+"""The guard of ``deepmpc``: sawing range 2 cm either side (braking at 15 m/s^2), descent at
+most min(3 cm/s, 0.5 cm/s + 0.25 x the sliding speed), 5 cm/s within 1 cm of the board.
+``descent_max`` chosen among 2, 3 and 4 cm/s by ``benchmarks/cutting_guard_tuning.py``."""
 DEEPMPC_SAW_STARTS = SawingStarts()
 """Sawing candidates of the guarded ``deepmpc``'s optimiser (square waves of 15, 20 and 25 N,
-periods 0.12, 0.16 and 0.24 s, 4 phases)."""
-SAW_PATTERN: dict[str, float] = {"amplitude": 20.0, "period": 16, "fz": -15.0}
-"""The fixed force pattern of ``saw-guarded``: a 20 N square wave of period 16 steps (0.16 s)
-along X and -15 N along Z. Chosen by ``benchmarks/cutting_guard_tuning.py`` on tuning items."""
+periods 0.12, 0.16 and 0.24 s, 4 phases); the tuning compared them with none."""
+SAW_GUARD = GuardSettings(descent_max=0.04)
+"""The guard of ``saw-guarded``: :data:`DEEPMPC_GUARD` with a descent of at most 4 cm/s."""
+SAW_PATTERN: dict[str, float] = {"amplitude": 25.0, "period": 16, "fz": -20.0}
+"""The fixed force pattern of ``saw-guarded``: a 25 N square wave of period 16 steps (0.16 s)
+along X and -20 N along Z. Chosen with :data:`SAW_GUARD` by
+``benchmarks/cutting_guard_tuning.py`` on tuning items."""
 WARMUP_STEPS = 70  # 0.7 s of stiffness control while the optimiser gets its first context
 
 
@@ -584,7 +589,7 @@ def run_cutting_control(
             say(f"saw-guarded on {c} ({i + 1}/{trials})")
             fig = fixed_saw_cut(
                 one, settings["generic"], h, np.random.default_rng(noise), **SAW_PATTERN,
-                guard=DEEPMPC_GUARD, max_seconds=max_seconds,
+                guard=SAW_GUARD, max_seconds=max_seconds,
             )  # fmt: skip
             add("saw-guarded", c, i, fig)
             if mpc_model is None:
@@ -613,6 +618,7 @@ def run_cutting_control(
         "tuning_seconds": tune_s,
         "model": str(model) if model is not None else None,
         "guard": DEEPMPC_GUARD.as_dict(),
+        "saw_guard": SAW_GUARD.as_dict(),
         "saw_pattern": SAW_PATTERN,
         "deepmpc": None if mpc_model is None else {
             "horizon": horizon, "iterations_per_step": iterations_per_step,
