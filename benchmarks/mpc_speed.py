@@ -2,7 +2,7 @@
 
     python benchmarks/mpc_speed.py [--model deepmpc.npz] [--iterations 5000] [--realtime-s 10]
         [--cutting potato] [--no-guard] [--no-pin] [--no-mlock] [--rt-priority 80]
-        [--spin-us 200] [--json out.json]
+        [--spin-us 200] [--cpus 1,0] [--probe-s 10] [--json out.json]
 
 1. Optimiser speed: projected AdaGrad iterations (model forward, cost, gradient through the
    model, step) with a 1 s (100-step) horizon, in one process with one BLAS and one torch
@@ -14,6 +14,8 @@
    which hardening took effect (CPU pinning, SCHED_FIFO, mlockall), the load average before
    the run and the CPU time the hypervisor stole from this machine during it (from
    ``/proc/stat``; on a virtual machine a stolen vCPU stalls every process on it).
+   ``--probe-s`` first runs an empty SCHED_FIFO loop on the control CPU and counts its gaps:
+   the stalls of the machine itself, which no control loop on it can avoid.
 
 Without ``--model`` it fits a full-size DeepMPC (N_lh = 50, N_l = 50, N_oh = 100) for a few
 iterations on a synthetic damped mass: speed depends on the sizes, not on the weights. With
@@ -83,6 +85,41 @@ def _cpu_times(cpu: int | None = None) -> list[float]:
     return [float("nan")] * 8
 
 
+def _probe(cpu: int, seconds: float, priority: int) -> dict[str, float]:
+    """The machine's own stalls: a do-nothing SCHED_FIFO loop pinned to ``cpu`` reads the clock
+    for ``seconds`` (with a 0.4 ms sleep every 0.6 ms, under the real-time throttle) and counts
+    the gaps above 0.3 ms between two readings; no loop on this machine can do better."""
+    import multiprocessing as mp
+
+    def child(conn) -> None:
+        from robomodel.control.realtime import harden_process
+
+        harden_process(cpu, priority, lock_memory=True)
+        clock = time.perf_counter_ns
+        gaps = []
+        last = clock()
+        end = last + int(seconds * 1e9)
+        nxt = last + 600_000
+        while last < end:
+            now = clock()
+            if now - last > 300_000:
+                gaps.append(now - last)
+            last = now
+            if now >= nxt:
+                time.sleep(4e-4)
+                last = clock()
+                nxt = last + 600_000
+        conn.send(gaps)
+
+    parent, kid = mp.get_context("fork").Pipe()
+    p = mp.get_context("fork").Process(target=child, args=(kid,))
+    p.start()
+    gaps = sorted(parent.recv())
+    p.join()
+    return {"probe_s": seconds, "gaps_over_0_3ms": len(gaps), "gaps_total_ms": sum(gaps) / 1e6,
+            "largest_gap_ms": (gaps[-1] / 1e6) if gaps else 0.0}  # fmt: skip
+
+
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--model", default=None, help="a saved DeepMPC (.npz)")
@@ -95,6 +132,10 @@ def main() -> None:
     parser.add_argument("--no-mlock", action="store_true", help="no mlockall in the loop")
     parser.add_argument("--rt-priority", type=int, default=80, help="SCHED_FIFO priority (0: off)")
     parser.add_argument("--spin-us", type=float, default=200.0, help="busy-wait margin (us)")
+    parser.add_argument("--probe-s", type=float, default=0.0,
+                        help="first probe the machine's stalls for this long (s)")  # fmt: skip
+    parser.add_argument("--cpus", default=None,
+                        help="CONTROL,OPTIMISER CPUs (default: the last two CPUs)")  # fmt: skip
     args = parser.parse_args()
     torch.set_num_threads(1)
     threadpool_limits(1)
@@ -121,6 +162,13 @@ def main() -> None:
     print(f"optimiser: {out['iterations_per_wall_s']:.0f} it/s wall, "
           f"{out['iterations_per_cpu_s']:.0f} it/s per CPU-second (100-step horizon)")  # fmt: skip
 
+    if args.probe_s > 0:
+        ctl_cpu = int(args.cpus.split(",")[0]) if args.cpus else max(os.sched_getaffinity(0))
+        out["probe"] = _probe(ctl_cpu, args.probe_s, args.rt_priority)
+        pr = out["probe"]
+        print(f"machine probe ({args.probe_s:g} s, empty SCHED_FIFO loop on CPU {ctl_cpu}): "
+              f"{pr['gaps_over_0_3ms']} gaps over 0.3 ms, {pr['gaps_total_ms']:.1f} ms in all, "
+              f"largest {pr['largest_gap_ms']:.2f} ms")  # fmt: skip
     guard_factory = None
     if args.cutting:
         from robomodel.envs.cutting import CuttingEnv
@@ -149,6 +197,7 @@ def main() -> None:
         opt, factory, args.realtime_s, lambda step, pos: np.array([0.0, -2.0]), mpc_axes=axes,
         rt_priority=args.rt_priority, pin=not args.no_pin, lock_memory=not args.no_mlock,
         spin_s=args.spin_us * 1e-6, guard_factory=guard_factory,
+        cpus=tuple(int(c) for c in args.cpus.split(",")) if args.cpus else None,
     )  # fmt: skip
     cpu1 = _cpu_times()
     per1 = [_cpu_times(c) for c in range(os.cpu_count() or 1)]
@@ -172,6 +221,7 @@ def main() -> None:
         tick_p50_us=1e6 * res.tick_p50_s,
         tick_p999_us=1e6 * res.tick_p999_s,
         max_wakeup_late_ms=1e3 * res.max_wakeup_late_s,
+        miss_episodes=res.n_miss_episodes,
         realtime_s=args.realtime_s,
         ticks=res.n_ticks,
         deadline_misses=res.n_misses,
@@ -185,7 +235,8 @@ def main() -> None:
           f"({100 * res.miss_rate:.3f} %), longest tick {1e3 * res.max_tick_s:.3f} ms, "
           f"worst overrun {1e3 * res.max_late_s:.3f} ms; optimiser online "
           f"{res.optimiser_rate_hz:.0f} it/s; SCHED_FIFO: {res.realtime_priority}")  # fmt: skip
-    print(f"  ticks longer than 1 ms: {res.n_long_ticks}; tick work median "
+    print(f"  miss episodes (runs of consecutive misses): {res.n_miss_episodes}; "
+          f"ticks longer than 1 ms: {res.n_long_ticks}; tick work median "
           f"{1e6 * res.tick_p50_s:.0f} us, 99.9 % {1e6 * res.tick_p999_s:.0f} us; worst start "
           f"after release {1e3 * res.max_wakeup_late_s:.3f} ms; CPUs control/optimiser "
           f"{res.control_cpu}/{res.optimiser_cpu}; mlockall: {res.memory_locked}; guard: "

@@ -105,6 +105,9 @@ class RealtimeResult:
     max_wakeup_late_s : float
         Largest delay of a tick's start after its release (s): the wake-up latency plus any
         time the control process did not run.
+    n_miss_episodes : int
+        Runs of consecutive missed ticks: a stall of d ms shows as one episode of about d
+        misses.
     """
 
     positions: np.ndarray
@@ -124,6 +127,7 @@ class RealtimeResult:
     tick_p50_s: float = math.nan
     tick_p999_s: float = math.nan
     max_wakeup_late_s: float = math.nan
+    n_miss_episodes: int = 0
 
     @property
     def miss_rate(self) -> float:
@@ -138,7 +142,7 @@ class RealtimeResult:
 
 _STATS = (
     "n_ticks", "n_misses", "max_tick", "max_late", "fifo", "cpu", "mlocked", "n_long",
-    "p50", "p999", "max_wake",
+    "p50", "p999", "max_wake", "episodes",
 )  # fmt: skip
 
 
@@ -286,7 +290,8 @@ def _control_loop(
         stats[_STATS.index("mlocked")] = float(got["mlocked"])
         if guard is not None:
             guard.reset(float(pos[mx]), float(pos[mz]))
-        n_ticks = n_misses = n_long = 0
+        n_ticks = n_misses = n_long = episodes = 0
+        missed_last = False
         max_tick = max_late = max_wake = 0
         sum_x = sum_z = 0.0
         t0 = clock() + period_ns  # the first release, after the set-up above
@@ -356,15 +361,18 @@ def _control_loop(
             late = end - (release + period_ns)
             if late > 0:
                 n_misses += 1
+                if not missed_last:
+                    episodes += 1
                 if late > max_late:
                     max_late = late
+            missed_last = late > 0
         gc.enable()
         done = work[:n_ticks]
         p50, p999 = (np.percentile(done, [50.0, 99.9]) * 1e-9) if n_ticks else (0.0, 0.0)
         for key, value in (("n_ticks", n_ticks), ("n_misses", n_misses),
                            ("max_tick", max_tick * 1e-9), ("max_late", max_late * 1e-9),
                            ("n_long", n_long), ("p50", p50), ("p999", p999),
-                           ("max_wake", max_wake * 1e-9)):  # fmt: skip
+                           ("max_wake", max_wake * 1e-9), ("episodes", episodes)):  # fmt: skip
             stats[_STATS.index(key)] = value
     finally:
         sh["flags"][1] = 1.0
@@ -528,6 +536,7 @@ def run_realtime(
             tick_p50_s=float(st["p50"]),
             tick_p999_s=float(st["p999"]),
             max_wakeup_late_s=float(st["max_wake"]),
+            n_miss_episodes=int(st["episodes"]),
         )
     finally:
         sh["flags"][0] = 1.0
