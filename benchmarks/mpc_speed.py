@@ -211,7 +211,7 @@ def main() -> None:
     out.update(
         load_average_before=list(loadavg),
         steal_s=steal,
-        steal_control_cpu_s=steal_ctl,
+        steal_control_cpu_s=None if steal_ctl != steal_ctl else steal_ctl,  # NaN: not pinned
         machine_busy_cpu_s=busy,
         guard=bool(guard_factory),
         control_cpu=res.control_cpu,

@@ -6,7 +6,8 @@ own modules and are imported on first use: ``FeedbackErrorLearning`` and
 ``NeuroEvolution`` (evolution), ``QLearningGains`` (qlearning), ``ActorCritic``
 (actor_critic), ``LearnedComputedTorque`` (learned_computed_torque). Resolved-motion-rate
 control: ``RMRC`` and ``AdaptiveRMRC`` (rmrc). Cutting: ``StiffnessCutter`` (stiffness),
-``MPCOptimizer`` (mpc, gradient MPC through DeepMPC).
+``MPCOptimizer`` (mpc, gradient MPC through DeepMPC), ``CuttingGuard`` (guard, the 1 kHz
+safety limits on its forces).
 """
 
 from __future__ import annotations
@@ -19,6 +20,7 @@ from robomodel.control.pd import PD, ComputedTorque
 _LAZY = {
     "ActorCritic": "robomodel.control.actor_critic",
     "AdaptiveRMRC": "robomodel.control.rmrc",
+    "CuttingGuard": "robomodel.control.guard",
     "MPCOptimizer": "robomodel.control.mpc",
     "RMRC": "robomodel.control.rmrc",
     "StiffnessCutter": "robomodel.control.stiffness",
