@@ -12,7 +12,14 @@ Controllers (section VII-C of the study), all on the same seeded items of each c
 - ``tuned``: one setting per class, tuned on that class alone (the best a fixed-trajectory
   stiffness controller can do);
 - ``deepmpc``: model-predictive control through a saved
-  :class:`~robomodel.learners.neural.deepmpc.DeepMPC` (:func:`mpc_cut`).
+  :class:`~robomodel.learners.neural.deepmpc.DeepMPC` (:func:`mpc_cut`), with the 1 kHz
+  loop's :class:`~robomodel.control.guard.CuttingGuard` (:data:`DEEPMPC_GUARD`) and sawing
+  starts for the optimiser (:data:`DEEPMPC_SAW_STARTS`): neither is in the study;
+- ``deepmpc-unguarded``: the same model and optimiser with the study's control loop (no guard,
+  no sawing starts) and the cost :data:`UNGUARDED_COST`;
+- ``saw-guarded``: no model: a fixed force pattern (:data:`SAW_PATTERN`, a square wave of the
+  sawing force and a constant push) through the same kind of guard (:data:`SAW_GUARD`;
+  :func:`fixed_saw_cut`), the baseline that tells what the guard does without a model.
 
 Tuning uses its own seeded items (never the test items). Each trial is one item drawn from its
 class with a seeded generator shared by all controllers (paired trials). The cutting rate is
@@ -27,6 +34,7 @@ from __future__ import annotations
 import json
 import time
 from collections.abc import Callable, Sequence
+from dataclasses import asdict
 from pathlib import Path
 from typing import Any
 
@@ -40,6 +48,8 @@ from robomodel.collect.cutting import (
     run_stiffness,
     tune_stiffness,
 )
+from robomodel.control.guard import CuttingGuard, GuardSettings
+from robomodel.control.mpc import SawingStarts
 from robomodel.control.stiffness import StiffnessCutter, StiffnessParams
 from robomodel.envs.cutting import (
     CONSTANTS,
@@ -55,8 +65,14 @@ from robomodel.errors import ConfigError
 __all__ = [
     "CONTROLLERS",
     "DEEPMPC_COST",
+    "DEEPMPC_GUARD",
+    "DEEPMPC_SAW_STARTS",
     "METRICS",
     "N_CATEGORIES",
+    "SAW_GUARD",
+    "SAW_PATTERN",
+    "UNGUARDED_COST",
+    "fixed_saw_cut",
     "haptic_categories",
     "hardest_classes",
     "mpc_cut",
@@ -65,7 +81,7 @@ __all__ = [
     "tune_controllers",
 ]
 
-CONTROLLERS = ("generic", "cluster", "tuned", "deepmpc")
+CONTROLLERS = ("generic", "cluster", "tuned", "saw-guarded", "deepmpc", "deepmpc-unguarded")
 N_CATEGORIES = 5
 METRICS = (
     "cut_rate_cm_s",
@@ -76,10 +92,27 @@ METRICS = (
     "impact_speed_m_s",
     "excursion_cm",
 )
+UNGUARDED_COST: dict[str, float] = {"fz_max": 0.0, "beta": 2.0e5, "saw_margin": 0.01}
+"""CuttingCost fields of ``deepmpc-unguarded`` (the rest are CuttingCost's defaults): no upward
+force (the model has hardly seen one), a stiffer sawing-range penalty from 1 cm inside the
+edge. Chosen on one potato item of another seed, not on the test items."""
 DEEPMPC_COST: dict[str, float] = {"fz_max": 0.0, "beta": 2.0e5, "saw_margin": 0.01}
-"""CuttingCost fields of the bench's MPC (the rest are CuttingCost's defaults): no upward force
-(the model has hardly seen one), a stiffer sawing-range penalty from 1 cm inside the edge.
-Chosen on one potato item of another seed, not on the test items."""
+"""CuttingCost fields of the guarded ``deepmpc`` (those of :data:`UNGUARDED_COST`). Chosen with
+:data:`DEEPMPC_GUARD` and :data:`DEEPMPC_SAW_STARTS` by ``benchmarks/cutting_guard_tuning.py``
+on tuning items (seed stream [seed + 3000, 31, class]), against the study's cost."""
+DEEPMPC_GUARD = GuardSettings(descent_max=0.03)
+"""The guard of ``deepmpc``: sawing range 2 cm either side (braking at 15 m/s^2), descent at
+most min(3 cm/s, 0.5 cm/s + 0.25 x the sliding speed), 5 cm/s within 1 cm of the board.
+``descent_max`` chosen among 2, 3 and 4 cm/s by ``benchmarks/cutting_guard_tuning.py``."""
+DEEPMPC_SAW_STARTS = SawingStarts()
+"""Sawing candidates of the guarded ``deepmpc``'s optimiser (square waves of 15, 20 and 25 N,
+periods 0.12, 0.16 and 0.24 s, 4 phases); the tuning compared them with none."""
+SAW_GUARD = GuardSettings(descent_max=0.04)
+"""The guard of ``saw-guarded``: :data:`DEEPMPC_GUARD` with a descent of at most 4 cm/s."""
+SAW_PATTERN: dict[str, float] = {"amplitude": 25.0, "period": 16, "fz": -20.0}
+"""The fixed force pattern of ``saw-guarded``: a 25 N square wave of period 16 steps (0.16 s)
+along X and -20 N along Z. Chosen with :data:`SAW_GUARD` by
+``benchmarks/cutting_guard_tuning.py`` on tuning items."""
 WARMUP_STEPS = 70  # 0.7 s of stiffness control while the optimiser gets its first context
 
 
@@ -151,29 +184,18 @@ def tune_controllers(
     return {"generic": generic, "tuned": tuned, "categories": categories, "cluster": cluster}
 
 
-def mpc_cut(
-    model: Any,
+def _guarded_cut(
     items: dict[str, np.ndarray],
     warmup: StiffnessParams,
     start_height: float,
     rng: np.random.Generator,
-    *,
-    cost: Any,
-    horizon: int = 50,
-    iterations_per_step: int = 12,
-    max_seconds: float = 15.0,
+    plan: Callable[[int, np.ndarray, np.ndarray], np.ndarray],
+    guard: GuardSettings | None,
+    max_seconds: float,
 ) -> dict[str, float]:
-    """One cut by DeepMPC: a synchronous stand-in for the two-process system.
-
-    Every 10 ms step the optimiser runs ``iterations_per_step`` AdaGrad iterations (12: the
-    study's 1.2 kHz optimiser beside a 100 Hz model) and the planned force of the current step
-    is held for its 10 substeps at 1 kHz; at every block (0.1 s) the latent state is re-warmed
-    on the last 0.7 s and the plan shifted. As in the study, the ``warmup`` stiffness setting
-    makes the first 0.7 s of motion while the optimiser has no context. ``items`` holds one item.
-    Returns the trial's figures (keys of :data:`METRICS` in SI and the rate in cm/s).
-    """
-    from robomodel.control.mpc import MPCOptimizer
-
+    """One cut: the ``warmup`` stiffness setting for 0.7 s, then ``plan(k, X, U)`` (the force
+    held over 10 ms step k, given the 100 Hz positions X and mean forces U of steps < k), each
+    1 kHz substep through the ``guard`` (None: none), as in the control loop."""
     physics = CuttingPhysics(items, np.array([[0.0, start_height]]))
     cutter = StiffnessCutter(
         warmup.as_array()[None],
@@ -182,32 +204,33 @@ def mpc_cut(
         saw_range=SAW_RANGE,
         mass=CONSTANTS["mass"],
     )
-    opt = MPCOptimizer(model, cost, horizon=horizon)
+    g = None
+    if guard is not None:
+        g = CuttingGuard(
+            guard, 0.0, -float(items["thickness"][0]), dt=1.0 / CONSTANTS["sim_rate"],
+            force_limit=CONSTANTS["force_limit"], mass=CONSTANTS["mass"],
+        )  # fmt: skip
+        g.reset(*physics.pos[0])
     rate = CONSTANTS["obs_rate"]
     n_obs = round(max_seconds * rate)
     X, U = np.zeros((n_obs, 2)), np.zeros((n_obs, 2))
     contact = done_at = None
-    ctx = -1
     excursion = 0.0
     end = n_obs
-    B = opt.rollout.B
+    f = np.zeros((1, 2))
     for k in range(n_obs):
         f_sum = np.zeros(2)
-        if k >= WARMUP_STEPS:
-            if (k - WARMUP_STEPS) % B == 0:
-                past = slice(k - WARMUP_STEPS, k)
-                opt.new_context(X[past], U[past], elapsed=0 if ctx < 0 else k - ctx)
-                ctx = k
-            opt.step(iterations_per_step)
-            f = opt.U[k - ctx][None]
-            for _ in range(SUBSTEPS):
-                physics.step(f)
-                f_sum += physics.force[0]
-        else:
-            for _ in range(SUBSTEPS):
+        planned = plan(k, X, U) if k >= WARMUP_STEPS else None
+        for _ in range(SUBSTEPS):
+            if planned is None:
                 force, _ = cutter.step(physics.pos, physics.vel)
-                physics.step(force)
-                f_sum += physics.force[0]
+                f[0] = force[0]
+            else:
+                f[0] = planned
+            if g is not None:
+                f[0] = g(f[0, 0], f[0, 1], physics.pos[0, 0], physics.pos[0, 1])
+            physics.step(f)
+            f_sum += physics.force[0]
         t = (k + 1) / rate
         pos = physics.pos[0]
         X[k] = pos + CONSTANTS["position_noise"] * rng.standard_normal(2)
@@ -240,6 +263,75 @@ def mpc_cut(
         "impact_speed_m_s": impact,
         "excursion_cm": 100.0 * excursion,
     }
+
+
+def mpc_cut(
+    model: Any,
+    items: dict[str, np.ndarray],
+    warmup: StiffnessParams,
+    start_height: float,
+    rng: np.random.Generator,
+    *,
+    cost: Any,
+    horizon: int = 50,
+    iterations_per_step: int = 12,
+    max_seconds: float = 15.0,
+    guard: GuardSettings | None = None,
+    saw_starts: SawingStarts | None = None,
+) -> dict[str, float]:
+    """One cut by DeepMPC: a synchronous stand-in for the two-process system.
+
+    Every 10 ms step the optimiser runs ``iterations_per_step`` AdaGrad iterations (12: the
+    study's 1.2 kHz optimiser beside a 100 Hz model) and the planned force of the current step
+    is held for its 10 substeps at 1 kHz, through the ``guard`` when one is given (the limits
+    of :mod:`robomodel.control.guard`, as in the control loop); at every block (0.1 s) the
+    latent state is re-warmed on the last 0.7 s and the plan shifted (and, with
+    ``saw_starts``, the start chosen among sawing candidates). As in the study, the ``warmup``
+    stiffness setting makes the first 0.7 s of motion while the optimiser has no context.
+    ``items`` holds one item. Returns the trial's figures (keys of :data:`METRICS`).
+    """
+    from robomodel.control.mpc import MPCOptimizer
+
+    opt = MPCOptimizer(model, cost, horizon=horizon, saw_starts=saw_starts)
+    B = opt.rollout.B
+    state = {"ctx": -1}
+
+    def plan(k: int, X: np.ndarray, U: np.ndarray) -> np.ndarray:
+        if (k - WARMUP_STEPS) % B == 0:
+            ctx = state["ctx"]
+            past = slice(k - WARMUP_STEPS, k)
+            opt.new_context(X[past], U[past], elapsed=0 if ctx < 0 else k - ctx)
+            state["ctx"] = k
+        opt.step(iterations_per_step)
+        return opt.U[k - state["ctx"]]
+
+    return _guarded_cut(items, warmup, start_height, rng, plan, guard, max_seconds)
+
+
+def fixed_saw_cut(
+    items: dict[str, np.ndarray],
+    warmup: StiffnessParams,
+    start_height: float,
+    rng: np.random.Generator,
+    *,
+    amplitude: float,
+    period: int,
+    fz: float,
+    guard: GuardSettings | None,
+    max_seconds: float = 15.0,
+) -> dict[str, float]:
+    """One cut by a fixed force pattern, no model: after the same 0.7 s of stiffness warm-up,
+    a square wave of the sawing force (``amplitude`` N, ``period`` 10 ms steps) and a constant
+    vertical force ``fz`` (N), through the same guard as DeepMPC. The baseline that tells what
+    the guard does without a model."""
+    wave = np.array([amplitude, fz], dtype=np.float64)
+
+    def plan(k: int, X: np.ndarray, U: np.ndarray) -> np.ndarray:
+        phase = (k - WARMUP_STEPS) % period
+        wave[0] = amplitude if phase < period / 2 else -amplitude
+        return wave
+
+    return _guarded_cut(items, warmup, start_height, rng, plan, guard, max_seconds)
 
 
 def _trial_items(c: str, ci: int, seed: int, trials: int) -> tuple[dict[str, np.ndarray], Any]:
@@ -397,7 +489,8 @@ def _figure(
 
     s = summarise(records, controllers, classes)
     colours = {"generic": "tab:red", "cluster": "tab:blue", "tuned": "tab:purple",
-               "deepmpc": "tab:green"}  # fmt: skip
+               "saw-guarded": "tab:gray", "deepmpc": "tab:green",
+               "deepmpc-unguarded": "tab:olive"}  # fmt: skip
     fig, ax = plt.subplots(figsize=(10, 4.5))
     width = 0.8 / max(len(controllers), 1)
     x = np.arange(len(classes))
@@ -436,8 +529,10 @@ def run_cutting_control(
 
     Writes ``results.json`` (records: controller, class, trial, metric, value), ``results.md``,
     ``settings.json`` (the tuned stiffness settings and the haptic categories) and
-    ``cutting_rate.png``. ``model``: a saved DeepMPC (``model.save``); None skips ``deepmpc``.
-    ``cost``: :class:`~robomodel.control.mpc.CuttingCost` fields over :data:`DEEPMPC_COST`.
+    ``cutting_rate.png``. ``model``: a saved DeepMPC (``model.save``); None skips ``deepmpc``
+    and ``deepmpc-unguarded`` (``saw-guarded`` needs no model and always runs).
+    ``cost``: :class:`~robomodel.control.mpc.CuttingCost` fields over :data:`DEEPMPC_COST`
+    (the guarded ``deepmpc``'s).
     ``grid``: the stiffness candidates of the tuning (a smaller grid for quick checks).
     """
     classes = list(classes)
@@ -450,7 +545,7 @@ def run_cutting_control(
         raise ConfigError("trials and items_per_class must be >= 1")
     say = progress or (lambda _msg: None)
     mpc_model = None
-    mpc_cost = None
+    mpc_cost = unguarded_cost = None
     if model is not None:
         import torch
 
@@ -460,6 +555,7 @@ def run_cutting_control(
         torch.set_num_threads(1)
         mpc_model = load(model)
         mpc_cost = CuttingCost(**{"saw_center": 0.0, **DEEPMPC_COST, **(cost or {})})
+        unguarded_cost = CuttingCost(**{"saw_center": 0.0, **UNGUARDED_COST})
     out = Path(out)
     out.mkdir(parents=True, exist_ok=True)
     t0 = time.perf_counter()
@@ -468,7 +564,9 @@ def run_cutting_control(
         grid=grid, progress=say,
     )  # fmt: skip
     tune_s = time.perf_counter() - t0
-    controllers = ["generic", "cluster", "tuned"] + (["deepmpc"] if mpc_model is not None else [])
+    controllers = ["generic", "cluster", "tuned", "saw-guarded"]
+    if mpc_model is not None:
+        controllers += ["deepmpc", "deepmpc-unguarded"]
     records: list[dict[str, Any]] = []
 
     def add(ctl: str, c: str, i: int, figures: dict[str, float]) -> None:
@@ -484,16 +582,30 @@ def run_cutting_control(
             say(f"{ctl} stiffness on {c}")
             for i, fig in enumerate(_stiffness_trials(items, heights, setting, seed, max_seconds)):
                 add(ctl, c, i, fig)
-        if mpc_model is not None:
-            for i in range(trials):
-                say(f"deepmpc on {c} ({i + 1}/{trials})")
-                one = {k: v[i : i + 1] for k, v in items.items()}
+        for i in range(trials):
+            one = {k: v[i : i + 1] for k, v in items.items()}
+            h = float(heights[i])
+            noise = [seed, 53, ci, i]  # the same observation noise for every controller
+            say(f"saw-guarded on {c} ({i + 1}/{trials})")
+            fig = fixed_saw_cut(
+                one, settings["generic"], h, np.random.default_rng(noise), **SAW_PATTERN,
+                guard=SAW_GUARD, max_seconds=max_seconds,
+            )  # fmt: skip
+            add("saw-guarded", c, i, fig)
+            if mpc_model is None:
+                continue
+            for ctl, kw in (
+                ("deepmpc", {"cost": mpc_cost, "guard": DEEPMPC_GUARD,
+                             "saw_starts": DEEPMPC_SAW_STARTS}),
+                ("deepmpc-unguarded", {"cost": unguarded_cost}),
+            ):  # fmt: skip
+                say(f"{ctl} on {c} ({i + 1}/{trials})")
                 fig = mpc_cut(
-                    mpc_model, one, settings["generic"], float(heights[i]),
-                    np.random.default_rng([seed, 53, ci, i]), cost=mpc_cost, horizon=horizon,
-                    iterations_per_step=iterations_per_step, max_seconds=max_seconds,
+                    mpc_model, one, settings["generic"], h, np.random.default_rng(noise),
+                    horizon=horizon, iterations_per_step=iterations_per_step,
+                    max_seconds=max_seconds, **kw,
                 )  # fmt: skip
-                add("deepmpc", c, i, fig)
+                add(ctl, c, i, fig)
     write_json_atomic(out / "results.json", records)
     plain = {
         "generic": settings["generic"].as_array().tolist(),
@@ -505,9 +617,17 @@ def run_cutting_control(
         "tuning_items_per_class": items_per_class,
         "tuning_seconds": tune_s,
         "model": str(model) if model is not None else None,
+        "guard": DEEPMPC_GUARD.as_dict(),
+        "saw_guard": SAW_GUARD.as_dict(),
+        "saw_pattern": SAW_PATTERN,
         "deepmpc": None if mpc_model is None else {
             "horizon": horizon, "iterations_per_step": iterations_per_step,
             "cost": {**DEEPMPC_COST, **(cost or {})},
+            "saw_starts": asdict(DEEPMPC_SAW_STARTS),
+        },
+        "deepmpc-unguarded": None if mpc_model is None else {
+            "horizon": horizon, "iterations_per_step": iterations_per_step,
+            "cost": UNGUARDED_COST,
         },
     }  # fmt: skip
     (out / "settings.json").write_text(json.dumps(plain, indent=1) + "\n")
@@ -515,7 +635,8 @@ def run_cutting_control(
         f"{trials} trials per class (seed {seed}); stiffness settings tuned on "
         f"{items_per_class} other items per class (>= 90 % success); "
         + (f"DeepMPC from {Path(model).name}, horizon {horizon} steps, "
-           f"{iterations_per_step} AdaGrad iterations per 10 ms step."
+           f"{iterations_per_step} AdaGrad iterations per 10 ms step; deepmpc and saw-guarded "
+           "through the 1 kHz guard, deepmpc-unguarded without it (the study's loop)."
            if mpc_model is not None else "DeepMPC skipped (no --model given).")
     )  # fmt: skip
     (out / "results.md").write_text(_table(records, controllers, classes, plain, note))

@@ -99,13 +99,13 @@ IDENTIFICATION = range(100, 105)
 # (1) Its "auto" input normalisation took the spread of the first 20 ms batch, so its fields
 # were tiny: thousands of them per output after a few episodes (23 ms a control step).
 # Scaling the inputs by the spread of the desired motion over the five train trajectories
-# keeps 1 (planar-2r) to about 170 fields. (2) A new projection's slope is SSYres / SSs2 with SSs2 starting at
-# 1e-10, so the first samples along a path (which spread little across the field) gave
-# slopes that extrapolated wildly; init_S2 = 100 is a ridge prior on each slope that the
-# data must outweigh (SSs2 sums w s^2, s in the normalised units). With the feedback torque
-# at 0.3 in the targets, as for ISSGPR, it is stable on the three arms. Chosen on seed 1's
-# train and unseen trajectories (init_D 0.01-2, init_S2 1-1000, gain 0.02-1), never on
-# seed 0's, which the bench reports.
+# keeps 1 (planar-2r) to about 170 fields. (2) A new projection's slope is SSYres / SSs2
+# with SSs2 starting at 1e-10, so the first samples along a path (which spread little
+# across the field) gave slopes that extrapolated wildly; init_S2 = 100 is a ridge prior on
+# each slope that the data must outweigh (SSs2 sums w s^2, s in the normalised units).
+# With the feedback torque at 0.3 in the targets, as for ISSGPR, it is stable on the three
+# arms. Chosen on seed 1's train and unseen trajectories (init_D 0.01-2, init_S2 1-1000,
+# gain 0.02-1), never on seed 0's, which the bench reports.
 FEL_LEARNERS: dict[str, dict[str, Any]] = {
     "issgpr": {"n_frequencies": 100, "signal_std": 5.0, "noise_std": 5.0, "length_scale": 10.0},
     "lwpr": {"init_D": 0.02, "init_S2": 100.0},
