@@ -199,7 +199,8 @@ def tracking_bench_cmd(
         "",
         "--episodes",
         help="Training episodes: N for every learning controller, or name=N,... (defaults: "
-        "evolution 70, evolution-half 70, qlearning 30, qlearning-torque 30, actor-critic 100, fel 10).",
+        "evolution 70, evolution-half 70, qlearning 30, qlearning-torque 30, "
+        "actor-critic 100, fel 10).",
     ),
     duration: float = typer.Option(3.0, "--duration", help="Episode length (s) at 1 kHz."),
     seed: int = typer.Option(0, "--seed", help="Seeds the trajectories and the learners."),
