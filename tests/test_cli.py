@@ -179,3 +179,23 @@ def test_control_bench_adaptation_writes_results_and_names_a_bad_arm(tmp_path):
     assert (tmp_path / "results.json").exists() and (tmp_path / "results.md").exists()
     bad = runner.invoke(app, [*args, "--arm", "nope", "--out", str(tmp_path / "bad")])
     assert bad.exit_code == 1 and "nope" in bad.output
+
+
+def test_control_bench_tracking_writes_records_and_the_search_line(tmp_path):
+    args = ["control", "bench", "tracking", "--arm", "planar-2r", "--duration", "0.2"]
+    args += ["--controllers", "pd,evolution,evolution-half", "--episodes", "4"]
+    ok = runner.invoke(app, [*args, "--out", str(tmp_path)])
+    assert ok.exit_code == 0, ok.output
+    records = json.loads((tmp_path / "results.json").read_text())
+    curve = [r for r in records if r["controller"] == "evolution" and r.get("episode") == 3]
+    assert curve and all(r["index"] == 0 for r in curve)  # Algorithm 1: one task
+    tried = {
+        r["metric"]: r["value"]
+        for r in records
+        if r["controller"] == "evolution-half" and r["metric"].startswith("trials_")
+    }
+    assert tried["trials_mirror"] == 0 and sum(tried.values()) == 4
+    table = (tmp_path / "results.md").read_text()
+    assert "evolution's search" in table and "evolution-half's search" in table
+    bad = runner.invoke(app, [*args, "--episodes", "magic=3", "--out", str(tmp_path / "b")])
+    assert bad.exit_code == 1 and "magic" in bad.output

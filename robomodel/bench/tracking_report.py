@@ -92,7 +92,9 @@ def write_tables(run: Any, spec: dict[str, Any], path: Path) -> None:
         }
         if not all(t and a for t, a in counts.values()):
             continue
-        parts = ", ".join(f"{m} {int(a[0])}/{int(t[0])}" for m, (t, a) in counts.items())
+        parts = ", ".join(
+            f"{m} {int(a[0])}/{int(t[0])}" for m, (t, a) in counts.items() if t[0] > 0
+        )
         sigma = _value(records, controller=name, metric="final_sigma")[0]
         lines += [
             "",
