@@ -8,6 +8,7 @@ from typing import Any
 import numpy as np
 
 from robomodel.bench.tables import _fmt
+from robomodel.control.evolution import MODES
 
 __all__ = ["write_figures", "write_tables"]
 
@@ -80,6 +81,25 @@ def write_tables(run: Any, spec: dict[str, Any], path: Path) -> None:
             f"(end {kp_end:.1f}), mean Kd {kd_mean:.2f} (end {kd_end:.2f}); fixed PD: "
             f"mean Kp {np.mean(spec['gains']['kp']):.1f}, mean Kd "
             f"{np.mean(spec['gains']['kd']):.2f} (gains_schedule.png).",
+        ]
+    for name in [n for n in spec["controllers"] if n.startswith("evolution")]:
+        counts = {
+            m: (
+                _value(records, controller=name, metric=f"trials_{m}"),
+                _value(records, controller=name, metric=f"accepted_{m}"),
+            )
+            for m in MODES[1:]
+        }
+        if not all(t and a for t, a in counts.values()):
+            continue
+        parts = ", ".join(
+            f"{m} {int(a[0])}/{int(t[0])}" for m, (t, a) in counts.items() if t[0] > 0
+        )
+        sigma = _value(records, controller=name, metric="final_sigma")[0]
+        lines += [
+            "",
+            f"{name}'s search (Algorithm 1), trials kept / tried: {parts}; "
+            f"final step sigma {sigma:.3f}.",
         ]
     lines += [
         "",
