@@ -52,7 +52,7 @@ FAILURE_RULES = ("mirror", "half")
 
 @dataclass(frozen=True)
 class Trial:
-    """One episode of the search: the weights tried, how they came, what they scored.
+    """One episode of the search: how its weights came about and what they scored.
 
     ``mode``: ``first`` (the initial weights: PD alone), ``new`` (w_best + a fresh d),
     ``mirror`` (w_best - d after a fresh d failed), ``repeat`` (the last accepted d
