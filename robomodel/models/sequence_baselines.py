@@ -417,7 +417,9 @@ class GRUSequence:
     Trained by Adam on the mean squared error of the future positions (mm), through time, with
     gradient clipping, on windows cut every ``stride`` steps; a seeded tenth of the cuts is held
     out for early stopping (``patience`` epochs) and the best epoch's weights are kept.
-    Float32, ``n_threads`` torch threads.
+    Float32, ``n_threads`` torch threads. ``max_epochs`` 100 leaves the stop to the held-out
+    cuts: on the cutting bench's data the error was still falling at 30 epochs (2.55 mm at
+    0.5 s on the validation cuts) and stopped at 62 (2.20 mm).
     """
 
     def __init__(
@@ -425,7 +427,7 @@ class GRUSequence:
         hidden: int = 64,
         layers: int = 1,
         stride: int = 10,
-        max_epochs: int = 30,
+        max_epochs: int = 100,
         patience: int = 4,
         batch_size: int = 128,
         learning_rate: float = 2e-3,

@@ -131,8 +131,11 @@ class DeepMPC(Saveable, BaseEstimator):
         Run phases 1 and 2.
     recurrent : bool, default=True
         Learn :math:`W_{ll}` and run phase 3.
-    pretrain_iter, one_block_iter, recurrent_iter : int, default=200, 300, 300
-        L-BFGS iterations of phases 1, 2 and 3.
+    pretrain_iter, one_block_iter, recurrent_iter : int, default=200, 300, 2000
+        L-BFGS iterations of phases 1, 2 and 3. Phase 3 is where the model learns to
+        predict 0.5 s ahead, and it converges slowly: on the cutting bench's validation
+        cuts the 0.5 s error was 2.58 mm after 300 iterations and 2.31 mm after 2000
+        (about 8 min of one core).
     sparsity_target, sparsity_weight : float, default=0.1, 0.1
         :math:`\rho` and the weight of the KL sparsity term in phase 1.
     weight_decay : float, default=1e-5
@@ -187,7 +190,7 @@ class DeepMPC(Saveable, BaseEstimator):
         recurrent: bool = True,
         pretrain_iter: int = 200,
         one_block_iter: int = 300,
-        recurrent_iter: int = 300,
+        recurrent_iter: int = 2000,
         sparsity_target: float = 0.1,
         sparsity_weight: float = 0.1,
         weight_decay: float = 1e-5,
