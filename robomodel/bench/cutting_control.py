@@ -294,16 +294,16 @@ def mpc_cut(
 
     opt = MPCOptimizer(model, cost, horizon=horizon, saw_starts=saw_starts)
     B = opt.rollout.B
-    state = {"ctx": -1}
+    ctx = -1  # the step of the current context (-1: none yet)
 
     def plan(k: int, X: np.ndarray, U: np.ndarray) -> np.ndarray:
+        nonlocal ctx
         if (k - WARMUP_STEPS) % B == 0:
-            ctx = state["ctx"]
             past = slice(k - WARMUP_STEPS, k)
             opt.new_context(X[past], U[past], elapsed=0 if ctx < 0 else k - ctx)
-            state["ctx"] = k
+            ctx = k
         opt.step(iterations_per_step)
-        return opt.U[k - state["ctx"]]
+        return opt.U[k - ctx]
 
     return _guarded_cut(items, warmup, start_height, rng, plan, guard, max_seconds)
 
