@@ -13,18 +13,20 @@ Exact GP: robomodel.learners.gp.GaussianProcess(method="exact") (GPyTorch; indep
 per output with ARD kernels, hyperparameters by exact marginal likelihood on a seeded
 1000-row subset, posterior on all 5000 rows; predict is NumPy on cached arrays).
 
-Run: python benchmarks/issgpr_vs_gp.py [N_FREQUENCIES ...]   (default 500: 1000 features)
-Writes benchmarks/results/issgpr_vs_gp.json.
+Run: python benchmarks/issgpr_vs_gp.py [--n-frequencies 500 ...] [--seeds 0,1,2,3,4,5]
+(default 500 frequencies: 1000 features). Writes benchmarks/results/issgpr_vs_gp.json.
 
 ISSGPR: standardised inputs and targets (training statistics), hyperparameters by the SSGP
-marginal likelihood (optimize=True, 1000 rows); "shared": one model for the 3 torques;
-"per-output": one model per torque.
+marginal likelihood (optimize=True, 1000 rows); "shared": one model for the 3 torques, for
+each frequency sampling (independent Gaussian, orthogonal blocks) and each seed of the
+frequencies; "per-output": one model per torque (Gaussian, seed 0). The seed changes the
+features only: the split and the GP stay the same. Timings are of seed 0.
 """
 
 from __future__ import annotations
 
+import argparse
 import json
-import sys
 import time
 from pathlib import Path
 
@@ -32,7 +34,7 @@ import numpy as np
 
 from robomodel import collect
 from robomodel.data.filters import savgol_derivative
-from robomodel.learners.basis import ISSGPR
+from robomodel.learners.basis import FREQUENCY_SAMPLINGS, ISSGPR
 from robomodel.learners.gp import GaussianProcess
 
 
@@ -49,9 +51,13 @@ def best_time(fn, repeats: int = 5) -> float:
     return min(times)
 
 
-def issgpr(D: int, Xs: np.ndarray, Ys: np.ndarray) -> ISSGPR:
+def issgpr(
+    D: int, Xs: np.ndarray, Ys: np.ndarray, sampling: str = "gaussian", seed: int = 0
+) -> ISSGPR:
     return ISSGPR(
         n_frequencies=D,
+        sampling=sampling,
+        random_state=seed,
         length_scale=3.0,
         signal_std=1.0,
         noise_std=0.1,
@@ -61,7 +67,7 @@ def issgpr(D: int, Xs: np.ndarray, Ys: np.ndarray) -> ISSGPR:
     ).fit(Xs, Ys)
 
 
-def run(name: str, X: np.ndarray, Y: np.ndarray, sizes: list[int]) -> dict:
+def run(name: str, X: np.ndarray, Y: np.ndarray, sizes: list[int], seeds: list[int]) -> dict:
     perm = np.random.default_rng(0).permutation(len(X))
     tr, te = perm[:5000], perm[5000:]
     Xtr, Ytr, Xte, Yte = X[tr], Y[tr], X[te], Y[te]
@@ -84,33 +90,48 @@ def run(name: str, X: np.ndarray, Y: np.ndarray, sizes: list[int]) -> dict:
     one = Xts[:1]
     runs = []
     for D in sizes:
-        t = time.perf_counter()
-        ss = issgpr(D, Xs, Ys)
-        r = {"model": "shared", "n_frequencies": D, "features": 2 * D}
-        r["fit_s"] = time.perf_counter() - t
-        r["nmse"] = nmse(ss.predict(Xts) * ys + ym, Yte).tolist()
-        r["hyper"] = [ss.length_scale_.round(3).tolist(), ss.signal_std_, ss.noise_std_]
-        r["predict_mean_s"] = best_time(lambda ss=ss: ss.predict(Xts))
-        r["predict_std_s"] = best_time(lambda ss=ss: ss.predict(Xts, return_std=True))
-        r["one_mean_s"] = best_time(lambda ss=ss: [ss.predict(one) for _ in range(200)]) / 200
-        r["one_std_s"] = best_time(lambda ss=ss: [ss.predict(one, True) for _ in range(200)]) / 200
-        # Online: 300 more rows one at a time; then the recursive state against a batch fit
-        # with the same hyperparameters and features.
-        extra = (Xts[:300], (Yte[:300] - ym) / ys)
-        t = time.perf_counter()
-        ss.partial_fit(*extra)
-        r["update_s"] = (time.perf_counter() - t) / 300
-        ref = ISSGPR(
-            n_frequencies=D,
-            length_scale=ss.length_scale_,
-            signal_std=ss.signal_std_,
-            noise_std=ss.noise_std_,
-        ).fit(np.vstack([Xs, extra[0]]), np.vstack([Ys, extra[1]]))
-        r["recursive_vs_batch_rel_weight_diff"] = float(
-            np.abs(ref.weights_ - ss.weights_).max() / np.abs(ref.weights_).max()
-        )
-        runs.append(r)
-        print(name, json.dumps(r), flush=True)
+        for sampling in FREQUENCY_SAMPLINGS:
+            seeds_nmse = []
+            for seed in seeds:
+                t = time.perf_counter()
+                ss = issgpr(D, Xs, Ys, sampling, seed)
+                fit_s = time.perf_counter() - t
+                seeds_nmse.append(nmse(ss.predict(Xts) * ys + ym, Yte).tolist())
+                print(name, sampling, D, seed, np.mean(seeds_nmse[-1]), flush=True)
+                if seed == seeds[0]:
+                    first, first_fit_s = ss, fit_s
+            ss = first
+            r = {"model": "shared", "sampling": sampling, "n_frequencies": D, "features": 2 * D}
+            r["seeds"] = seeds
+            r["nmse_per_seed"] = [float(np.mean(v)) for v in seeds_nmse]
+            r["fit_s"] = first_fit_s
+            r["nmse"] = seeds_nmse[0]
+            r["hyper"] = [ss.length_scale_.round(3).tolist(), ss.signal_std_, ss.noise_std_]
+            r["predict_mean_s"] = best_time(lambda ss=ss: ss.predict(Xts))
+            r["predict_std_s"] = best_time(lambda ss=ss: ss.predict(Xts, return_std=True))
+            r["one_mean_s"] = best_time(lambda ss=ss: [ss.predict(one) for _ in range(200)]) / 200
+            r["one_std_s"] = (
+                best_time(lambda ss=ss: [ss.predict(one, True) for _ in range(200)]) / 200
+            )
+            # Online: 300 more rows one at a time; then the recursive state against a batch
+            # fit with the same hyperparameters and features.
+            extra = (Xts[:300], (Yte[:300] - ym) / ys)
+            t = time.perf_counter()
+            ss.partial_fit(*extra)
+            r["update_s"] = (time.perf_counter() - t) / 300
+            ref = ISSGPR(
+                n_frequencies=D,
+                length_scale=ss.length_scale_,
+                signal_std=ss.signal_std_,
+                noise_std=ss.noise_std_,
+                sampling=sampling,
+                random_state=seeds[0],
+            ).fit(np.vstack([Xs, extra[0]]), np.vstack([Ys, extra[1]]))
+            r["recursive_vs_batch_rel_weight_diff"] = float(
+                np.abs(ref.weights_ - ss.weights_).max() / np.abs(ref.weights_).max()
+            )
+            runs.append(r)
+            print(name, json.dumps(r), flush=True)
     # One model per torque, D = 500 (its own hyperparameters, as the exact GP has).
     t = time.perf_counter()
     models = [issgpr(500, Xs, Ys[:, j]) for j in range(Ys.shape[1])]
@@ -128,6 +149,8 @@ def run(name: str, X: np.ndarray, Y: np.ndarray, sizes: list[int]) -> dict:
     for r in runs:
         r["nmse_mean"] = float(np.mean(r["nmse"]))
         r["nmse_ratio"] = r["nmse_mean"] / out["gp_nmse_mean"]
+        if "nmse_per_seed" in r:
+            r["nmse_ratio_per_seed"] = [v / out["gp_nmse_mean"] for v in r["nmse_per_seed"]]
         r["speedup_batch_mean"] = out["gp_predict_mean_s"] / r["predict_mean_s"]
         r["speedup_batch_std"] = out["gp_predict_std_s"] / r["predict_std_s"]
         r["speedup_one_mean"] = out["gp_one_mean_s"] / r["one_mean_s"]
@@ -138,7 +161,11 @@ def run(name: str, X: np.ndarray, Y: np.ndarray, sizes: list[int]) -> dict:
 
 
 def main() -> None:
-    sizes = [int(a) for a in sys.argv[1:]] or [500]
+    parser = argparse.ArgumentParser(description=__doc__.split("\n")[0])
+    parser.add_argument("--n-frequencies", type=int, nargs="+", default=[500])
+    parser.add_argument("--seeds", default="0,1,2,3,4,5", help="frequency seeds, comma-separated")
+    args = parser.parse_args()
+    seeds = [int(s) for s in args.seeds.split(",")]
     data = collect.babbling("planar-3r", n_trajectories=6, rate_hz=100, duration=10.0)
     trajs = list(data)
     Y = np.vstack([tr.tau for tr in trajs])
@@ -146,16 +173,21 @@ def main() -> None:
     XB = np.vstack(
         [np.hstack([tr.q, tr.dq, savgol_derivative(tr.dq, 1.0 / tr.rate_hz)]) for tr in trajs]
     )
-    results = [run("A-true-ddq", XA, Y, sizes), run("B-savgol-ddq", XB, Y, sizes)]
+    sizes = args.n_frequencies
+    results = [run("A-true-ddq", XA, Y, sizes, seeds), run("B-savgol-ddq", XB, Y, sizes, seeds)]
     out = Path(__file__).parent / "results" / "issgpr_vs_gp.json"
     out.parent.mkdir(exist_ok=True)
     out.write_text(json.dumps(results, indent=1))
     for res in results:
         print(res["problem"], "GP nMSE", res["gp_nmse_mean"])
         for r in res["issgpr"]:
+            ratios = r.get("nmse_ratio_per_seed", [r["nmse_ratio"]])
             print(
-                f"  {r['model']:10s} features={r['features']:5d} nMSE={r['nmse_mean']:.3g} "
-                f"ratio={r['nmse_ratio']:.3f} speedup batch mean={r['speedup_batch_mean']:.1f} "
+                f"  {r['model']:10s} {r.get('sampling', 'gaussian'):10s} "
+                f"features={r['features']:5d} ratio seed {seeds[0]}={r['nmse_ratio']:.3f} "
+                f"over seeds mean={np.mean(ratios):.3f} "
+                f"range={min(ratios):.3f}-{max(ratios):.3f} "
+                f"speedup batch mean={r['speedup_batch_mean']:.1f} "
                 f"batch std={r['speedup_batch_std']:.1f} one-row mean={r['speedup_one_mean']:.1f} "
                 f"one-row std={r.get('speedup_one_std', float('nan')):.1f}"
             )

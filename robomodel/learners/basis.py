@@ -43,6 +43,29 @@ __all__ = ["IRFRLS", "ISSGPR", "RBFN", "KernelRidge"]
 _MAX_GRID_UNITS = 20_000
 
 
+# How the standard-normal frequencies of IRFRLS and ISSGPR are drawn.
+FREQUENCY_SAMPLINGS = ("gaussian", "orthogonal")
+
+
+def standard_frequencies(rng: np.random.Generator, D: int, d: int, sampling: str) -> np.ndarray:
+    r"""D frequencies in d dimensions, each row with the standard-normal distribution.
+
+    ``"gaussian"`` draws them independently (Rahimi and Recht 2007). ``"orthogonal"`` draws
+    blocks of d mutually orthogonal directions (the Q of a Gaussian matrix's QR), each given
+    an independent chi(d) norm (Yu et al. 2016, orthogonal random features): every row is
+    still N(0, I), so the kernel estimate stays unbiased, but the rows of a block cannot
+    cluster and the estimate's variance falls.
+    """
+    if sampling == "gaussian":
+        return rng.standard_normal((D, d))
+    blocks = []
+    for _ in range(-(-D // d)):
+        Q, R = np.linalg.qr(rng.standard_normal((d, d)))
+        Q *= np.sign(np.diag(R))  # the Haar measure, not QR's sign convention
+        blocks.append(np.sqrt(rng.chisquare(d, size=d))[:, None] * Q.T)
+    return np.vstack(blocks)[:D]
+
+
 # ------------------------------------------------------------------------- validation helpers
 def _positive(name: str, value: Any, *, allow_zero: bool = False) -> float:
     ok = isinstance(value, Real) and not isinstance(value, bool) and math.isfinite(value)
@@ -88,6 +111,12 @@ def _scales(name: str, value: Any, d: int) -> np.ndarray:
             f"column); got {value!r}"
         )
     return arr
+
+
+def _choice(name: str, value: Any, options: tuple[str, ...]) -> str:
+    if value not in options:
+        raise ConfigError(f"{name} must be one of {', '.join(options)}; got {value!r}")
+    return str(value)
 
 
 def _check_data(X: Any, y: Any) -> tuple[np.ndarray, np.ndarray]:
@@ -433,6 +462,9 @@ class IRFRLS(Saveable, MultiOutputMixin, RegressorMixin, BaseEstimator):
         Length scales of the approximated Gaussian kernel, in input units.
     alpha : float, default=1.0
         Regularisation :math:`\lambda > 0`.
+    sampling : {"gaussian", "orthogonal"}, default="gaussian"
+        How the standard-normal frequencies are drawn: independently, or in orthogonal
+        blocks (``standard_frequencies``), which approximate the kernel with less variance.
     random_state : int, numpy.random.Generator or None, default=0
         Seed of the random features; the same seed gives the same features.
 
@@ -467,11 +499,13 @@ class IRFRLS(Saveable, MultiOutputMixin, RegressorMixin, BaseEstimator):
         n_features: int = 300,
         length_scale: float | Any = 1.0,
         alpha: float = 1.0,
+        sampling: str = "gaussian",
         random_state: int | np.random.Generator | None = 0,
     ) -> None:
         self.n_features = n_features
         self.length_scale = length_scale
         self.alpha = alpha
+        self.sampling = sampling
         self.random_state = random_state
 
     def _start(self, X: Any, y: Any) -> tuple[np.ndarray, np.ndarray]:
@@ -479,11 +513,12 @@ class IRFRLS(Saveable, MultiOutputMixin, RegressorMixin, BaseEstimator):
         X, y = _check_data(X, y)
         D = _integer("n_features", self.n_features, 1)
         _positive("alpha", self.alpha)
+        sampling = _choice("sampling", self.sampling, FREQUENCY_SAMPLINGS)
         _random_state(self.random_state)
         ls = _scales("length_scale", self.length_scale, X.shape[1])
         X, y = validate_data(self, X, y, multi_output=True, y_numeric=True, dtype=np.float64)
         rng = np.random.default_rng(self.random_state)
-        self.frequencies_ = rng.standard_normal((D, X.shape[1])) / ls
+        self.frequencies_ = standard_frequencies(rng, D, X.shape[1], sampling) / ls
         self.phases_ = rng.uniform(0.0, 2.0 * np.pi, D)
         self.length_scale_ = ls
         self.y_ndim_ = y.ndim
@@ -676,6 +711,9 @@ class ISSGPR(Saveable, MultiOutputMixin, RegressorMixin, BaseEstimator):
         Rows of the batch used for the marginal likelihood.
     max_opt_iter : int, default=100
         L-BFGS-B iterations.
+    sampling : {"gaussian", "orthogonal"}, default="gaussian"
+        How the standard-normal frequencies are drawn: independently, or in orthogonal
+        blocks (``standard_frequencies``), which approximate the kernel with less variance.
     random_state : int, numpy.random.Generator or None, default=0
         Seed of the frequencies and of the optimisation subset.
 
@@ -726,6 +764,7 @@ class ISSGPR(Saveable, MultiOutputMixin, RegressorMixin, BaseEstimator):
         optimize: bool = False,
         max_opt_samples: int = 1000,
         max_opt_iter: int = 100,
+        sampling: str = "gaussian",
         random_state: int | np.random.Generator | None = 0,
     ) -> None:
         self.n_frequencies = n_frequencies
@@ -735,6 +774,7 @@ class ISSGPR(Saveable, MultiOutputMixin, RegressorMixin, BaseEstimator):
         self.optimize = optimize
         self.max_opt_samples = max_opt_samples
         self.max_opt_iter = max_opt_iter
+        self.sampling = sampling
         self.random_state = random_state
 
     def _start(self, X: Any, y: Any) -> tuple[np.ndarray, np.ndarray, np.random.Generator]:
@@ -746,10 +786,11 @@ class ISSGPR(Saveable, MultiOutputMixin, RegressorMixin, BaseEstimator):
         _boolean("optimize", self.optimize)
         _integer("max_opt_samples", self.max_opt_samples, 1)
         _integer("max_opt_iter", self.max_opt_iter, 0)
+        sampling = _choice("sampling", self.sampling, FREQUENCY_SAMPLINGS)
         _random_state(self.random_state)
         X, y = validate_data(self, X, y, multi_output=True, y_numeric=True, dtype=np.float64)
         rng = np.random.default_rng(self.random_state)
-        self._omega = rng.standard_normal((D, X.shape[1]))
+        self._omega = standard_frequencies(rng, D, X.shape[1], sampling)
         self.length_scale_ = ls
         self.signal_std_ = float(self.signal_std)
         self.noise_std_ = float(self.noise_std)

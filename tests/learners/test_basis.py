@@ -13,7 +13,14 @@ from sklearn.utils.estimator_checks import parametrize_with_checks
 from threadpoolctl import threadpool_limits
 
 from robomodel.errors import ConfigError, ModelError
-from robomodel.learners.basis import IRFRLS, ISSGPR, RBFN, KernelRidge, _ssgp_nlml
+from robomodel.learners.basis import (
+    IRFRLS,
+    ISSGPR,
+    RBFN,
+    KernelRidge,
+    _ssgp_nlml,
+    standard_frequencies,
+)
 from robomodel.saving import load
 
 
@@ -174,6 +181,36 @@ def test_irfrls_features_approximate_the_gaussian_kernel_and_learn():
     assert not np.allclose(other.frequencies_, IRFRLS(random_state=2).fit(X2, y2).frequencies_)
 
 
+def test_orthogonal_frequencies_are_standard_normal_blocks_of_orthogonal_rows():
+    rng = np.random.default_rng(3)
+    W = standard_frequencies(rng, 20_000, 4, "orthogonal")
+    assert W.shape == (20_000, 4)
+    block = W[8:12] / np.linalg.norm(W[8:12], axis=1, keepdims=True)
+    np.testing.assert_allclose(block @ block.T, np.eye(4), atol=1e-12)
+    # Each row is N(0, I): mean 0, covariance I, squared norm chi-square(4) with variance 8.
+    np.testing.assert_allclose(W.mean(axis=0), 0.0, atol=0.03)
+    np.testing.assert_allclose(np.cov(W.T), np.eye(4), atol=0.04)
+    sq = (W**2).sum(axis=1)
+    assert abs(sq.mean() - 4.0) < 0.1 and abs(sq.var() - 8.0) < 0.5
+    assert standard_frequencies(rng, 7, 3, "orthogonal").shape == (7, 3)  # a partial block
+
+
+def test_orthogonal_frequencies_approximate_the_kernel_with_less_error():
+    # Yu et al. 2016: the gain is largest where distances are small against the length scale.
+    X = np.random.default_rng(0).normal(size=(40, 6)) / 3.0
+    K = np.exp(-0.5 * ((X[:, None] - X[None]) ** 2).sum(axis=2))
+    errors = {}
+    for sampling in ("gaussian", "orthogonal"):
+        sq = []
+        for seed in range(30):
+            m = ISSGPR(n_frequencies=60, sampling=sampling, random_state=seed)
+            Z = X @ m.partial_fit(X[:1], X[:1, 0]).frequencies_.T
+            Phi = np.hstack([np.cos(Z), np.sin(Z)]) / np.sqrt(60)
+            sq.append(np.mean((Phi @ Phi.T - K) ** 2))
+        errors[sampling] = np.mean(sq)
+    assert errors["orthogonal"] < 0.6 * errors["gaussian"]
+
+
 # ---------------------------------------------------------------------------------- ISSGPR
 def _issgpr_batch(m: ISSGPR, X: np.ndarray, Y: np.ndarray):
     """The batch SSGP posterior on m's features, written out: (weights, A)."""
@@ -319,12 +356,14 @@ def test_random_feature_unified_models_index_features_by_frequency():
         (IRFRLS, {"n_features": 0}),
         (IRFRLS, {"alpha": -1.0}),
         (IRFRLS, {"length_scale": 0.0}),
+        (IRFRLS, {"sampling": "sobol"}),
         (ISSGPR, {"n_frequencies": 2.5}),
         (ISSGPR, {"signal_std": 0.0}),
         (ISSGPR, {"noise_std": np.inf}),
         (ISSGPR, {"optimize": "yes"}),
         (ISSGPR, {"max_opt_samples": 0}),
         (ISSGPR, {"max_opt_iter": -1}),
+        (ISSGPR, {"sampling": None}),
     ],
 )
 def test_bad_hyperparameters_are_config_errors(cls, bad):
@@ -394,6 +433,7 @@ def test_partial_fit_rejects_another_number_of_outputs(cls):
         IRFRLS(),
         ISSGPR(),
         ISSGPR(optimize=True, max_opt_iter=10),
+        ISSGPR(sampling="orthogonal"),
     ]
 )
 def test_sklearn_contract(estimator, check):
