@@ -6,6 +6,8 @@ stiffness drawn per sequence and never observed (the stand-in for a material's p
 
 from __future__ import annotations
 
+from collections.abc import Iterator
+
 import numpy as np
 import pytest
 import torch
@@ -64,11 +66,13 @@ def _error_mm(pred: np.ndarray, truth: np.ndarray) -> np.ndarray:
 
 
 @pytest.fixture(scope="module")
-def data() -> dict[str, object]:
-    torch.set_num_threads(1)
+def data() -> Iterator[dict[str, object]]:
+    threads = torch.get_num_threads()
+    torch.set_num_threads(1)  # restored after the module: later tests in the worker see theirs
     X, U = _system(50, seed=0)
     test = _windows(*_system(20, seed=1))
-    return {"X": X, "U": U, "test": test}
+    yield {"X": X, "U": U, "test": test}
+    torch.set_num_threads(threads)
 
 
 @pytest.fixture(scope="module")

@@ -107,9 +107,11 @@ def test_numpy_predictive_equals_gpytorch_posterior(kw: dict) -> None:
     mean, var = _standardised_predict(gp, Xt)
     g_mean, g_var = _gpytorch_predictive(gp, X, Y, Xt)
     np.testing.assert_allclose(mean, g_mean, rtol=0, atol=1e-7)
-    # Variances agree to 1e-7 of the target variance: the subtraction k** - Q** loses digits
-    # to the conditioning of K_uu on both sides.
-    np.testing.assert_allclose(var, g_var, rtol=1e-6, atol=1e-7)
+    # Variances agree to 1e-6 of the target variance: the subtraction k** - Q** loses digits
+    # to the conditioning of K_uu on both sides, and where K_uu is numerically singular
+    # GPyTorch adds 1e-8 of jitter to it (with one torch thread the fit lands there; the
+    # variances then differ by up to 2.3e-7).
+    np.testing.assert_allclose(var, g_var, rtol=1e-6, atol=1e-6)
 
 
 def test_sparse_with_all_points_inducing_matches_exact() -> None:
