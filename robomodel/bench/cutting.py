@@ -95,7 +95,10 @@ def _baseline(name: str) -> Callable[[int], Any]:
             "linear-ss": lambda: sb.LinearStateSpace(),
             "armax": lambda: sb.ARMAX(),
             "mlp": lambda: sb.WindowMLP(random_state=seed),
-            "rnn": lambda: sb.GRUSequence(random_state=seed),
+            "rnn": lambda: sb.RecurrentSequence(random_state=seed),
+            # Patience 12, chosen on its held-out cuts: its validation loss is noisier than the
+            # GRU's, and patience 4 stopped it at epoch 27 (loss 7.7; 5.7 at epoch 80 with 12).
+            "rnn-elman": lambda: sb.RecurrentSequence(cell="elman", patience=12, random_state=seed),
         }[name]()
 
     return make
@@ -111,6 +114,7 @@ MODELS: dict[str, Callable[[int], Any]] = {
     "gp": _one_step("gp"),
     "mlp": _baseline("mlp"),
     "rnn": _baseline("rnn"),
+    "rnn-elman": _baseline("rnn-elman"),
     "deepmpc": _deepmpc(),
     "deepmpc-no-recurrence": _deepmpc(recurrent=False),
     "deepmpc-random-init": _deepmpc(pretrain=False),

@@ -20,8 +20,9 @@ Two families:
   the dynamics prior of Levine and Abbeel), ``gp`` (sparse GP, SGPR);
 - **sequence networks** that see the whole window: ``mlp`` (a two-layer
   feed-forward net from the past block and all future forces to all future
-  positions) and ``rnn`` (a GRU encoder over the past and GRU decoder over the
-  future forces, trained through time).
+  positions), ``rnn`` (a GRU encoder over the past and GRU decoder over the
+  future forces, trained through time) and ``rnn-elman`` (the same with the
+  study's standard tanh recurrent units).
 
 Plus the trivial ``persistence`` (the knife stays where it is) and
 ``constant-velocity`` (it keeps its last velocity). Velocities are handled in
@@ -43,10 +44,10 @@ from robomodel.models.sequence import check_cuts, check_windows, cut_windows
 __all__ = [
     "ARMAX",
     "ConstantVelocity",
-    "GRUSequence",
     "LinearStateSpace",
     "OneStepRollout",
     "Persistence",
+    "RecurrentSequence",
     "WindowMLP",
 ]
 
@@ -397,11 +398,15 @@ class WindowMLP:
         return px[:, -1:] + d / MM
 
 
-class _GRUNet(torch.nn.Module):
-    def __init__(self, hidden: int, layers: int) -> None:
+RECURRENT_CELLS = {"gru": torch.nn.GRU, "elman": torch.nn.RNN}
+
+
+class _RecurrentNet(torch.nn.Module):
+    def __init__(self, cell: str, hidden: int, layers: int) -> None:
         super().__init__()
-        self.encoder = torch.nn.GRU(4, hidden, num_layers=layers, batch_first=True)
-        self.decoder = torch.nn.GRU(2, hidden, num_layers=layers, batch_first=True)
+        unit = RECURRENT_CELLS[cell]
+        self.encoder = unit(4, hidden, num_layers=layers, batch_first=True)
+        self.decoder = unit(2, hidden, num_layers=layers, batch_first=True)
         self.head = torch.nn.Linear(hidden, 2)
 
     def forward(self, past: torch.Tensor, future_u: torch.Tensor) -> torch.Tensor:
@@ -410,20 +415,23 @@ class _GRUNet(torch.nn.Module):
         return self.head(out)  # velocities (scaled) per future step
 
 
-class GRUSequence:
-    """Recurrent baseline: a GRU encoder over the past (velocity, force), a GRU decoder over the
+class RecurrentSequence:
+    """Recurrent baseline: an encoder over the past (velocity, force), a decoder over the
     future forces, a linear read-out of each future velocity; positions are their running sum.
 
-    Trained by Adam on the mean squared error of the future positions (mm), through time, with
-    gradient clipping, on windows cut every ``stride`` steps; a seeded tenth of the cuts is held
-    out for early stopping (``patience`` epochs) and the best epoch's weights are kept.
-    Float32, ``n_threads`` torch threads. ``max_epochs`` 100 leaves the stop to the held-out
-    cuts: on the cutting bench's data the error was still falling at 30 epochs (2.55 mm at
-    0.5 s on the validation cuts) and stopped at 62 (2.20 mm).
+    ``cell`` is ``"gru"`` (gated units, the stronger modern baseline: ``rnn`` in the bench) or
+    ``"elman"`` (tanh units, h' = tanh(W x + U h + b), the study's "standard recurrent
+    network": ``rnn-elman``). Trained by Adam on the mean squared error of the future positions
+    (mm), through time, with gradient clipping, on windows cut every ``stride`` steps; a
+    seeded tenth of the cuts is held out for early stopping (``patience`` epochs) and the best
+    epoch's weights are kept. Float32, ``n_threads`` torch threads. ``max_epochs`` 100 leaves
+    the stop to the held-out cuts: on the cutting bench's data the GRU's error was still
+    falling at 30 epochs (2.55 mm at 0.5 s on the validation cuts) and stopped at 62 (2.20 mm).
     """
 
     def __init__(
         self,
+        cell: str = "gru",
         hidden: int = 64,
         layers: int = 1,
         stride: int = 10,
@@ -434,6 +442,7 @@ class GRUSequence:
         n_threads: int = 1,
         random_state: int = 0,
     ) -> None:
+        self.cell = cell
         self.hidden = hidden
         self.layers = layers
         self.stride = stride
@@ -452,13 +461,17 @@ class GRUSequence:
             torch.as_tensor(fu / self.u_scale_, dtype=torch.float32),
         )
 
-    def _loss(self, net: _GRUNet, past, fut, target) -> torch.Tensor:
+    def _loss(self, net: _RecurrentNet, past, fut, target) -> torch.Tensor:
         pos = torch.cumsum(net(past, fut) * self.v_scale_, dim=1)
         return torch.mean((pos - target) ** 2)
 
     def fit(self, X: Sequence[np.ndarray], U: Sequence[np.ndarray]) -> Self:
         for name, low in (("hidden", 1), ("layers", 1), ("stride", 1), ("max_epochs", 1)):
             _check_int(name, getattr(self, name), low)
+        if self.cell not in RECURRENT_CELLS:
+            raise ConfigError(
+                f"cell must be one of {', '.join(RECURRENT_CELLS)}; got {self.cell!r}"
+            )
         xs, us = check_cuts(X, U)
         rng = np.random.default_rng(self.random_state)
         order = rng.permutation(len(xs))
@@ -475,7 +488,7 @@ class GRUSequence:
         try:
             gen = torch.Generator().manual_seed(int(self.random_state))
             torch.manual_seed(int(self.random_state))
-            net = _GRUNet(self.hidden, self.layers)
+            net = _RecurrentNet(self.cell, self.hidden, self.layers)
             opt = torch.optim.Adam(net.parameters(), lr=self.learning_rate)
             past, fut = self._tensors(tw.past_x, tw.past_u, tw.future_u)
             target = torch.as_tensor((tw.future_x - tw.past_x[:, -1:]) * MM, dtype=torch.float32)
@@ -529,7 +542,7 @@ class GRUSequence:
 
     def predict(self, past_x: np.ndarray, past_u: np.ndarray, future_u: np.ndarray) -> np.ndarray:
         if not hasattr(self, "net_"):
-            raise ModelError("GRUSequence is not fitted: call fit first")
+            raise ModelError("RecurrentSequence is not fitted: call fit first")
         px, pu, fu = check_windows(past_x, past_u, future_u)
         threads = torch.get_num_threads()
         torch.set_num_threads(self.n_threads)

@@ -76,7 +76,8 @@ def _models():
             max_rows=2000,
         ),
         "mlp": sb.WindowMLP(hidden=(32, 32), max_epochs=15),
-        "rnn": sb.GRUSequence(hidden=16, stride=20, max_epochs=3),
+        "rnn": sb.RecurrentSequence(hidden=16, stride=20, max_epochs=3),
+        "rnn-elman": sb.RecurrentSequence(cell="elman", hidden=16, stride=20, max_epochs=3),
     }
 
 
@@ -96,6 +97,12 @@ def test_constant_velocity_beats_persistence_short_term(cuts):
     assert _error(sb.ConstantVelocity().fit(X, U), w, step=9) < base
 
 
+def test_an_unknown_recurrent_cell_is_a_config_error(cuts):
+    X, U, _ = cuts
+    with pytest.raises(ConfigError, match="cell"):
+        sb.RecurrentSequence(cell="lstm").fit(X, U)
+
+
 def test_gru_training_raises_no_warning(cuts):
     # Reading the loss of a graph that requires grad (float(loss)) warns once per batch.
     import warnings
@@ -103,4 +110,4 @@ def test_gru_training_raises_no_warning(cuts):
     X, U, _ = cuts
     with warnings.catch_warnings():
         warnings.simplefilter("error")
-        sb.GRUSequence(hidden=8, stride=40, max_epochs=2).fit(X, U)
+        sb.RecurrentSequence(hidden=8, stride=40, max_epochs=2).fit(X, U)
