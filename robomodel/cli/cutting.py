@@ -16,11 +16,12 @@ def cutting_prediction_cmd(
     out: Path = typer.Option(..., "--out", help="Output folder (results.json, results.md, PNG)."),
     seed: int = typer.Option(0, "--seed", help="Seed of the simulated cuts and of every model."),
     models: str = typer.Option(
-        "persistence,constant-velocity,linear-ss,armax,knn,gmm-linear,gp,mlp,rnn,"
+        "persistence,constant-velocity,linear-ss,armax,knn,gmm-linear,gp,mlp,rnn,rnn-elman,"
         "deepmpc,deepmpc-no-recurrence,deepmpc-random-init",
         "--models",
         help="Comma-separated models: persistence, constant-velocity, linear-ss, armax, knn, "
-        "gmm-linear, gp, mlp, rnn, deepmpc, deepmpc-no-recurrence, deepmpc-random-init.",
+        "gmm-linear, gp, mlp, rnn (GRU), rnn-elman (tanh units, the study's), deepmpc, "
+        "deepmpc-no-recurrence, deepmpc-random-init.",
     ),
     cuts_per_class: int = typer.Option(
         75, "--cuts-per-class", min=4, help="Cuts per material class (20 classes)."
