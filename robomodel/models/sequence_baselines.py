@@ -425,11 +425,11 @@ class RecurrentSequence:
     (mm), through time, with gradient clipping, on windows cut every ``stride`` steps; a
     seeded tenth of the cuts is held out for early stopping (``patience`` epochs) and the best
     epoch's weights are kept. Float32, ``n_threads`` torch threads. ``max_epochs`` 100 leaves
-    the stop to the held-out cuts: on the cutting bench's data the GRU's error was still
-    falling at 30 epochs (2.55 mm at 0.5 s on the validation cuts) and stopped at 62 (2.20 mm).
-    ``patience`` 12 was chosen on the held-out cuts too: the Elman net's validation loss is
-    noisy, and with patience 4 it stopped at epoch 27 (loss 7.7, against 5.7 at its best
-    epoch, 81); the GRU's best epoch (44) is the same with either.
+    the stop to the held-out cuts: on the cutting bench's data the GRU's held-out loss was
+    still falling at 30 epochs (3.2 mm^2) and was lowest at epoch 44 (2.8 mm^2). ``patience``
+    12 was chosen on the held-out cuts too: the Elman net's held-out loss is noisy, and with
+    patience 4 it stopped at epoch 27 (7.7 mm^2, against 5.7 at its best epoch, 81); the
+    GRU's best epoch is the same with either.
     """
 
     def __init__(
