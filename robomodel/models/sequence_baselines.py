@@ -426,7 +426,7 @@ class RecurrentSequence:
     seeded tenth of the cuts is held out for early stopping (``patience`` epochs) and the best
     epoch's weights are kept. Float32, ``n_threads`` torch threads. ``max_epochs`` 100 leaves
     the stop to the held-out cuts: on the cutting bench's data the GRU's held-out loss was
-    still falling at 30 epochs (3.2 mm^2) and was lowest at epoch 44 (2.8 mm^2). ``patience``
+    still falling at 30 epochs (3.3 mm^2) and was lowest at epoch 44 (2.8 mm^2). ``patience``
     12 was chosen on the held-out cuts too: the Elman net's held-out loss is noisy, and with
     patience 4 it stopped at epoch 27 (7.7 mm^2, against 5.7 at its best epoch, 81); the
     GRU's best epoch is the same with either.
