@@ -689,11 +689,11 @@ class ISSGPR(Saveable, MultiOutputMixin, RegressorMixin, BaseEstimator):
         - \tfrac{Nk}{2}\log 2\pi,
 
     over ARD length scales, :math:`\sigma_f` and :math:`\sigma_n` (L-BFGS-B from the given
-    values, gradients by PyTorch autograd) on a seeded subset of ``max_opt_samples`` rows of
-    the batch; the posterior is then computed on every row. All outputs share the
-    hyperparameters and hence one R (a multi-output model costs one 2D x 2D factor): put
-    outputs on comparable scales, e.g. standardise them. The model has zero prior mean and
-    no bias feature.
+    values, analytic gradients that the tests check against finite differences) on a seeded
+    subset of ``max_opt_samples`` rows of the batch; the posterior is then computed on every
+    row. All outputs share the hyperparameters and hence one R (a multi-output model costs
+    one 2D x 2D factor): put outputs on comparable scales, e.g. standardise them. The model
+    has zero prior mean and no bias feature.
 
     Parameters
     ----------
