@@ -34,6 +34,8 @@ def cutting_prediction_cmd(
 
     Collects about 1,500 simulated cuts of 20 materials (split 70/10/20 by class), fits
     every model on the training cuts and reports the mean L2 error from 0.01 s to 0.5 s.
+    Fitting takes seconds for the linear models and minutes for the networks; each DeepMPC
+    variant with a recurrent phase takes about 50 min of one core.
 
     Example: robomodel bench cutting-prediction --out out/cutting --models linear-ss,knn,rnn
     """

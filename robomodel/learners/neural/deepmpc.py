@@ -134,16 +134,19 @@ class DeepMPC(Saveable, BaseEstimator):
     pretrain_iter, one_block_iter, recurrent_iter : int, default=200, 300, 2000
         L-BFGS iterations of phases 1, 2 and 3. Phase 3 is where the model learns to
         predict 0.5 s ahead, and it converges slowly: on the cutting bench's validation
-        cuts the 0.5 s error was 2.58 mm after 300 iterations and 2.31 mm after 2000
-        (about 8 min of one core).
+        cuts the 0.5 s error was 2.58 mm after 300 iterations and 2.31 mm after 2000 (on
+        8,000 windows).
     sparsity_target, sparsity_weight : float, default=0.1, 0.1
         :math:`\rho` and the weight of the KL sparsity term in phase 1.
     weight_decay : float, default=1e-5
         L2 coefficient on the weight matrices, every phase.
     max_rows : int, default=60000
         Block pairs used by phases 1 and 2 (a seeded subsample beyond that).
-    max_windows : int, default=8000
-        Windows used by phase 3 (a seeded subsample beyond that).
+    max_windows : int, default=30000
+        Windows used by phase 3 (a seeded subsample beyond that). The cutting bench's 1,040
+        training cuts give 27,888 windows, so the default uses them all, as the recurrent
+        baselines do: on its validation cuts the 0.5 s error fell from 2.31 mm (8,000
+        windows) to 2.02 mm, and phase 3 took about 50 min of one core instead of 8.
     window_stride : int, default=1
         Blocks between the starts of consecutive phase-3 windows of one cut.
     history_size : int, default=20
@@ -195,7 +198,7 @@ class DeepMPC(Saveable, BaseEstimator):
         sparsity_weight: float = 0.1,
         weight_decay: float = 1e-5,
         max_rows: int = 60000,
-        max_windows: int = 8000,
+        max_windows: int = 30000,
         window_stride: int = 1,
         history_size: int = 20,
         n_threads: int | None = 1,
