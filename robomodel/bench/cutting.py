@@ -14,6 +14,7 @@ baselines here hold out a tenth of their training cuts for early stopping.
 
 from __future__ import annotations
 
+import inspect
 import time
 from collections.abc import Callable, Sequence
 from pathlib import Path
@@ -266,8 +267,11 @@ def run_cutting_prediction(
     for name in models:
         say(f"fitting {name}")
         model = MODELS[name](seed)
+        options = {}
+        if "progress" in inspect.signature(model.fit).parameters:  # the long fits say how far
+            options["progress"] = lambda msg, name=name: say(f"fitting {name}: {msg}")
         t0 = time.perf_counter()
-        model.fit(X, U)
+        model.fit(X, U, **options)
         fit_s = time.perf_counter() - t0
         say(f"testing {name}")
         t0 = time.perf_counter()

@@ -468,7 +468,14 @@ class RecurrentSequence:
         pos = torch.cumsum(net(past, fut) * self.v_scale_, dim=1)
         return torch.mean((pos - target) ** 2)
 
-    def fit(self, X: Sequence[np.ndarray], U: Sequence[np.ndarray]) -> Self:
+    def fit(
+        self,
+        X: Sequence[np.ndarray],
+        U: Sequence[np.ndarray],
+        *,
+        progress: Callable[[str], None] | None = None,
+    ) -> Self:
+        """Train on cuts; ``progress``, if given, hears each epoch's losses (a line of text)."""
         for name, low in (("hidden", 1), ("layers", 1), ("stride", 1), ("max_epochs", 1)):
             _check_int(name, getattr(self, name), low)
         if self.cell not in RECURRENT_CELLS:
@@ -509,7 +516,7 @@ class RecurrentSequence:
                 )
             best, best_state, bad = np.inf, None, 0
             self.loss_curve_, self.validation_loss_curve_ = [], []
-            for _ in range(self.max_epochs):
+            for epoch in range(1, self.max_epochs + 1):
                 perm = torch.randperm(len(past), generator=gen)
                 total = 0.0
                 net.train()
@@ -523,12 +530,21 @@ class RecurrentSequence:
                     total += float(loss.detach()) * len(b)
                 self.loss_curve_.append(total / len(past))
                 if vw is None:
+                    if progress is not None:
+                        progress(
+                            f"epoch {epoch} of {self.max_epochs}, loss {total / len(past):.3g} mm^2"
+                        )
                     best_state = {k: t.clone() for k, t in net.state_dict().items()}
                     continue
                 net.eval()
                 with torch.no_grad():
                     vloss = float(self._loss(net, vpast, vfut, vtarget))
                 self.validation_loss_curve_.append(vloss)
+                if progress is not None:
+                    progress(
+                        f"epoch {epoch} of at most {self.max_epochs}, held-out loss "
+                        f"{vloss:.3g} mm^2 (best {min(best, vloss):.3g})"
+                    )
                 if vloss < best:
                     best, bad = vloss, 0
                     best_state = {k: t.clone() for k, t in net.state_dict().items()}

@@ -144,6 +144,20 @@ def test_seeded_fits_reproduce(data) -> None:
     assert np.abs(a - c).max() > 1e-6
 
 
+def test_progress_reports_every_phase_and_changes_nothing(data) -> None:
+    X, U = data["X"][:10], data["U"][:10]
+    px, pu, fu, _ = data["test"]
+    tiny = {**SMALL, "pretrain_iter": 30, "one_block_iter": 30, "recurrent_iter": 30}
+    heard: list[str] = []
+    a = DeepMPC(random_state=3, **tiny).fit(X, U, progress=heard.append)
+    b = DeepMPC(random_state=3, **tiny).fit(X, U)
+    for phase in ("phase 1 of 3", "phase 2 of 3", "phase 3 of 3"):
+        assert any(msg.startswith(phase) and "loss" in msg for msg in heard), phase
+    np.testing.assert_array_equal(
+        a.predict(px[:5], pu[:5], fu[:5]), b.predict(px[:5], pu[:5], fu[:5])
+    )
+
+
 def test_variants_by_name() -> None:
     assert deepmpc_variant("deepmpc").get_params() == DeepMPC().get_params()
     assert deepmpc_variant("deepmpc-no-recurrence").recurrent is False

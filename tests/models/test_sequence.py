@@ -111,3 +111,10 @@ def test_gru_training_raises_no_warning(cuts):
     with warnings.catch_warnings():
         warnings.simplefilter("error")
         sb.RecurrentSequence(hidden=8, stride=40, max_epochs=2).fit(X, U)
+
+
+def test_recurrent_fit_reports_each_epoch(cuts):
+    X, U, _ = cuts
+    heard: list[str] = []
+    model = sb.RecurrentSequence(hidden=8, stride=40, max_epochs=3).fit(X, U, progress=heard.append)
+    assert len(heard) == len(model.loss_curve_) and heard[0].startswith("epoch 1 of")

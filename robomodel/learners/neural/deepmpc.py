@@ -36,6 +36,7 @@ _PARAMS = (
 )  # fmt: skip
 _TRU = ("W_lc", "b_lc", "W_lp", "b_lp", "W_lo", "b_lo")
 _DECAYED = ("W_c", "W_f", "W_l", "W_o", "W_lc", "W_lp", "W_lo", "W_ll")
+_PROGRESS_EVERY = 25  # loss evaluations between progress reports
 
 
 def _check_pair(x: Any, u: Any, where: str) -> tuple[np.ndarray, np.ndarray]:
@@ -163,8 +164,9 @@ class DeepMPC(Saveable, BaseEstimator):
     x_scale_, u_mean_, u_scale_, a_mean_, a_scale_ : ndarray of shape (2,)
         Standardisation.
     loss_curves_ : dict of str to ndarray
-        Training loss after every L-BFGS iteration of each phase that ran
-        (``"autoencoder"``, ``"one_block"``, ``"recurrent"``).
+        Training loss at every loss evaluation (one or more per L-BFGS iteration, with the
+        line search) of each phase that ran (``"autoencoder"``, ``"one_block"``,
+        ``"recurrent"``).
     n_train_windows_ : int
         Windows that phase 3 used.
 
@@ -389,17 +391,24 @@ class DeepMPC(Saveable, BaseEstimator):
         tensors: list[torch.Tensor],
         loss_fn: Callable[[], torch.Tensor],
         n_iter: int,
+        label: str,
+        progress: Callable[[str], None] | None,
     ) -> np.ndarray:
-        """Run L-BFGS on ``tensors`` for ``n_iter`` iterations; the loss after each one."""
+        """Run L-BFGS on ``tensors`` for ``n_iter`` iterations; the loss at each evaluation.
+
+        ``progress`` hears ``label``, the evaluations so far and the loss every
+        ``_PROGRESS_EVERY`` evaluations.
+        """
         if n_iter == 0:
             return np.empty(0)
         for t in tensors:
             t.requires_grad_(True)
+        max_eval = int(n_iter) * 5 // 4 + 1
         opt = torch.optim.LBFGS(
             tensors,
             lr=1.0,
             max_iter=int(n_iter),
-            max_eval=int(n_iter) * 5 // 4 + 1,
+            max_eval=max_eval,
             history_size=int(self.history_size),
             tolerance_grad=1e-9,
             tolerance_change=1e-12,
@@ -414,6 +423,10 @@ class DeepMPC(Saveable, BaseEstimator):
                 raise ModelError("DeepMPC training diverged (non-finite loss)")
             loss.backward()
             curve.append(float(loss.detach()))
+            if progress is not None and len(curve) % _PROGRESS_EVERY == 1:
+                progress(
+                    f"{label}: evaluation {len(curve)} of at most {max_eval}, loss {curve[-1]:.4g}"
+                )
             return loss
 
         opt.step(closure)
@@ -432,6 +445,7 @@ class DeepMPC(Saveable, BaseEstimator):
         v: torch.Tensor,
         v_prev: torch.Tensor,
         rng: np.random.Generator,
+        progress: Callable[[str], None] | None,
     ) -> np.ndarray:
         nl, nv = int(self.n_latent), self.n_v_
         r = math.sqrt(6.0 / (nl + 2 * nv))
@@ -450,11 +464,17 @@ class DeepMPC(Saveable, BaseEstimator):
             decay = self._decay(p, _TRU) + 0.5 * float(self.weight_decay) * (dec_w**2).sum()
             return mse + float(self.sparsity_weight) * kl.sum() + decay
 
-        return self._lbfgs([p[k] for k in _TRU] + [dec_w, dec_b], loss, int(self.pretrain_iter))
+        return self._lbfgs(
+            [p[k] for k in _TRU] + [dec_w, dec_b],
+            loss,
+            int(self.pretrain_iter),
+            "phase 1 of 3, sparse auto-encoder",
+            progress,
+        )
 
     def _phase_one_block(
         self, p: dict[str, torch.Tensor], v: torch.Tensor, v_prev: torch.Tensor,
-        u_next: torch.Tensor, y: torch.Tensor,
+        u_next: torch.Tensor, y: torch.Tensor, progress: Callable[[str], None] | None,
     ) -> np.ndarray:  # fmt: skip
         names = [k for k in _PARAMS if k != "W_ll"]
         zero = torch.zeros(1, int(self.n_latent))
@@ -464,21 +484,47 @@ class DeepMPC(Saveable, BaseEstimator):
             pred = self._out(p, v, u_next, latent)
             return 0.5 * ((pred - y) ** 2).sum(dim=1).mean() + self._decay(p, names)
 
-        return self._lbfgs([p[k] for k in names], loss, int(self.one_block_iter))
+        return self._lbfgs(
+            [p[k] for k in names],
+            loss,
+            int(self.one_block_iter),
+            "phase 2 of 3, one-block prediction",
+            progress,
+        )
 
     def _phase_recurrent(
-        self, p: dict[str, torch.Tensor], V: torch.Tensor, Uf: torch.Tensor, Y: torch.Tensor
+        self,
+        p: dict[str, torch.Tensor],
+        V: torch.Tensor,
+        Uf: torch.Tensor,
+        Y: torch.Tensor,
+        progress: Callable[[str], None] | None,
     ) -> np.ndarray:
         def loss() -> torch.Tensor:
             pred = self._rollout(p, V, Uf)
             err = 0.5 * ((pred - Y) ** 2).sum(dim=(2, 3)).mean(dim=0).sum()
             return err / Y.shape[1] + self._decay(p, _PARAMS)
 
-        return self._lbfgs([p[k] for k in _PARAMS], loss, int(self.recurrent_iter))
+        return self._lbfgs(
+            [p[k] for k in _PARAMS],
+            loss,
+            int(self.recurrent_iter),
+            "phase 3 of 3, recurrent training",
+            progress,
+        )
 
     # ------------------------------------------------------------------ fitting
-    def fit(self, X: Sequence[Any], U: Sequence[Any]) -> DeepMPC:
+    def fit(
+        self,
+        X: Sequence[Any],
+        U: Sequence[Any],
+        *,
+        progress: Callable[[str], None] | None = None,
+    ) -> DeepMPC:
         """Learn from cuts: one (T_i, 2) position array (m) and one force array (N) per cut.
+
+        ``progress``, if given, is called with a line of text (phase, loss evaluations, loss)
+        now and then: phase 3 takes many minutes on the cutting bench's data.
 
         Cuts shorter than two blocks are skipped by phases 1-2 and cuts shorter than
         ``warmup_blocks + 1 + horizon_blocks`` blocks by phase 3.
@@ -543,15 +589,15 @@ class DeepMPC(Saveable, BaseEstimator):
                     [np.concatenate(a) for a in (rows_v, rows_vp, rows_un, rows_y)],
                     int(self.max_rows),
                 )
-                self.loss_curves_["autoencoder"] = self._phase_autoencoder(p, v, vp, rng)
-                self.loss_curves_["one_block"] = self._phase_one_block(p, v, vp, un, y)
+                self.loss_curves_["autoencoder"] = self._phase_autoencoder(p, v, vp, rng, progress)
+                self.loss_curves_["one_block"] = self._phase_one_block(p, v, vp, un, y, progress)
             self.n_train_windows_ = 0
             if self.recurrent:
                 V, Uf, Y = subsample(
                     [np.stack(win_v), np.stack(win_u), np.stack(win_y)], int(self.max_windows)
                 )
                 self.n_train_windows_ = len(V)
-                self.loss_curves_["recurrent"] = self._phase_recurrent(p, V, Uf, Y)
+                self.loss_curves_["recurrent"] = self._phase_recurrent(p, V, Uf, Y, progress)
         self.params_ = {k: t.detach().clone() for k, t in p.items()}
         return self
 
