@@ -528,12 +528,11 @@ class RecurrentSequence:
                     torch.nn.utils.clip_grad_norm_(net.parameters(), 1.0)
                     opt.step()
                     total += float(loss.detach()) * len(b)
-                self.loss_curve_.append(total / len(past))
+                train_loss = total / len(past)
+                self.loss_curve_.append(train_loss)
                 if vw is None:
                     if progress is not None:
-                        progress(
-                            f"epoch {epoch} of {self.max_epochs}, loss {total / len(past):.3g} mm^2"
-                        )
+                        progress(f"epoch {epoch} of {self.max_epochs}, loss {train_loss:.3g} mm^2")
                     best_state = {k: t.clone() for k, t in net.state_dict().items()}
                     continue
                 net.eval()
