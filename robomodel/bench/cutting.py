@@ -237,7 +237,9 @@ def run_cutting_prediction(
     data
         A ``.npz`` of :func:`robomodel.collect.cutting.collect_cuts` to use instead.
     progress
-        Called with a message before each stage (the command line's progress bar).
+        Called with a message before each stage (the command line's progress bar), and
+        during the fit of each model whose ``fit`` takes a ``progress`` callback (DeepMPC,
+        the recurrent nets).
     """
     from robomodel.collect.cutting import collect_cuts, load_cuts
     from robomodel.models.sequence import cut_windows
