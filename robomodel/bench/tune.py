@@ -40,7 +40,7 @@ def _pcesn_space(trial: Any) -> dict[str, Any]:
         "leak_rate": trial.suggest_float("leak_rate", 0.05, 1.0, log=True),
         "input_scaling": trial.suggest_float("input_scaling", 0.005, 0.5, log=True),
         "prior_scale": trial.suggest_float("prior_scale", 0.1, 30.0, log=True),
-        "hebbian_rate": trial.suggest_float("hebbian_rate", 1e-5, 3e-3, log=True),
+        "hebbian_rate": trial.suggest_float("hebbian_rate", 1e-4, 3e-2, log=True),
     }
 
 

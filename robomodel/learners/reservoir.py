@@ -5,15 +5,19 @@ an input u_t (standardised with statistics frozen at the first fit):
 
     h_t = W_in u_t                                                (eq. 1)
     W_in += eta_t (h_t u_t^T - LT[h_t h_t^T] W_in)                (eq. 2, Sanger)
-    r_t = (1 - a) r_{t-1} + a tanh(W_res r_{t-1} + W_self D h_t + b)  (eq. 3, leaky)
+    r_t = (1 - a) r_{t-1} + a tanh(W_res r_{t-1} + W_self h_t + b)  (eq. 3, leaky)
     o_t = W_out c_t,   c_t = [1, u_t, r_t]                        (eq. 4)
-
-with D = diag(1 / RMS(h)) from running statistics, so that every principal
-component, not only the first, drives the reservoir.
 
 W_in, trained by the generalised Hebbian rule with a learning rate that decays
 as eta_t = eta_0 / (1 + t / t_eta), converges to the principal directions of
-the input, decorrelating what drives the reservoir. The readout sees the
+the input, decorrelating what drives the reservoir. The rule is a stochastic
+approximation that needs roughly independent samples, so :meth:`fit` gives it
+the training inputs in a seeded random order: in time order at 100 Hz it
+tracks the covariance of the last few seconds, and the minor rows never
+converge. The components are not whitened: scaling each to unit variance
+would blow up the directions in which the robot barely moves, which are
+mostly sensor noise (on KUKA's validation folds, a third more one-step
+velocity error). The readout sees the
 standardised input itself beside the reservoir (the usual ESN readout): a
 readout on h would chase W_in while it learns, and at 100 Hz the next state
 differs from the current one by less than that drift. W_res and W_self are
@@ -27,6 +31,12 @@ same however many samples came before (memory-less).
 The study writes eq. 3 as r_{t+1} = -zeta r_t + g(...); we use the standard
 leaky-integrator form of Jaeger et al. (2007), whose leak rate a in (0, 1]
 keeps the state a convex combination of its past and the new activation.
+
+Inputs are clipped to the range the model has learned from (``clip_inputs``):
+a state outside every training trajectory then saturates the features
+instead of extrapolating through them. On the KUKA trajectory that leaves
+the training range most (7, outside it on seven inputs for a quarter to
+almost half of its samples), this halves the one-step velocity error.
 """
 
 from __future__ import annotations
@@ -112,13 +122,13 @@ class PCESN(Saveable, RegressorMixin, BaseEstimator):
         Reservoir biases are uniform in [-bias_scaling, bias_scaling].
     n_components : int or None, default=None
         Width of the self-organised layer (None: as many as inputs).
-    hebbian_rate : float, default=1e-3
+    hebbian_rate : float, default=1e-2
         eta_0 of the generalised Hebbian rule (0 freezes W_in at its start).
     hebbian_decay : float, default=1e4
         t_eta: the learning rate halves after this many samples.
     hebbian_epochs : int, default=1
-        Passes of the Hebbian rule over the training inputs in :meth:`fit`
-        before the readout learns, with W_in then frozen for the readout's
+        Passes of the Hebbian rule over the training inputs in :meth:`fit`, in a
+        seeded random order, before the readout learns, with W_in then frozen for the readout's
         pass. The rule is unsupervised, so it can settle first; learning both
         at once (0) gives the readout features made with a W_in that moves
         under it, which cost a third more one-step error on Baxter's
@@ -130,6 +140,9 @@ class PCESN(Saveable, RegressorMixin, BaseEstimator):
         Normal-Inverse-Gamma prior of the readout (see BayesianLinearRegression):
         weights ~ N(0, s2 prior_scale^2 I) (the study's V0 = I is prior_scale=1),
         noise variance ~ IG(a0, b0).
+    clip_inputs : bool, default=True
+        Clip each input to the range of the inputs learned from (widened by
+        every ``fit`` and ``partial_fit``) before it enters the network.
     washout : int, default=0
         Samples at the start of each training sequence left out of the readout
         while the reservoir forgets its zero initial state.
@@ -145,8 +158,9 @@ class PCESN(Saveable, RegressorMixin, BaseEstimator):
     ----------
     W_in_ : (m, d_r) self-organised weights, d_r = len(reservoir_inputs_).
     W_res_ : (N, N) recurrent weights (dense below 1000 units).
-    W_self_ : (N, m).  bias_ : (N,).  h_power_ : (m,) running mean of h^2.
+    W_self_ : (N, m).  bias_ : (N,).
     input_mean_, input_scale_ : (d,) the frozen input standardisation.
+    input_low_, input_high_ : (d,) the range of the inputs learned from.
     posterior_ : NIGPosterior of the readout.
     n_updates_ : int, samples the Hebbian layer has learned from (its clock).
 
@@ -170,13 +184,14 @@ class PCESN(Saveable, RegressorMixin, BaseEstimator):
         input_density: float = 1.0,
         bias_scaling: float = 0.2,
         n_components: int | None = None,
-        hebbian_rate: float = 1e-3,
+        hebbian_rate: float = 1e-2,
         hebbian_decay: float = 1e4,
         hebbian_epochs: int = 1,
         hebbian_init: str = "identity",
         prior_scale: float = 1.0,
         a0: float = 1e-6,
         b0: float = 1e-6,
+        clip_inputs: bool = True,
         washout: int = 0,
         reservoir_inputs: Sequence[int] | None = None,
         random_state: int = 0,
@@ -196,6 +211,7 @@ class PCESN(Saveable, RegressorMixin, BaseEstimator):
         self.prior_scale = prior_scale
         self.a0 = a0
         self.b0 = b0
+        self.clip_inputs = clip_inputs
         self.washout = washout
         self.reservoir_inputs = reservoir_inputs
         self.random_state = random_state
@@ -264,7 +280,8 @@ class PCESN(Saveable, RegressorMixin, BaseEstimator):
             1 + d + n, self.n_outputs_, prior_scale=self.prior_scale, a0=self.a0, b0=self.b0
         )
         self.n_updates_ = 0
-        self.h_power_ = np.ones(m)
+        self.input_low_ = np.full(d, np.inf)
+        self.input_high_ = np.full(d, -np.inf)
         self._state = np.zeros(n)
 
     # --------------------------------------------------------------- the network
@@ -277,29 +294,32 @@ class PCESN(Saveable, RegressorMixin, BaseEstimator):
         h = self.W_in_ @ u
         if self.hebbian_rate > 0:
             eta = self.hebbian_rate / (1.0 + self.n_updates_ / self.hebbian_decay)
+            # The rule diverges once eta |u|^2 passes about 2; an outlier (or an online
+            # start whose standardisation saw few samples) takes a step capped at 1.
+            eta = min(eta, 1.0 / max(float(u @ u), 1e-12))
             back = np.cumsum(h[:, None] * self.W_in_, axis=0)
             self.W_in_ += eta * h[:, None] * (u[None, :] - back)
         self.n_updates_ += 1
-        self.h_power_ += (h * h - self.h_power_) / self.n_updates_
         return h
 
     def _check_hebbian(self) -> None:
-        """Sanger's rule diverges when eta |u|^2 grows past about 2: say so, never go on."""
+        """A non-finite W_in (inputs too large to square in floating point): say so, stop."""
         if not np.all(np.isfinite(self.W_in_)):
             raise ModelError(
                 f"PCESN: the Hebbian layer diverged (hebbian_rate={self.hebbian_rate!r} is too "
                 "large for these inputs); lower hebbian_rate"
             )
 
-    def _h_scale(self) -> np.ndarray:
-        """Running RMS of each self-organised unit: the reservoir sees h / RMS(h).
-
-        The principal components' variances span orders of magnitude; without
-        this the first component alone would drive the reservoir.
-        """
-        return np.sqrt(np.maximum(self.h_power_, 1e-12))
+    def _widen_range(self, seqs: list[np.ndarray]) -> None:
+        """Extend the learned input range by the inputs about to be learned from."""
+        for U in seqs:
+            self.input_low_ = np.minimum(self.input_low_, U.min(axis=0))
+            self.input_high_ = np.maximum(self.input_high_, U.max(axis=0))
 
     def _standardise(self, U: np.ndarray) -> np.ndarray:
+        """Standardised inputs, clipped to the learned range if ``clip_inputs``."""
+        if self.clip_inputs:
+            U = np.clip(U, self.input_low_, self.input_high_)
         return (U - self.input_mean_) / self.input_scale_
 
     def _features(self, U: np.ndarray, learn: bool) -> np.ndarray:
@@ -310,11 +330,9 @@ class PCESN(Saveable, RegressorMixin, BaseEstimator):
         C[:, 0] = 1.0
         C[:, 1 : 1 + d] = U
         if learn:
-            H = np.array(
-                [self._hebbian_step(u) / self._h_scale() for u in U[:, self.reservoir_inputs_]]
-            )
+            H = np.array([self._hebbian_step(u) for u in U[:, self.reservoir_inputs_]])
         else:
-            H = (U[:, self.reservoir_inputs_] @ self.W_in_.T) / self._h_scale()
+            H = U[:, self.reservoir_inputs_] @ self.W_in_.T
         # With h known for every step, the input drive is one matrix product;
         # only the recurrence itself has to run step by step.
         drive = H.reshape(len(U), -1) @ self.W_self_.T + self.bias_
@@ -328,9 +346,9 @@ class PCESN(Saveable, RegressorMixin, BaseEstimator):
 
     def _online_step(self, u: np.ndarray, r: np.ndarray, learn: bool) -> np.ndarray:
         """Features of one raw input u (d,) from state r; updates the running state."""
-        u = (u - self.input_mean_) / self.input_scale_
+        u = self._standardise(u)
         v = u[self.reservoir_inputs_]
-        h = (self._hebbian_step(v) if learn else self.W_in_ @ v) / self._h_scale()
+        h = self._hebbian_step(v) if learn else self.W_in_ @ v
         a = self.leak_rate
         r = (1.0 - a) * r + a * np.tanh(self.W_res_ @ r + self.W_self_ @ h + self.bias_)
         self._state = r
@@ -347,9 +365,12 @@ class PCESN(Saveable, RegressorMixin, BaseEstimator):
         """
         seqs, targets = self._check_xy(X, y, reset=True)
         self._initialise(seqs, targets)
-        for _ in range(self.hebbian_epochs):
-            for U in seqs:
-                for u in self._standardise(U)[:, self.reservoir_inputs_]:
+        self._widen_range(seqs)
+        if self.hebbian_epochs > 0:
+            V = np.vstack([self._standardise(U)[:, self.reservoir_inputs_] for U in seqs])
+            rng = np.random.default_rng([self.random_state, 1])
+            for _ in range(self.hebbian_epochs):
+                for u in V[rng.permutation(len(V))]:
                     self._hebbian_step(u)
         self._check_hebbian()
         learn = self.hebbian_epochs == 0
@@ -376,6 +397,7 @@ class PCESN(Saveable, RegressorMixin, BaseEstimator):
         seqs, targets = self._check_xy(X, y, reset=first)
         if first:
             self._initialise(seqs, targets)
+        self._widen_range(seqs)
         is_list = not (isinstance(X, np.ndarray) and X.ndim <= 2)
         post = self.posterior_
         for U, Y in zip(seqs, targets, strict=True):

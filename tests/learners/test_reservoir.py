@@ -66,6 +66,34 @@ def test_hebbian_layer_finds_the_principal_directions():
     np.testing.assert_allclose(model.W_in_ @ model.W_in_.T, np.eye(3), atol=0.05)
 
 
+def test_hebbian_layer_converges_on_time_correlated_inputs():
+    # Robot data is slow at its sampling rate: neighbouring samples are almost equal.
+    # The rule only converges when fit gives it the samples out of time order.
+    t = np.arange(20_000) * 0.01
+    rng = np.random.default_rng(1)
+    latent = np.column_stack([2 * np.sin(0.7 * t), np.sin(1.9 * t + 1), 0.5 * np.sin(4.1 * t)])
+    X = latent @ rng.normal(size=(3, 3))
+    model = PCESN(n_reservoir=5).fit(X, np.zeros((len(X), 1)))
+    Z = (X - model.input_mean_) / model.input_scale_
+    eigvec = np.linalg.eigh(np.cov(Z.T))[1][:, ::-1]
+    np.testing.assert_allclose(np.abs(model.W_in_[:2] @ eigvec), np.eye(3)[:2], atol=0.05)
+
+
+def test_inputs_beyond_the_learned_range_are_clipped_to_it():
+    X, Y = _pendulum(T=400)
+    model = PCESN(n_reservoir=30).fit(X, Y)
+    far = X[:20].copy()
+    far[:, 2] = 3 * X[:, 2].max()  # a torque three times any learned from
+    edge = far.copy()
+    edge[:, 2] = X[:, 2].max()
+    np.testing.assert_allclose(model.predict(far), model.predict(edge))
+    unclipped = PCESN(n_reservoir=30, clip_inputs=False).fit(X, Y)
+    assert not np.allclose(unclipped.predict(far), unclipped.predict(edge))
+    # Learning from the far inputs widens the range: they are no longer clipped.
+    model.partial_fit(far, Y[:20])
+    np.testing.assert_array_equal(model.input_high_[2], far[0, 2])
+
+
 def test_predictive_std_is_positive_and_finite():
     X, Y = _pendulum(T=500)
     mean, std = PCESN(n_reservoir=30).fit(X, Y).predict(X, return_std=True)
@@ -97,10 +125,15 @@ def test_errors_are_named():
         model.predict(bad)
 
 
-def test_a_diverging_hebbian_layer_is_a_named_error():
+def test_a_huge_hebbian_rate_stays_stable():
+    # Uncapped, eta |u|^2 far above 2 makes Sanger's rule diverge to inf within a few steps.
     X, Y = _pendulum(T=300)
-    with pytest.raises(ModelError, match="Hebbian layer diverged"), np.errstate(all="ignore"):
-        PCESN(n_reservoir=10, hebbian_rate=5.0).fit(X * 100, Y)
+    for model in (
+        PCESN(n_reservoir=10, hebbian_rate=5.0).fit(X, Y),
+        PCESN(n_reservoir=10, hebbian_rate=5.0).partial_fit(X, Y),
+    ):
+        assert np.all(np.isfinite(model.W_in_))
+        np.testing.assert_array_less(np.linalg.norm(model.W_in_, axis=1), 1.5)
 
 
 def test_same_seed_same_numbers():
