@@ -319,7 +319,7 @@ class PCESN(Saveable, RegressorMixin, BaseEstimator):
     def _standardise(self, U: np.ndarray) -> np.ndarray:
         """Standardised inputs, clipped to the learned range if ``clip_inputs``."""
         if self.clip_inputs:
-            U = np.clip(U, self.input_low_, self.input_high_)
+            U = np.minimum(np.maximum(U, self.input_low_), self.input_high_)  # np.clip is slower
         return (U - self.input_mean_) / self.input_scale_
 
     def _features(self, U: np.ndarray, learn: bool) -> np.ndarray:
