@@ -16,8 +16,8 @@ the training inputs in a seeded random order: in time order at 100 Hz it
 tracks the covariance of the last few seconds, and the minor rows never
 converge. The components are not whitened: scaling each to unit variance
 would blow up the directions in which the robot barely moves, which are
-mostly sensor noise (on KUKA's validation folds, a third more one-step
-velocity error). The readout sees the
+mostly sensor noise (on KUKA's validation folds, with the rule converged,
+eight times the one-step velocity error). The readout sees the
 standardised input itself beside the reservoir (the usual ESN readout): a
 readout on h would chase W_in while it learns, and at 100 Hz the next state
 differs from the current one by less than that drift. W_res and W_self are
