@@ -306,8 +306,8 @@ class PCESN(Saveable, RegressorMixin, BaseEstimator):
         """A non-finite W_in (inputs too large to square in floating point): say so, stop."""
         if not np.all(np.isfinite(self.W_in_)):
             raise ModelError(
-                f"PCESN: the Hebbian layer diverged (hebbian_rate={self.hebbian_rate!r} is too "
-                "large for these inputs); lower hebbian_rate"
+                "PCESN: the Hebbian layer diverged: the standardised inputs are too large to "
+                "square in floating point; rescale the inputs"
             )
 
     def _widen_range(self, seqs: list[np.ndarray]) -> None:
