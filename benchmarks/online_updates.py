@@ -3,12 +3,14 @@
 1. Seconds per ``partial_fit`` of one sample after 1e3, 1e4, 1e5 samples seen,
    on the real Baxter data cycled and on one core, beside ReservoirPy's ESN
    of the same size with its RLS readout (``Reservoir.step`` +
-   ``RLS.partial_fit``, through the same wrapper API), in the same run.
+   ``RLS.partial_fit``, through the same wrapper API), in the same run: the
+   pair is repeated, alternating, and each checkpoint's median over the repeats
+   is reported (a shared machine has slow phases of tens of seconds).
 2. The recursive Normal-Inverse-Gamma readout after 10^6 updates against the
    batch posterior of the same features (sufficient statistics accumulated in
    float64): relative difference of the weights and of the predictions.
 
-    python benchmarks/online_updates.py [--updates 1000000] [--reservoir 200]
+    python benchmarks/online_updates.py [--updates 1000000] [--reservoir 300] [--repeats 3]
 
 Prints a table and writes benchmarks/results/online_updates.json.
 """
@@ -17,7 +19,6 @@ from __future__ import annotations
 
 import argparse
 import json
-import platform
 import time
 from pathlib import Path
 
@@ -25,6 +26,7 @@ import numpy as np
 from scipy.linalg import cho_factor, cho_solve
 
 from robomodel import datasets
+from robomodel.bench.runner import machine_info
 from robomodel.learners import PCESN
 from robomodel.learners.linear import NIGPosterior
 
@@ -66,8 +68,7 @@ def soundness(X, Y, n_reservoir, updates, chunk=20_000):
     while done < updates:
         idx = np.arange(done, min(done + chunk, updates)) % n
         C = model._features(X[idx], learn=False)
-        for c, y in zip(C, Y[idx], strict=True):
-            post.update(c, y)
+        post.absorb(C, Y[idx])  # one recursive update per row
         ctc += C.T @ C
         cty += C.T @ Y[idx]
         done += len(idx)
@@ -101,22 +102,34 @@ def _main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--updates", type=int, default=1_000_000)
     parser.add_argument("--reservoir", type=int, default=PCESN().n_reservoir)
+    parser.add_argument("--repeats", type=int, default=3)
     args = parser.parse_args()
     X, Y = _data()
     checkpoints = (1_000, 10_000, 100_000)
-    ours = time_online(PCESN(n_reservoir=args.reservoir), X, Y, checkpoints, window=2000)
-    print("PC-ESN++ us/update:", {k: round(v * 1e6, 1) for k, v in ours.items()})
     try:
         from robomodel.learners.peers import ReservoirPyESN
-
-        peer_model = ReservoirPyESN(n_reservoir=args.reservoir)
-        peer = time_online(peer_model, X, Y, (1_000, 10_000), window=500)
-        print("ReservoirPy RLS us/update:", {k: round(v * 1e6, 1) for k, v in peer.items()})
+    except ImportError:
+        ReservoirPyESN = None
+        print("reservoirpy not installed: no peer measured")
+    # A shared machine has slow phases of tens of seconds: repeat the pair, alternating,
+    # and take each checkpoint's median over the repeats.
+    runs, peer_runs = [], []
+    for rep in range(args.repeats):
+        runs.append(time_online(PCESN(n_reservoir=args.reservoir), X, Y, checkpoints, 2000))
+        print(f"[{rep}] PC-ESN++ us/update:", {k: round(v * 1e6, 1) for k, v in runs[-1].items()})
+        if ReservoirPyESN is not None:
+            peer_model = ReservoirPyESN(n_reservoir=args.reservoir)
+            peer_runs.append(time_online(peer_model, X, Y, (1_000, 10_000), window=500))
+            print(
+                f"[{rep}] ReservoirPy RLS us/update:",
+                {k: round(v * 1e6, 1) for k, v in peer_runs[-1].items()},
+            )
+    ours = {k: float(np.median([r[k] for r in runs])) for k in checkpoints}
+    peer, ratio = None, None
+    if peer_runs:
+        peer = {k: float(np.median([r[k] for r in peer_runs])) for k in peer_runs[0]}
         ratio = np.mean(list(peer.values())) / np.mean(list(ours.values()))
         print(f"PC-ESN++ is {ratio:.1f}x faster per update than ReservoirPy (same reservoir size)")
-    except ImportError:
-        peer, ratio = None, None
-        print("reservoirpy not installed: no peer measured")
     spread = max(ours.values()) / min(ours.values())
     print(f"PC-ESN++: {1 / np.mean(list(ours.values())):,.0f} updates/s; max/min {spread:.2f}")
     sound = soundness(X, Y, args.reservoir, args.updates)
@@ -126,10 +139,11 @@ def _main() -> None:
     out.write_text(
         json.dumps(
             {
-                "machine": platform.processor() or platform.machine(),
+                "machine": machine_info(),
                 "command": "python benchmarks/online_updates.py",
                 "pcesn_seconds_per_update": ours,
                 "reservoirpy_seconds_per_update": peer,
+                "repeats": {"pcesn": runs, "reservoirpy": peer_runs},
                 "speed_ratio": ratio,
                 "soundness": sound,
             },

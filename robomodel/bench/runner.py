@@ -24,7 +24,8 @@ __all__ = ["machine_info", "run_study", "write_json_atomic"]
 def machine_info() -> dict[str, Any]:
     """What ran the study: CPU, cores, Python and the versions that matter."""
     versions = {}
-    for pkg in ("robomodel", "numpy", "scipy", "scikit-learn", "torch", "gpytorch", "pin", "ray"):
+    packages = "robomodel numpy scipy numba scikit-learn torch gpytorch pin ray".split()
+    for pkg in packages:
         try:
             versions[pkg] = metadata.version(pkg)
         except metadata.PackageNotFoundError:

@@ -194,8 +194,8 @@ def render_tables(records: list[dict[str, Any]], spec: StudySpec, machine: str =
                 "",
                 "### Microseconds per model update against samples seen (Fig. 7)",
                 "",
-                "online: one `partial_fit` of one sample; refit: a memory-based learner "
-                "refits on all n samples it has.",
+                "online: one `partial_fit` of one sample (the median of 500 timed in a row); "
+                "refit: a memory-based learner refits on all n samples it has.",
                 "",
                 *table,
             ]

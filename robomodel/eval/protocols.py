@@ -75,15 +75,16 @@ def horizons(
 
 
 def update_timing(
-    update: Callable[[int], None], checkpoints: Sequence[int], window: int = 200
+    update: Callable[[int], None], checkpoints: Sequence[int], window: int = 500
 ) -> dict[int, float]:
     """Seconds per call of ``update(i)`` on one core, around each number of samples seen.
 
     ``update(i)`` absorbs sample i. Between checkpoints the updates run
-    untimed; at each checkpoint the next ``window`` updates are timed and
-    their mean is reported, so the figure is the cost of one update after
-    that many samples. BLAS is held to one thread: a control loop owns one
-    core, and for matrices this small threads cost more than they give.
+    untimed; at each checkpoint the next ``window`` updates are timed one by
+    one and their median is reported, so the figure is the cost of one update
+    after that many samples, not of the shared machine's occasional stall. BLAS
+    is held to one thread: a control loop owns one core, and for matrices this
+    small threads cost more than they give.
     """
     out: dict[int, float] = {}
     seen = 0
@@ -92,11 +93,13 @@ def update_timing(
             while seen < checkpoint:
                 update(seen)
                 seen += 1
-            start = time.perf_counter()
-            for _ in range(window):
+            seconds = np.empty(window)
+            for k in range(window):
+                start = time.perf_counter()
                 update(seen)
+                seconds[k] = time.perf_counter() - start
                 seen += 1
-            out[int(checkpoint)] = (time.perf_counter() - start) / window
+            out[int(checkpoint)] = float(np.median(seconds))
     return out
 
 

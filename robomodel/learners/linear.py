@@ -38,6 +38,7 @@ from sklearn.utils.validation import check_is_fitted, validate_data
 from threadpoolctl import ThreadpoolController
 
 from robomodel.errors import ConfigError, ModelError
+from robomodel.learners._compiled import nig_absorb
 from robomodel.learners.unified import UnifiedModel
 from robomodel.saving import Saveable
 
@@ -109,20 +110,28 @@ class NIGPosterior:
         return cls(np.asfortranarray(mean), np.asfortranarray(cov), a0 + 0.5 * n, b, n)
 
     def update(self, c: np.ndarray, y: np.ndarray) -> None:
-        """Absorb one sample in place: c (p,) features, y (k,) targets; O(p^2).
+        """Absorb one sample in place: c (p,) features, y (k,) targets; O(p^2)."""
+        self.absorb(np.reshape(c, (1, -1)), np.reshape(y, (1, -1)))
 
-        Sherman-Morrison on Lambda^-1 with the symmetric rank-1 BLAS update,
-        which keeps the covariance exactly symmetric however many updates run;
-        both BLAS calls work in place on the Fortran-ordered arrays.
+    def absorb(self, C: np.ndarray, Y: np.ndarray) -> None:
+        """Absorb the rows of C (T, p) and Y (T, k) one by one, in place; O(p^2) each.
+
+        Sherman-Morrison on Lambda^-1 with the symmetric rank-1 BLAS update, which
+        keeps the covariance exactly symmetric however many updates run; one compiled
+        call (:func:`robomodel.learners._compiled.nig_absorb`) works in place on the
+        Fortran-ordered arrays.
         """
-        k = blas.dsymv(1.0, self.cov, c, lower=0)
-        s = 1.0 + c @ k
-        err = y - c @ self.mean
-        blas.dger(1.0 / s, k, err, a=self.mean, overwrite_a=1)
-        blas.dsyr(-1.0 / s, k, a=self.cov, lower=0, overwrite_a=1)
-        self.a += 0.5
-        self.b += 0.5 * err * err / s
-        self.n_seen += 1
+        if not (self.cov.flags.f_contiguous and self.mean.flags.f_contiguous):
+            self.cov, self.mean = np.asfortranarray(self.cov), np.asfortranarray(self.mean)
+        C = np.ascontiguousarray(C, dtype=np.float64)  # BLAS reads each row with unit stride
+        done = nig_absorb(self.cov, self.mean, self.b, C, np.asarray(Y, dtype=np.float64))
+        self.a += 0.5 * done
+        self.n_seen += done
+        if done < len(C):
+            raise ModelError(
+                f"NIGPosterior: at row {done}, c^T Lambda^-1 c or the residual is not finite "
+                f"(features or targets too large to square); rows from {done} on were not absorbed"
+            )
 
     def full_cov(self) -> np.ndarray:
         """Lambda^-1 as a full symmetric matrix (only its upper triangle is maintained)."""
@@ -237,8 +246,7 @@ class BayesianLinearRegression(Saveable, MultiOutputMixin, RegressorMixin, BaseE
                 f"partial_fit got {Y.shape[1]} outputs, the model has "
                 f"{self.posterior_.mean.shape[1]}"
             )
-        for c, target in zip(self._design(X), Y, strict=True):
-            self.posterior_.update(c, target)
+        self.posterior_.absorb(self._design(X), Y)
         return self
 
     def predict(

@@ -49,6 +49,7 @@ from sklearn.base import BaseEstimator, RegressorMixin
 from sklearn.utils.validation import check_is_fitted
 
 from robomodel.errors import ConfigError, ModelError
+from robomodel.learners._compiled import INPUT_LIMIT, pcesn_run, sanger_pass
 from robomodel.learners.linear import NIGPosterior, student_t_std
 from robomodel.saving import Saveable
 
@@ -157,7 +158,7 @@ class PCESN(Saveable, RegressorMixin, BaseEstimator):
     Attributes
     ----------
     W_in_ : (m, d_r) self-organised weights, d_r = len(reservoir_inputs_).
-    W_res_ : (N, N) recurrent weights (dense below 1000 units).
+    W_res_ : (N, N) recurrent weights (dense).
     W_self_ : (N, m).  bias_ : (N,).
     input_mean_, input_scale_ : (d,) the frozen input standardisation.
     input_low_, input_high_ : (d,) the range of the inputs learned from.
@@ -268,8 +269,9 @@ class PCESN(Saveable, RegressorMixin, BaseEstimator):
         radius = _spectral_radius(W)
         if radius > 0:
             W *= self.spectral_radius / radius
-        # Dense storage is faster than CSR for a matrix-vector product below ~1000 units.
-        self.W_res_ = W if n <= 1000 else sparse.csr_array(W)
+        # Dense: BLAS's product beats a sparse one at these sizes, and the readout's
+        # covariance is (1 + d + N)^2 dense anyway, so this at most doubles the memory.
+        self.W_res_ = W
         self.W_self_ = rng.uniform(-self.input_scaling, self.input_scaling, size=(n, m))
         if self.input_density < 1:
             self.W_self_ *= rng.random((n, m)) < self.input_density
@@ -284,75 +286,37 @@ class PCESN(Saveable, RegressorMixin, BaseEstimator):
         self.input_high_ = np.full(d, -np.inf)
         self._state = np.zeros(n)
 
+    def _after_load(self) -> None:
+        if sparse.issparse(getattr(self, "W_res_", None)):  # saved before W_res was dense
+            self.W_res_ = self.W_res_.toarray()
+
     # --------------------------------------------------------------- the network
-    def _hebbian_step(self, u: np.ndarray) -> np.ndarray:
-        """h = W_in u for a standardised input u, then Sanger's update of W_in (eq. 2).
+    def _run(self, U: np.ndarray, r: np.ndarray, learn: bool, where: str = "X") -> np.ndarray:
+        """Readout features C (T, p) of raw inputs U (T, d) from state r (updated in place).
 
-        LT[h h^T] W_in has rows h_j sum_{k<=j} h_k W_k, a cumulative sum, so
-        the update costs O(m d) rather than a full matrix product.
+        With ``learn`` the Hebbian layer learns from each row and the learned input
+        range widens to it; otherwise inputs are clipped to that range (``clip_inputs``).
+        One compiled call runs every row (robomodel.learners._compiled).
         """
-        h = self.W_in_ @ u
-        if self.hebbian_rate > 0:
-            eta = self.hebbian_rate / (1.0 + self.n_updates_ / self.hebbian_decay)
-            # The rule diverges once eta |u|^2 passes about 2; an outlier (or an online
-            # start whose standardisation saw few samples) takes a step capped at 1.
-            eta = min(eta, 1.0 / max(float(u @ u), 1e-12))
-            back = np.cumsum(h[:, None] * self.W_in_, axis=0)
-            self.W_in_ += eta * h[:, None] * (u[None, :] - back)
-        self.n_updates_ += 1
-        return h
-
-    def _check_hebbian(self) -> None:
-        """A non-finite W_in (inputs too large to square in floating point): say so, stop."""
-        if not np.all(np.isfinite(self.W_in_)):
+        C = np.empty((U.shape[0], self.posterior_.mean.shape[0]))
+        bad = pcesn_run(
+            U, learn, self.hebbian_rate, self.hebbian_decay, self.n_updates_, self.clip_inputs,
+            self.input_low_, self.input_high_, self.input_mean_, self.input_scale_,
+            self.reservoir_inputs_, self.W_in_, self.W_res_, self.W_self_, self.bias_,
+            self.leak_rate, r, C,
+        )  # fmt: skip
+        if bad >= 0:
             raise ModelError(
-                "PCESN: the Hebbian layer diverged: the standardised inputs are too large to "
-                "square in floating point; rescale the inputs"
+                f"PCESN: {where} row {bad} lies more than {INPUT_LIMIT:.0e} standard deviations "
+                "from the inputs' mean; its square overflows, so it cannot be learned from"
             )
-
-    def _widen_range(self, seqs: list[np.ndarray]) -> None:
-        """Extend the learned input range by the inputs about to be learned from."""
-        for U in seqs:
-            self.input_low_ = np.minimum(self.input_low_, U.min(axis=0))
-            self.input_high_ = np.maximum(self.input_high_, U.max(axis=0))
-
-    def _standardise(self, U: np.ndarray) -> np.ndarray:
-        """Standardised inputs, clipped to the learned range if ``clip_inputs``."""
-        if self.clip_inputs:
-            U = np.minimum(np.maximum(U, self.input_low_), self.input_high_)  # np.clip is slower
-        return (U - self.input_mean_) / self.input_scale_
-
-    def _features(self, U: np.ndarray, learn: bool) -> np.ndarray:
-        """Readout features c_t = [1, u_t, r_t] (T, p) of one sequence from a zero state."""
-        U = self._standardise(U)
-        d = U.shape[1]
-        C = np.empty((U.shape[0], 1 + d + self.n_reservoir))
-        C[:, 0] = 1.0
-        C[:, 1 : 1 + d] = U
         if learn:
-            H = np.array([self._hebbian_step(u) for u in U[:, self.reservoir_inputs_]])
-        else:
-            H = U[:, self.reservoir_inputs_] @ self.W_in_.T
-        # With h known for every step, the input drive is one matrix product;
-        # only the recurrence itself has to run step by step.
-        drive = H.reshape(len(U), -1) @ self.W_self_.T + self.bias_
-        a = self.leak_rate
-        r = np.zeros(self.n_reservoir)
-        W = self.W_res_
-        for t in range(U.shape[0]):
-            r = (1.0 - a) * r + a * np.tanh(W @ r + drive[t])
-            C[t, 1 + d :] = r
+            self.n_updates_ += U.shape[0]
         return C
 
-    def _online_step(self, u: np.ndarray, r: np.ndarray, learn: bool) -> np.ndarray:
-        """Features of one raw input u (d,) from state r; updates the running state."""
-        u = self._standardise(u)
-        v = u[self.reservoir_inputs_]
-        h = self._hebbian_step(v) if learn else self.W_in_ @ v
-        a = self.leak_rate
-        r = (1.0 - a) * r + a * np.tanh(self.W_res_ @ r + self.W_self_ @ h + self.bias_)
-        self._state = r
-        return np.concatenate(([1.0], u, r))
+    def _features(self, U: np.ndarray, learn: bool, where: str = "X") -> np.ndarray:
+        """Readout features c_t = [1, u_t, r_t] (T, p) of one sequence from a zero state."""
+        return self._run(U, np.zeros(self.n_reservoir), learn, where)
 
     # ------------------------------------------------------------------ learning
     def fit(self, X: ArrayOrSequences, y: ArrayOrSequences) -> PCESN:
@@ -365,17 +329,21 @@ class PCESN(Saveable, RegressorMixin, BaseEstimator):
         """
         seqs, targets = self._check_xy(X, y, reset=True)
         self._initialise(seqs, targets)
-        self._widen_range(seqs)
+        for U in seqs:
+            self.input_low_ = np.minimum(self.input_low_, U.min(axis=0))
+            self.input_high_ = np.maximum(self.input_high_, U.max(axis=0))
         if self.hebbian_epochs > 0:
-            V = np.vstack([self._standardise(U)[:, self.reservoir_inputs_] for U in seqs])
+            V = np.vstack([(U - self.input_mean_) / self.input_scale_ for U in seqs])
+            V = V[:, self.reservoir_inputs_]
             rng = np.random.default_rng([self.random_state, 1])
+            rate = (self.hebbian_rate, self.hebbian_decay)
             for _ in range(self.hebbian_epochs):
-                for u in V[rng.permutation(len(V))]:
-                    self._hebbian_step(u)
-        self._check_hebbian()
+                sanger_pass(self.W_in_, V[rng.permutation(len(V))], *rate, self.n_updates_)
+                self.n_updates_ += len(V)
         learn = self.hebbian_epochs == 0
-        design = np.vstack([self._features(U, learn=learn)[self.washout :] for U in seqs])
-        self._check_hebbian()
+        design = np.vstack(
+            [self._features(U, learn, f"X[{i}]")[self.washout :] for i, U in enumerate(seqs)]
+        )
         Y_all = np.vstack([Y[self.washout :] for Y in targets])
         if design.shape[0] == 0:
             raise ModelError("PCESN.fit: every sequence is shorter than the washout")
@@ -397,15 +365,14 @@ class PCESN(Saveable, RegressorMixin, BaseEstimator):
         seqs, targets = self._check_xy(X, y, reset=first)
         if first:
             self._initialise(seqs, targets)
-        self._widen_range(seqs)
         is_list = not (isinstance(X, np.ndarray) and X.ndim <= 2)
         post = self.posterior_
-        for U, Y in zip(seqs, targets, strict=True):
+        for i, (U, Y) in enumerate(zip(seqs, targets, strict=True)):
             if is_list:
                 self._state = np.zeros(self.n_reservoir)
-            for u, target in zip(U, Y, strict=True):
-                post.update(self._online_step(u, self._state, learn=True), target)
-        self._check_hebbian()
+            # The features do not depend on the readout: run the network over the
+            # sequence, then the readout absorbs its rows one by one.
+            post.absorb(self._run(U, self._state, True, f"X[{i}]"), Y)
         return self
 
     # ---------------------------------------------------------------- prediction
@@ -440,7 +407,7 @@ class PCESN(Saveable, RegressorMixin, BaseEstimator):
         x = np.asarray(x, dtype=np.float64)
         if x.shape != (self.n_features_in_,):
             raise ModelError(f"step expects an input of shape ({self.n_features_in_},)")
-        return self._online_step(x, self._state, learn=False) @ self.posterior_.mean
+        return self._run(x[None], self._state, learn=False)[0] @ self.posterior_.mean
 
     @property
     def state(self) -> np.ndarray:

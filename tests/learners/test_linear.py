@@ -5,7 +5,7 @@ import pytest
 from sklearn.linear_model import Ridge
 from sklearn.utils.estimator_checks import parametrize_with_checks
 
-from robomodel.errors import ConfigError
+from robomodel.errors import ConfigError, ModelError
 from robomodel.learners.linear import BayesianLinearRegression, NIGPosterior
 
 
@@ -69,6 +69,27 @@ def test_recursive_update_stays_symmetric_and_close_to_batch_after_many_updates(
     np.testing.assert_allclose(post.mean, ref.mean, rtol=1e-7, atol=1e-9)
     np.testing.assert_allclose(post.b, ref.b, rtol=1e-5)
     assert np.all(np.linalg.eigvalsh(post.full_cov()) > 0)
+
+
+def test_absorbing_rows_equals_updating_one_by_one_and_a_row_too_large_is_refused():
+    rng = np.random.default_rng(2)
+    C, Y = rng.normal(size=(50, 6)), rng.normal(size=(50, 2))
+    one_by_one = NIGPosterior.prior(6, 2, prior_scale=1.0, a0=1e-6, b0=1e-6)
+    for c, y in zip(C, Y, strict=True):
+        one_by_one.update(c, y)
+    rows = NIGPosterior.prior(6, 2, prior_scale=1.0, a0=1e-6, b0=1e-6)
+    bad = C.copy()
+    bad[30, 2] = 1e200  # c^T Lambda^-1 c overflows
+    with pytest.raises(ModelError, match="row 30"):
+        rows.absorb(bad, Y)
+    assert rows.n_seen == 30
+    reference = NIGPosterior.prior(6, 2, prior_scale=1.0, a0=1e-6, b0=1e-6)
+    reference.absorb(C[:30], Y[:30])
+    np.testing.assert_array_equal(rows.mean, reference.mean)
+    np.testing.assert_array_equal(rows.b, reference.b)
+    rows.absorb(C[30:], Y[30:])
+    np.testing.assert_array_equal(rows.mean, one_by_one.mean)
+    np.testing.assert_array_equal(rows.full_cov(), one_by_one.full_cov())
 
 
 @pytest.mark.parametrize("bad", [{"prior_scale": 0.0}, {"a0": -1.0}, {"b0": np.nan}])

@@ -136,6 +136,21 @@ def test_a_huge_hebbian_rate_stays_stable():
         np.testing.assert_array_less(np.linalg.norm(model.W_in_, axis=1), 1.5)
 
 
+def test_an_input_too_large_to_square_is_a_named_error_that_changes_nothing():
+    X, Y = _pendulum(T=300)
+    model = PCESN(n_reservoir=10).fit(X, Y)
+    before = {k: np.copy(v) for k, v in vars(model).items() if isinstance(v, np.ndarray)}
+    mean, n_seen = model.posterior_.mean.copy(), model.posterior_.n_seen
+    bad = X[:3].copy()
+    bad[0, 0] = 1e200  # standardised, its square overflows
+    with pytest.raises(ModelError, match="row 0"):
+        model.partial_fit(bad, Y[:3])
+    for name, value in before.items():
+        np.testing.assert_array_equal(getattr(model, name), value, err_msg=name)
+    np.testing.assert_array_equal(model.posterior_.mean, mean)
+    assert model.posterior_.n_seen == n_seen
+
+
 def test_same_seed_same_numbers():
     X, Y = _pendulum(T=200)
     a = PCESN(n_reservoir=20, random_state=3).fit(X, Y).predict(X)
