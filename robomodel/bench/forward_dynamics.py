@@ -53,6 +53,9 @@ SINGLE_FOLD_PROTOCOLS = ("convergence", "horizons", "timing")
 # column's spread: each fit picks one by rolling out on two of its own training
 # trajectories (ForwardDynamics' inner validation), so no test fold chooses it.
 SIM_STATE_NOISE = (0.03, 0.1, 0.3)
+# Chosen from 0-3 on the validation folds (reservoir seeds 0-3): against none, 3 lags lower
+# the one-step position / velocity error by 5 % / 16 % on Baxter and 5 % / 5 % on KUKA.
+READOUT_LAGS = 3
 
 
 def _torque_columns(n_joints: int) -> list[int]:
@@ -62,6 +65,13 @@ def _torque_columns(n_joints: int) -> list[int]:
 
 def _pcesn(seed: int, n_joints: int, **params: Any) -> ForwardDynamics:
     return ForwardDynamics(PCESN(**{**params, "random_state": seed}))
+
+
+def _pcesn_lags(seed: int, n_joints: int, **params: Any) -> ForwardDynamics:
+    # Ours: the readout also sees the last READOUT_LAGS inputs, whose differences are the
+    # velocities and accelerations a linear readout can use.
+    params = {"readout_lags": READOUT_LAGS, **params, "random_state": seed}
+    return ForwardDynamics(PCESN(**params))
 
 
 def _esn(seed: int, n_joints: int, **params: Any) -> ForwardDynamics:
@@ -114,6 +124,7 @@ def _reservoirpy(seed: int, n_joints: int, **params: Any) -> ForwardDynamics:
 LEARNERS: dict[str, Callable[..., ForwardDynamics]] = {
     "pcesn": _pcesn,
     "pcesn-sim": _pcesn_sim,
+    "pcesn-lags": _pcesn_lags,
     "esn": _esn,
     "gp": _gp,
     "lwbr": _lwbr,
@@ -126,6 +137,7 @@ LEARNERS: dict[str, Callable[..., ForwardDynamics]] = {
 LEARNER_TITLES = {
     "pcesn": "PC-ESN++",
     "pcesn-sim": "PC-ESN++ simulator",
+    "pcesn-lags": "PC-ESN++, lagged readout (ours)",
     "esn": "ESN (no Hebbian layer)",
     "linear-sim": "linear LS simulator",
     "gp": "GP",

@@ -64,6 +64,7 @@ def _gp_space(trial: Any) -> dict[str, Any]:
 SEARCH_SPACES: dict[str, Callable[[Any], dict[str, Any]]] = {
     "pcesn": _pcesn_space,
     "pcesn-sim": _pcesn_space,
+    "pcesn-lags": _pcesn_space,
     "esn": _esn_space,
     "lwbr": _lwbr_space,
     "gp": _gp_space,

@@ -117,7 +117,8 @@ def forward_dynamics_cmd(
         "",
         "--learners",
         help="Comma-separated: pcesn (PC-ESN++), pcesn-sim (PC-ESN++ trained to be rolled "
-        "out), esn (PC-ESN++ without its Hebbian layer), gp, lwbr, reservoirpy, linear, "
+        "out), pcesn-lags (PC-ESN++ whose readout also sees the last 3 inputs; ours), esn "
+        "(PC-ESN++ without its Hebbian layer), gp, lwbr, reservoirpy, linear, "
         "linear-sim, persistence (default: every one installed); rbd (rigid-body parameters "
         "identified on the URDF's regressor) and residual:NAME (NAME learns what the URDF's "
         "dynamics miss) use the data's robot model.",

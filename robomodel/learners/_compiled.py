@@ -116,12 +116,15 @@ def sanger_pass(W: np.ndarray, V: np.ndarray, rate: float, decay: float, t0: int
 @njit(cache=True, nogil=True)
 def pcesn_run(
     X, learn, rate, decay, t0, clip, low, high, mean, scale, cols, W_in, W_res, W_self, bias, leak,
-    r, C,
+    r, history, fresh, C,
 ):  # fmt: skip
     """PC-ESN++'s network over the rows of raw inputs X (T, d), in place.
 
     Per row:  u = (x - mean) / scale;  h = W_in u[cols];
-    r = (1 - a) r + a tanh(W_res r + W_self h + b);  C[t] = [1, u, r].
+    r = (1 - a) r + a tanh(W_res r + W_self h + b);  C[t] = [1, u, u_{t-1} .. u_{t-L}, r],
+
+    the lagged inputs from ``history`` (L, d), the last L inputs, newest first; ``fresh``
+    (a sequence's start) fills it with the first row's u.
 
     With ``learn`` W_in takes Sanger's step (its clock starting at t0) and the learned
     range [low, high] widens to each x, so no x is clipped; otherwise x is clipped to
@@ -150,5 +153,14 @@ def pcesn_run(
             r[i] = (1.0 - leak) * r[i] + leak * np.tanh(pre[i])
         C[t, 0] = 1.0
         C[t, 1 : 1 + d] = u
-        C[t, 1 + d :] = r
+        lags = history.shape[0]
+        if lags > 0:
+            if fresh and t == 0:
+                history[:] = u
+            for k in range(lags):
+                C[t, 1 + d * (k + 1) : 1 + d * (k + 2)] = history[k]
+            for k in range(lags - 1, 0, -1):
+                history[k] = history[k - 1]
+            history[0] = u
+        C[t, 1 + d * (lags + 1) :] = r
     return -1

@@ -8,6 +8,8 @@ an input u_t (standardised with statistics frozen at the first fit):
     r_t = (1 - a) r_{t-1} + a tanh(W_res r_{t-1} + W_self h_t + b)  (eq. 3, leaky)
     o_t = W_out c_t,   c_t = [1, u_t, r_t]                        (eq. 4)
 
+(``readout_lags`` L, ours, extends c_t with u_{t-1} .. u_{t-L}.)
+
 W_in, trained by the generalised Hebbian rule with a learning rate that decays
 as eta_t = eta_0 / (1 + t / t_eta), converges to the principal directions of
 the input, decorrelating what drives the reservoir. The rule is a stochastic
@@ -152,6 +154,12 @@ class PCESN(Saveable, RegressorMixin, BaseEstimator):
         all); the readout always sees every input. Driving the reservoir with
         the exogenous inputs only (the torques) keeps its state exact when a
         model is rolled out on its own state predictions.
+    readout_lags : int, default=0
+        L: the readout also sees the last L standardised inputs, c_t = [1, u_t,
+        u_{t-1} .. u_{t-L}, r_t] (ours, not the study's; 0 is the study's readout).
+        Differences of successive states are velocities and accelerations the
+        linear readout can then use directly (a sequence's first input stands in
+        for the ones before it).
     random_state : int, default=0
         Seed of the fixed random weights.
 
@@ -195,6 +203,7 @@ class PCESN(Saveable, RegressorMixin, BaseEstimator):
         clip_inputs: bool = True,
         washout: int = 0,
         reservoir_inputs: Sequence[int] | None = None,
+        readout_lags: int = 0,
         random_state: int = 0,
     ) -> None:
         self.n_reservoir = n_reservoir
@@ -215,6 +224,7 @@ class PCESN(Saveable, RegressorMixin, BaseEstimator):
         self.clip_inputs = clip_inputs
         self.washout = washout
         self.reservoir_inputs = reservoir_inputs
+        self.readout_lags = readout_lags
         self.random_state = random_state
 
     # ------------------------------------------------------------------ set-up
@@ -235,6 +245,7 @@ class PCESN(Saveable, RegressorMixin, BaseEstimator):
             "a0": self.a0 > 0,
             "b0": self.b0 > 0,
             "washout": self.washout >= 0,
+            "readout_lags": int(self.readout_lags) == self.readout_lags >= 0,
             "n_components": self.n_components is None or self.n_components >= 1,
         }
         for name, ok in checks.items():
@@ -279,31 +290,46 @@ class PCESN(Saveable, RegressorMixin, BaseEstimator):
         self.n_features_in_ = d
         self.n_outputs_ = targets[0].shape[1]
         self.posterior_ = NIGPosterior.prior(
-            1 + d + n, self.n_outputs_, prior_scale=self.prior_scale, a0=self.a0, b0=self.b0
+            1 + d * (1 + self.readout_lags) + n,
+            self.n_outputs_,
+            prior_scale=self.prior_scale,
+            a0=self.a0,
+            b0=self.b0,
         )
         self.n_updates_ = 0
         self.input_low_ = np.full(d, np.inf)
         self.input_high_ = np.full(d, -np.inf)
         self._state = np.zeros(n)
+        self._history, self._fresh = np.zeros((self.readout_lags, d)), True
 
     def _after_load(self) -> None:
-        if sparse.issparse(getattr(self, "W_res_", None)):  # saved before W_res was dense
+        # Files written before W_res was dense and before readout lags existed.
+        if sparse.issparse(getattr(self, "W_res_", None)):
             self.W_res_ = self.W_res_.toarray()
+        self.__dict__.setdefault("readout_lags", 0)
+        if hasattr(self, "posterior_") and not hasattr(self, "_history"):
+            self._history, self._fresh = np.zeros((0, self.n_features_in_)), True
 
     # --------------------------------------------------------------- the network
-    def _run(self, U: np.ndarray, r: np.ndarray, learn: bool, where: str = "X") -> np.ndarray:
-        """Readout features C (T, p) of raw inputs U (T, d) from state r (updated in place).
+    def _run(self, U: np.ndarray, learn: bool, running: bool, where: str = "X") -> np.ndarray:
+        """Readout features C (T, p) of raw inputs U (T, d).
 
-        With ``learn`` the Hebbian layer learns from each row and the learned input
-        range widens to it; otherwise inputs are clipped to that range (``clip_inputs``).
+        ``running``: continue the running state (reservoir state and lagged inputs),
+        which the rows advance; otherwise start a sequence from a zero state. With
+        ``learn`` the Hebbian layer learns from each row and the learned input range
+        widens to it; otherwise inputs are clipped to that range (``clip_inputs``).
         One compiled call runs every row (robomodel.learners._compiled).
         """
+        if running:
+            r, history, fresh = self._state, self._history, self._fresh
+        else:
+            r, history, fresh = np.zeros(self.n_reservoir), np.zeros_like(self._history), True
         C = np.empty((U.shape[0], self.posterior_.mean.shape[0]))
         bad = pcesn_run(
             U, learn, self.hebbian_rate, self.hebbian_decay, self.n_updates_, self.clip_inputs,
             self.input_low_, self.input_high_, self.input_mean_, self.input_scale_,
             self.reservoir_inputs_, self.W_in_, self.W_res_, self.W_self_, self.bias_,
-            self.leak_rate, r, C,
+            self.leak_rate, r, history, fresh, C,
         )  # fmt: skip
         if bad >= 0:
             raise ModelError(
@@ -312,11 +338,13 @@ class PCESN(Saveable, RegressorMixin, BaseEstimator):
             )
         if learn:
             self.n_updates_ += U.shape[0]
+        if running:
+            self._fresh = False
         return C
 
     def _features(self, U: np.ndarray, learn: bool, where: str = "X") -> np.ndarray:
-        """Readout features c_t = [1, u_t, r_t] (T, p) of one sequence from a zero state."""
-        return self._run(U, np.zeros(self.n_reservoir), learn, where)
+        """Readout features c_t = [1, u_t, (lags), r_t] (T, p) of one sequence from its start."""
+        return self._run(U, learn, running=False, where=where)
 
     # ------------------------------------------------------------------ learning
     def fit(self, X: ArrayOrSequences, y: ArrayOrSequences) -> PCESN:
@@ -350,7 +378,6 @@ class PCESN(Saveable, RegressorMixin, BaseEstimator):
         self.posterior_ = NIGPosterior.from_batch(
             design, Y_all, prior_scale=self.prior_scale, a0=self.a0, b0=self.b0
         )
-        self._state = np.zeros(self.n_reservoir)
         return self
 
     def partial_fit(self, X: ArrayOrSequences, y: ArrayOrSequences) -> PCESN:
@@ -358,8 +385,8 @@ class PCESN(Saveable, RegressorMixin, BaseEstimator):
 
         A single array continues the running sequence (call :meth:`reset`
         first to start a new one); a list of sequences resets at each start.
-        Each sample costs O(p^2) for p = 1 + d + n_reservoir readout features,
-        whatever the number of samples seen.
+        Each sample costs O(p^2) for p = 1 + d (1 + readout_lags) + n_reservoir
+        readout features, whatever the number of samples seen.
         """
         first = not hasattr(self, "posterior_")
         seqs, targets = self._check_xy(X, y, reset=first)
@@ -369,10 +396,10 @@ class PCESN(Saveable, RegressorMixin, BaseEstimator):
         post = self.posterior_
         for i, (U, Y) in enumerate(zip(seqs, targets, strict=True)):
             if is_list:
-                self._state = np.zeros(self.n_reservoir)
+                self.reset()
             # The features do not depend on the readout: run the network over the
             # sequence, then the readout absorbs its rows one by one.
-            post.absorb(self._run(U, self._state, True, f"X[{i}]"), Y)
+            post.absorb(self._run(U, learn=True, running=True, where=f"X[{i}]"), Y)
         return self
 
     # ---------------------------------------------------------------- prediction
@@ -397,9 +424,10 @@ class PCESN(Saveable, RegressorMixin, BaseEstimator):
         return (means, stds) if return_std else means
 
     def reset(self) -> None:
-        """Zero the reservoir state (the start of a new sequence)."""
+        """Zero the reservoir state and forget the lagged inputs (a new sequence starts)."""
         check_is_fitted(self, "posterior_")
         self._state = np.zeros(self.n_reservoir)
+        self._fresh = True
 
     def step(self, x: np.ndarray) -> np.ndarray:
         """Advance the running state by one input x (d,) and predict (k,); no learning."""
@@ -407,7 +435,7 @@ class PCESN(Saveable, RegressorMixin, BaseEstimator):
         x = np.asarray(x, dtype=np.float64)
         if x.shape != (self.n_features_in_,):
             raise ModelError(f"step expects an input of shape ({self.n_features_in_},)")
-        return self._run(x[None], self._state, learn=False)[0] @ self.posterior_.mean
+        return self._run(x[None], learn=False, running=True)[0] @ self.posterior_.mean
 
     @property
     def state(self) -> np.ndarray:

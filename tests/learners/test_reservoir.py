@@ -33,23 +33,43 @@ def test_learns_a_pendulum_better_than_persistence():
     assert np.all(err < 0.05 * persistence)
 
 
-def test_partial_fit_equals_fit_on_the_same_sequences():
+@pytest.mark.parametrize("lags", [0, 2])
+def test_partial_fit_equals_fit_on_the_same_sequences(lags):
     X, Y = _pendulum(T=400)
     seqs, targets = [X[:200], X[200:]], [Y[:200], Y[200:]]
-    batch = PCESN(n_reservoir=60, hebbian_rate=1e-3, hebbian_epochs=0).fit(seqs, targets)
-    online = PCESN(n_reservoir=60, hebbian_rate=1e-3, hebbian_epochs=0).partial_fit(seqs, targets)
+    params = {"n_reservoir": 60, "hebbian_rate": 1e-3, "hebbian_epochs": 0, "readout_lags": lags}
+    batch = PCESN(**params).fit(seqs, targets)
+    online = PCESN(**params).partial_fit(seqs, targets)
     np.testing.assert_allclose(online.W_in_, batch.W_in_, rtol=1e-12)
     np.testing.assert_allclose(online.posterior_.mean, batch.posterior_.mean, rtol=1e-7, atol=1e-9)
     np.testing.assert_allclose(online.posterior_.b, batch.posterior_.b, rtol=1e-7)
     np.testing.assert_allclose(online.predict(X[:50]), batch.predict(X[:50]), rtol=1e-7, atol=1e-9)
 
 
-def test_step_reproduces_predict():
+@pytest.mark.parametrize("lags", [0, 3])
+def test_step_reproduces_predict(lags):
     X, Y = _pendulum(T=300)
-    model = PCESN(n_reservoir=40).fit(X, Y)
-    model.reset()
-    stepped = np.array([model.step(x) for x in X[:100]])
-    np.testing.assert_allclose(stepped, model.predict(X[:100]), rtol=1e-10, atol=1e-12)
+    model = PCESN(n_reservoir=40, readout_lags=lags).fit(X, Y)
+    for _ in range(2):  # reset forgets the lagged inputs as well as the state
+        model.reset()
+        stepped = np.array([model.step(x) for x in X[:100]])
+        np.testing.assert_allclose(stepped, model.predict(X[:100]), rtol=1e-10, atol=1e-12)
+
+
+def test_readout_lags_see_the_previous_inputs_and_carry_across_calls():
+    X, Y = _pendulum(T=300)
+    model = PCESN(n_reservoir=20, readout_lags=2).fit(X, Y)
+    C = model._features(X[:5], learn=False)
+    u = C[:, 1:4]  # the standardised inputs
+    np.testing.assert_array_equal(C[:, 4:7], np.vstack([u[:1], u[:-1]]))  # u_{t-1}, u_0 first
+    np.testing.assert_array_equal(C[:, 7:10], np.vstack([u[:1], u[:1], u[:-2]]))
+    assert model.posterior_.mean.shape == (1 + 3 * 3 + 20, 2)
+    # Online, the lagged inputs continue across calls (the first call sets the scaling).
+    whole = PCESN(n_reservoir=20, readout_lags=2).partial_fit(X[:7], Y[:7])
+    whole.partial_fit(X[7:], Y[7:])
+    parts = PCESN(n_reservoir=20, readout_lags=2).partial_fit(X[:7], Y[:7])
+    parts.partial_fit(X[7:8], Y[7:8]).partial_fit(X[8:], Y[8:])
+    np.testing.assert_allclose(parts.posterior_.mean, whole.posterior_.mean, rtol=1e-12)
 
 
 def test_hebbian_layer_finds_the_principal_directions():
