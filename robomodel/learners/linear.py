@@ -121,10 +121,19 @@ class NIGPosterior:
         call (:func:`robomodel.learners._compiled.nig_absorb`) works in place on the
         Fortran-ordered arrays.
         """
-        if not (self.cov.flags.f_contiguous and self.mean.flags.f_contiguous):
-            self.cov, self.mean = np.asfortranarray(self.cov), np.asfortranarray(self.mean)
+        # BLAS writes in place: the arrays must be column-major and writable.
+        if not all(a.flags.f_contiguous and a.flags.writeable for a in (self.cov, self.mean)):
+            self.cov, self.mean = np.array(self.cov, order="F"), np.array(self.mean, order="F")
+        if not (self.b.flags.writeable and self.b.dtype == np.float64):
+            self.b = np.array(self.b, dtype=np.float64)
         C = np.ascontiguousarray(C, dtype=np.float64)  # BLAS reads each row with unit stride
-        done = nig_absorb(self.cov, self.mean, self.b, C, np.asarray(Y, dtype=np.float64))
+        Y = np.asarray(Y, dtype=np.float64)
+        if C.ndim != 2 or Y.shape != (len(C), self.mean.shape[1]) or C.shape[1] != len(self.cov):
+            raise ModelError(
+                f"NIGPosterior.absorb: C {C.shape} and Y {Y.shape} do not fit a posterior of "
+                f"{len(self.cov)} features and {self.mean.shape[1]} outputs"
+            )
+        done = nig_absorb(self.cov, self.mean, self.b, C, Y)
         self.a += 0.5 * done
         self.n_seen += done
         if done < len(C):

@@ -90,6 +90,10 @@ def test_absorbing_rows_equals_updating_one_by_one_and_a_row_too_large_is_refuse
     rows.absorb(C[30:], Y[30:])
     np.testing.assert_array_equal(rows.mean, one_by_one.mean)
     np.testing.assert_array_equal(rows.full_cov(), one_by_one.full_cov())
+    with pytest.raises(ModelError, match="do not fit"):
+        rows.absorb(C[:3, :5], Y[:3])  # one feature short: refused before BLAS reads it
+    with pytest.raises(ModelError, match="do not fit"):
+        rows.absorb(C[:3], Y[:2])
 
 
 @pytest.mark.parametrize("bad", [{"prior_scale": 0.0}, {"a0": -1.0}, {"b0": np.nan}])
