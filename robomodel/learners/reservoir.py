@@ -297,8 +297,7 @@ class PCESN(Saveable, RegressorMixin, BaseEstimator):
             b0=self.b0,
         )
         self.n_updates_ = 0
-        self.input_low_ = np.full(d, np.inf)
-        self.input_high_ = np.full(d, -np.inf)
+        self.input_low_, self.input_high_ = stacked.min(axis=0), stacked.max(axis=0)
         self._state = np.zeros(n)
         self._history, self._fresh = np.zeros((self.readout_lags, d)), True
 
@@ -357,9 +356,6 @@ class PCESN(Saveable, RegressorMixin, BaseEstimator):
         """
         seqs, targets = self._check_xy(X, y, reset=True)
         self._initialise(seqs, targets)
-        for U in seqs:
-            self.input_low_ = np.minimum(self.input_low_, U.min(axis=0))
-            self.input_high_ = np.maximum(self.input_high_, U.max(axis=0))
         if self.hebbian_epochs > 0:
             V = np.vstack([(U - self.input_mean_) / self.input_scale_ for U in seqs])
             V = V[:, self.reservoir_inputs_]
