@@ -156,6 +156,7 @@ def _learners():
         RecursiveLeastSquares(),
         LWBR(n_neighbors=30),
         LWR(n_fields=5, centres="kmeans"),
+        LWR(n_fields=4, field_columns=[0]),  # infinite widths on the other columns
         XCSF(n_iterations=500, population_size=40),
         GMR(n_components=3),
         MLP(max_epochs=3),

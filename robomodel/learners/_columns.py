@@ -12,7 +12,7 @@ from sklearn.utils.validation import check_is_fitted, check_X_y, validate_data
 from robomodel.errors import ConfigError
 from robomodel.saving import Saveable
 
-__all__ = ["Standardised", "fast_valid", "standardisation"]
+__all__ = ["Standardised", "column_indices", "fast_valid", "standardisation"]
 
 
 def standardisation(A: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
@@ -23,6 +23,32 @@ def standardisation(A: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     mean, scale = A.mean(axis=0), A.std(axis=0)
     scale[scale <= 1e-12 * np.maximum(1.0, np.abs(mean))] = 1.0
     return mean, scale
+
+
+def column_indices(name: str, value: Any, n_features: int, allow_empty: bool = False) -> np.ndarray:
+    """The distinct column indices in [0, n_features) that ``value`` names; None: every column.
+
+    Raises ConfigError naming the parameter ``name`` for anything else.
+    """
+    if value is None:
+        return np.arange(n_features)
+    try:
+        arr = np.asarray(value)
+    except (TypeError, ValueError):
+        arr = np.array([None])
+    if arr.ndim == 1 and arr.size == 0:
+        arr = arr.astype(np.int64)
+    ok = arr.ndim == 1 and arr.dtype.kind in "iu"
+    ok = ok and (arr.size > 0 or allow_empty)
+    ok = ok and bool(np.all((arr >= 0) & (arr < n_features)))
+    ok = ok and len(np.unique(arr)) == arr.size
+    if not ok:
+        need = "" if allow_empty else "a non-empty "
+        raise ConfigError(
+            f"{name} must be None or {need}sequence of distinct column indices in "
+            f"[0, {n_features}); got {value!r}"
+        )
+    return arr.astype(np.int64)
 
 
 def fast_valid(est: BaseEstimator, X: Any) -> bool:

@@ -24,7 +24,7 @@ from sklearn.neighbors import KDTree
 from sklearn.utils.validation import check_is_fitted, check_X_y, validate_data
 
 from robomodel.errors import ConfigError
-from robomodel.learners._columns import fast_valid, standardisation
+from robomodel.learners._columns import column_indices, fast_valid, standardisation
 from robomodel.learners.unified import UnifiedModel
 from robomodel.saving import Saveable
 
@@ -411,6 +411,13 @@ class LWR(Saveable, MultiOutputMixin, RegressorMixin, BaseEstimator):
     (isotropic there). A dimension with one centre (or a single k-means field) takes the
     data's range as :math:`\Delta`.
 
+    ``field_columns`` lets the fields see fewer inputs than the linear models, as XCSF's
+    conditions may: for inverse dynamics :math:`\tau = M(q)\ddot q + h(q, \dot q)`, fields
+    on :math:`q` alone with models on :math:`(q, \dot q, \ddot q)` need not tile the
+    acceleration space in which the torque is exactly linear. The other columns get an
+    infinite width (the fields do not depend on them) and the data's mean as the centre
+    coordinate, the point about which the local models are expanded.
+
     Inputs and targets are standardised internally, so ``ridge`` (:math:`\lambda`) is in
     standardised units; it penalises offset and slopes alike, so that a field which sees
     (almost) no data predicts the targets' mean with zero slope instead of an undetermined
@@ -430,6 +437,9 @@ class LWR(Saveable, MultiOutputMixin, RegressorMixin, BaseEstimator):
     ridge : float, default=1e-6
         Ridge penalty of every local weighted least squares (standardised units); 0 uses the
         minimum-norm least-squares solution.
+    field_columns : sequence of int or None, default=None
+        Input columns the receptive fields see (grid axes, k-means features); None: all.
+        ``n_fields`` as a tuple then has one count per field column.
     random_state : int, numpy.random.Generator or None, default=0
         Seeds k-means (the only randomness; unused for the grid).
 
@@ -438,13 +448,16 @@ class LWR(Saveable, MultiOutputMixin, RegressorMixin, BaseEstimator):
     centres_ : ndarray of shape (E, n_features)
         Field centres :math:`c_e`, data units.
     widths_ : ndarray of shape (E, n_features)
-        Field standard deviations :math:`\sigma_e`, data units.
+        Field standard deviations :math:`\sigma_e`, data units (``inf`` on the columns
+        outside ``field_columns``).
     slopes_ : ndarray of shape (E, n_features, n_outputs)
         Local slopes :math:`a_e`, data units.
     offsets_ : ndarray of shape (E, n_outputs)
         Local values at the centres :math:`b_e`, data units.
     n_fields_ : int
         E (k-means centroids that coincide are merged).
+    field_columns_ : ndarray of int
+        Columns the fields see.
     x_mean_, x_scale_ : ndarray of shape (n_features,)
         Input standardisation (columns with zero spread get scale 1).
     y_mean_, y_scale_ : ndarray of shape (n_outputs,)
@@ -470,17 +483,20 @@ class LWR(Saveable, MultiOutputMixin, RegressorMixin, BaseEstimator):
         centres: str = "grid",
         overlap: float = 0.5,
         ridge: float = 1e-6,
+        field_columns: Any = None,
         random_state: int | np.random.Generator | None = 0,
     ) -> None:
         self.n_fields = n_fields
         self.centres = centres
         self.overlap = overlap
         self.ridge = ridge
+        self.field_columns = field_columns
         self.random_state = random_state
 
     # ------------------------------------------------------------------ validation
-    def _check_params(self, n_features: int) -> np.ndarray:
-        """Validate hyperparameters; return the field count per dimension (grid) or [E]."""
+    def _check_params(self, n_features: int) -> tuple[np.ndarray, np.ndarray]:
+        """Validate hyperparameters; return the field columns and the count per field
+        column (grid) or [E] (k-means)."""
         if self.centres not in ("grid", "kmeans"):
             raise ConfigError(f"centres must be 'grid' or 'kmeans'; got {self.centres!r}")
         ov = self.overlap
@@ -496,6 +512,7 @@ class LWR(Saveable, MultiOutputMixin, RegressorMixin, BaseEstimator):
                     f"random_state must be None, a non-negative int or a numpy Generator; "
                     f"got {rs!r}"
                 )
+        cols = column_indices("field_columns", self.field_columns, n_features)
         nf = self.n_fields
         values = list(nf) if isinstance(nf, tuple | list) else [nf]
         if not values or any(
@@ -505,22 +522,29 @@ class LWR(Saveable, MultiOutputMixin, RegressorMixin, BaseEstimator):
         if self.centres == "kmeans":
             if len(values) != 1 or isinstance(nf, tuple | list):
                 raise ConfigError(f"n_fields must be one integer for k-means; got {nf!r}")
-            return np.array(values)
+            return cols, np.array(values)
         if len(values) == 1:
-            values = values * n_features
-        if len(values) != n_features:
+            values = values * len(cols)
+        if len(values) != len(cols):
             raise ConfigError(
-                f"n_fields must be an int or a tuple of {n_features} ints (one per input "
+                f"n_fields must be an int or a tuple of {len(cols)} ints (one per field "
                 f"column); got {nf!r}"
             )
         counts = np.array(values, dtype=np.int64)
         total = math.prod(int(v) for v in values)
         if total > _MAX_GRID_FIELDS:
             raise ConfigError(
-                f"n_fields={nf!r} on {n_features} inputs makes a grid of {total} receptive "
+                f"n_fields={nf!r} on {len(cols)} inputs makes a grid of {total} receptive "
                 f"fields (more than {_MAX_GRID_FIELDS}); use centres='kmeans'"
             )
-        return counts
+        return cols, counts
+
+    def _after_load(self) -> None:
+        # Saved before field_columns existed: the fields saw every column.
+        if not hasattr(self, "field_columns"):
+            self.field_columns = None
+        if hasattr(self, "centres_") and not hasattr(self, "field_columns_"):
+            self.field_columns_ = np.arange(self.centres_.shape[1])
 
     # ------------------------------------------------------------------ fitting
     def _grid(self, Xs: np.ndarray, counts: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
@@ -582,7 +606,7 @@ class LWR(Saveable, MultiOutputMixin, RegressorMixin, BaseEstimator):
         # raises before validate_data records anything on the estimator.
         X_checked, _ = check_X_y(X, y, multi_output=True, y_numeric=True, dtype=np.float64)
         n, d = X_checked.shape
-        counts = self._check_params(d)
+        cols, counts = self._check_params(d)
         if self.centres == "kmeans" and n < counts[0]:
             raise ConfigError(
                 f"n_fields={int(counts[0])} k-means fields need at least as many samples; "
@@ -595,14 +619,19 @@ class LWR(Saveable, MultiOutputMixin, RegressorMixin, BaseEstimator):
         Xs = (X - x_mean) / x_scale
         Ys = (Y - y_mean) / y_scale
         if self.centres == "grid":
-            centres, widths = self._grid(Xs, counts)
+            sub_centres, sub_widths = self._grid(Xs[:, cols], counts)
         else:
-            centres, widths = self._kmeans(Xs, int(counts[0]))
+            sub_centres, sub_widths = self._kmeans(Xs[:, cols], int(counts[0]))
+        # Columns outside the fields: centre at the mean (0 here), infinite width.
+        centres = np.zeros((len(sub_centres), d))
+        widths = np.full((len(sub_centres), d), np.inf)
+        centres[:, cols], widths[:, cols] = sub_centres, sub_widths
         coef = self._local_fits(Xs, Ys, centres, widths)  # (E, d + 1, m), standardised
         self.x_mean_, self.x_scale_ = x_mean, x_scale
         self.y_mean_, self.y_scale_ = y_mean, y_scale
         self.y_ndim_ = y.ndim
         self.n_fields_ = len(centres)
+        self.field_columns_ = cols
         # Back to data units: y = s_y (a_s . (x - c) / s_x + b_s) + m_y.
         self.centres_ = centres * x_scale + x_mean
         self.widths_ = widths * x_scale

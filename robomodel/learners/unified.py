@@ -69,8 +69,12 @@ class UnifiedModel:
 
     @property
     def widths(self) -> np.ndarray:
-        """(E, d) standard deviations along each input axis: 1 / sqrt(diag D_e)."""
-        return 1.0 / np.sqrt(np.einsum("eii->ei", self.metrics))
+        """(E, d) standard deviations along each input axis: 1 / sqrt(diag D_e).
+
+        ``inf`` along an axis the field does not depend on (a zero metric).
+        """
+        with np.errstate(divide="ignore"):
+            return 1.0 / np.sqrt(np.einsum("eii->ei", self.metrics))
 
     def activations(self, X: np.ndarray) -> np.ndarray:
         """(N, E) Gaussian activations phi_e(x) of the receptive fields."""

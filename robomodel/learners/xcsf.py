@@ -21,6 +21,7 @@ from sklearn.base import BaseEstimator, MultiOutputMixin, RegressorMixin
 from sklearn.utils.validation import check_is_fitted, check_X_y, validate_data
 
 from robomodel.errors import ConfigError, ModelError
+from robomodel.learners._columns import column_indices
 from robomodel.learners.unified import UnifiedModel
 from robomodel.saving import Saveable
 
@@ -413,29 +414,10 @@ class XCSF(Saveable, MultiOutputMixin, RegressorMixin, BaseEstimator):
                     f"got {rs!r}"
                 )
 
-        def columns(name: str, allow_empty: bool) -> np.ndarray:
-            v = getattr(self, name)
-            if v is None:
-                return np.arange(n_features)
-            try:
-                arr = np.asarray(v)
-            except (TypeError, ValueError):
-                arr = np.array([None])
-            if arr.ndim == 1 and arr.size == 0:
-                arr = arr.astype(np.int64)
-            ok = arr.ndim == 1 and arr.dtype.kind in "iu"
-            ok = ok and (arr.size > 0 or allow_empty)
-            ok = ok and bool(np.all((arr >= 0) & (arr < n_features)))
-            ok = ok and len(np.unique(arr)) == arr.size
-            if not ok:
-                need = "" if allow_empty else "a non-empty "
-                raise ConfigError(
-                    f"{name} must be None or {need}sequence of distinct column indices in "
-                    f"[0, {n_features}); got {v!r}"
-                )
-            return arr.astype(np.int64)
-
-        return columns("condition_columns", False), columns("prediction_columns", True)
+        return (
+            column_indices("condition_columns", self.condition_columns, n_features),
+            column_indices("prediction_columns", self.prediction_columns, n_features, True),
+        )
 
     def _check_input_range(self, n_features: int) -> tuple[np.ndarray, np.ndarray] | None:
         if self.input_range is None:

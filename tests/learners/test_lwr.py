@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import math
+import warnings
 
 import numpy as np
 import pytest
@@ -54,6 +55,41 @@ def test_unified_prediction_equals_predict(centres: str) -> None:
     Xt = rng.uniform(-2.5, 2.5, size=(300, 2)) * [1.0, 30.0] + [0.0, 100.0]
     np.testing.assert_allclose(u.predict(Xt), model.predict(Xt), rtol=1e-10, atol=1e-12)
     np.testing.assert_allclose(u.widths, model.widths_, rtol=1e-12)
+
+
+def _product(n: int = 1500, seed: int = 3) -> tuple[np.ndarray, np.ndarray]:
+    """y = sin(x0) x1 + x2: nonlinear in x0 only, like a torque in the acceleration."""
+    rng = np.random.default_rng(seed)
+    X = rng.uniform(-2.0, 2.0, size=(n, 3))
+    return X, np.sin(X[:, 0]) * X[:, 1] + X[:, 2]
+
+
+@pytest.mark.parametrize(
+    "kw", [{"n_fields": 12}, {"n_fields": 12, "centres": "kmeans"}], ids=["grid", "kmeans"]
+)
+def test_field_columns_leave_the_other_inputs_linear(kw: dict) -> None:
+    X, y = _product()
+    model = LWR(field_columns=[0], **kw).fit(X, y)
+    assert model.n_fields_ == 12
+    np.testing.assert_array_equal(model.field_columns_, [0])
+    assert np.all(np.isinf(model.widths_[:, 1:])) and np.all(np.isfinite(model.widths_[:, 0]))
+    # The blend weights do not depend on x1, x2: the prediction is affine in them.
+    rng = np.random.default_rng(4)
+    x0 = rng.uniform(-2.0, 2.0, size=50)
+    rows = [model.predict(np.c_[x0, np.full(50, v), np.full(50, -v)]) for v in (-1.0, 0.0, 1.0)]
+    np.testing.assert_allclose(rows[2] - rows[1], rows[1] - rows[0], atol=1e-10)
+    # Fields on x0 alone need not tile x1 and x2: far better than as many fields on all three.
+    Xt, yt = _product(n=1000, seed=5)
+    on_x0 = np.mean((model.predict(Xt) - yt) ** 2) / np.var(yt)
+    full = LWR(n_fields=12, centres="kmeans").fit(X, y)
+    on_all = np.mean((full.predict(Xt) - yt) ** 2) / np.var(yt)
+    assert on_x0 < 5e-3 and on_x0 < 0.2 * on_all
+    u = model.unified_model()
+    np.testing.assert_array_equal(u.metrics[:, 1:, :], 0.0)
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        np.testing.assert_allclose(u.widths, model.widths_, rtol=1e-12)
+    np.testing.assert_allclose(u.predict(Xt).ravel(), model.predict(Xt), rtol=1e-10, atol=1e-12)
 
 
 def test_neighbouring_fields_intersect_at_overlap() -> None:
@@ -153,6 +189,10 @@ def test_seeded_kmeans_reproduces() -> None:
         ({"ridge": -1.0}, "ridge"),
         ({"ridge": float("inf")}, "ridge"),
         ({"random_state": "seed"}, "random_state"),
+        ({"field_columns": [2]}, "field_columns"),
+        ({"field_columns": [0, 0]}, "field_columns"),
+        ({"field_columns": []}, "field_columns"),
+        ({"field_columns": [0], "n_fields": (3, 4)}, "n_fields"),
     ],
 )
 def test_bad_hyperparameters_raise_config_error(kw: dict, name: str) -> None:
