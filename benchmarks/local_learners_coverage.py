@@ -3,10 +3,10 @@
     python benchmarks/local_learners_coverage.py [--trajectories 8,24,40]
 
 On simulated planar-3R inverse dynamics with a whole trajectory held out, the
-local learners (LWR, LWPR, GMR, XCSF) beat least squares by only about 2x
-with the benchmark's 8 babbling trajectories: a new motion visits states
-between and beyond the training ones. Here the same protocol runs with more
-trajectories. At every size each learner's setting is chosen again on
+local learners that tile all of (q, dq, ddq) (LWPR, GMR) beat least squares by
+only about 2x with the benchmark's 8 babbling trajectories: a new motion visits
+states between and beyond the training ones. Here the same protocol runs with
+more trajectories. At every size each learner's setting is chosen again on
 validation trajectories only (fit on 3 .. n-2, score on n-1; the grids of
 validate_regression.py), never on the test folds 0-2, then the three folds
 are scored. Results: benchmarks/results/local_learners_coverage.json and a
@@ -16,22 +16,26 @@ Markdown table on stdout.
 from __future__ import annotations
 
 import argparse
-import itertools
 import json
 from pathlib import Path
 
 import numpy as np
 from threadpoolctl import threadpool_limits
+from validate_regression import candidates  # this script's folder is on sys.path
 
 from robomodel.bench.regression import RegressionSpec, _model, load_data
 from robomodel.eval.metrics import nmse
 
 GRIDS = {
     "ls": {},
-    "lwr": {"n_fields": [100, 300, 1000], "overlap": [0.3, 0.5, 0.8]},
+    "lwr": {
+        "n_fields": [30, 100, 300, 1000],
+        "overlap": [0.3, 0.5, 0.8],
+        "field_columns": [None, "q"],
+    },
     "lwpr": {"init_D": [0.5, 1.0, 3.0]},
     "gmr": {"n_components": [10, 30, 60]},
-    "xcsf": {"epsilon0": [0.02, 0.05]},
+    "xcsf": {"epsilon0": [0.05, 0.2, 0.5], "condition_columns": [None, "q"]},
 }
 TEST_FOLDS = (0, 1, 2)
 
@@ -54,12 +58,9 @@ def main() -> None:
             pool = list(range(3, n - 1))
             for name in args.learners.split(","):
                 grid = GRIDS[name]
-                candidates = [
-                    dict(zip(grid, v, strict=True)) for v in itertools.product(*grid.values())
-                ]
                 val = [
                     (_score(name, p, data, [data[i] for i in pool], data[n - 1]), p)
-                    for p in candidates
+                    for p in candidates(grid, data[0].q.shape[1])
                 ]
                 best = min(val, key=lambda s: s[0])[1]
                 folds = [

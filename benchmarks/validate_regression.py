@@ -28,17 +28,32 @@ GRIDS = {
     "krr": {"length_scale": [1.0, 2.0, 4.0], "alpha": [1e-3, 1e-2, 1e-1]},
     "irfrls": {"n_features": [1000], "length_scale": [1.0, 2.0, 4.0], "alpha": [1e-3, 1e-1]},
     "issgpr": {"n_frequencies": [500], "optimize": [True]},
-    "lwr": {"n_fields": [100, 300], "overlap": [0.3, 0.5, 0.8]},
+    "lwr": {
+        "n_fields": [30, 100, 300],
+        "overlap": [0.3, 0.5, 0.8],
+        "field_columns": [None, "q"],
+        "ridge": [1e-6, 1e-3, 1e-2, 1e-1, 1.0],
+    },
     "lwpr": {"init_D": [0.5, 1.0, 3.0], "n_passes": [1, 3]},
     "xcsf": {
         "n_iterations": [60000],
         "population_size": [800],
-        "epsilon0": [0.02, 0.05],
+        "epsilon0": [0.02, 0.05, 0.1, 0.2, 0.5],
         "cover_width_range": [(0.5, 2.0)],
+        "condition_columns": [None, "q"],
     },
     "gmr": {"n_components": [10, 30, 60]},
 }
 TRAIN, VALIDATION = (3, 4, 5, 6), 7
+
+
+def candidates(grid: dict, n_joints: int) -> list[dict]:
+    """Every setting of a grid; the value "q" stands for the joint-position columns."""
+    q = tuple(range(n_joints))
+    return [
+        {k: q if v == "q" else v for k, v in zip(grid, values, strict=True)}
+        for values in itertools.product(*grid.values())
+    ]
 
 
 def main() -> None:
@@ -54,8 +69,7 @@ def main() -> None:
         for name in args.learners.split(","):
             grid = GRIDS[name]
             scores = []
-            for values in itertools.product(*grid.values()):
-                params = dict(zip(grid, values, strict=True))
+            for params in candidates(grid, data[0].q.shape[1]):
                 spec = RegressionSpec(
                     datasets=(args.dataset,), learners=(name,), learner_params={name: params}
                 )

@@ -100,7 +100,16 @@ def _issgpr(seed: int, **p: Any) -> Any:
 def _lwr(seed: int, **p: Any) -> Any:
     from robomodel.learners.local import LWR
 
-    return LWR(**{"centres": "kmeans", "n_fields": 100, "random_state": seed, **p})
+    return LWR(
+        **{
+            "centres": "kmeans",
+            "n_fields": 100,
+            "overlap": 0.8,
+            "ridge": 0.1,
+            "random_state": seed,
+            **p,
+        }
+    )
 
 
 def _lwpr(seed: int, **p: Any) -> Any:
@@ -116,7 +125,7 @@ def _xcsf(seed: int, **p: Any) -> Any:
         **{
             "n_iterations": 60000,
             "population_size": 800,
-            "epsilon0": 0.05,
+            "epsilon0": 0.2,
             "cover_width_range": (0.5, 2.0),
             "random_state": seed,
             **p,
@@ -153,6 +162,12 @@ LEARNERS: dict[str, Callable[..., Any]] = {
     "gmr": _gmr,
     "mlp": _mlp,
 }
+
+# Local learners whose receptive fields see the joint positions only. Every task's inputs start
+# with q, and given q the targets are (nearly) linear in the rest: tau in ddq, the hand's
+# velocity in dq. On validation it won for both: 0.14 against 0.35 for LWR, 0.066 against 0.23
+# for XCSF (each against its best setting on all columns).
+_FIELDS_ON_Q = {"lwr": "field_columns", "xcsf": "condition_columns"}
 # Memory-based learners keep (and invert) their training set: they see at most this many
 # samples, drawn evenly from the training trajectories, and the records say so.
 MAX_TRAIN = {"krr": 3000, "gp": 5000, "gmr": 10000}
@@ -272,8 +287,10 @@ def _model(spec: RegressionSpec, learner: str, data: TrajectorySet) -> Any:
     params = spec.learner_params.get(learner, {})
     if learner == "rbd":
         return RigidBodyDynamics(_robot_of(data), **params)
-    if learner.startswith("residual:"):
-        base = learner.split(":", 1)[1]
+    base = learner.removeprefix("residual:")
+    if base in _FIELDS_ON_Q:
+        params = {_FIELDS_ON_Q[base]: tuple(range(data[0].q.shape[1])), **params}
+    if base != learner:
         return ResidualInverseDynamics(_robot_of(data), make_learner(base, spec.seed, params))
     est = make_learner(learner, spec.seed, params)
     robot = data.robot if data.robot else None

@@ -83,3 +83,19 @@ def test_random_split_holds_out_a_fifth_of_every_trajectory():
     assert not any(tuple(row) in seen for row in test.q)
     other, _ = _random_split(data, 1, 0)
     assert other[0].n_samples == train[0].n_samples and not (other[0].q == train[0].q).all()
+
+
+@pytest.mark.parametrize("learner", ["lwr", "residual:lwr"])
+def test_local_fields_see_the_joint_positions_unless_told(learner):
+    from robomodel.bench.regression import _model, load_data
+
+    data = load_data("simulate:planar-2r", 2, 2.0, 0)
+
+    def field_columns(params):
+        spec = RegressionSpec(learners=(learner,), learner_params={learner: params}, **SMALL)
+        model = _model(spec, learner, data).fit(list(data))
+        core = model.learner_.regressor_.steps[-1][1]
+        return core.field_columns_.tolist()
+
+    assert field_columns({"n_fields": 5}) == [0, 1]  # q of the 2R; inputs are q, dq, ddq
+    assert field_columns({"n_fields": 5, "field_columns": None}) == list(range(6))
