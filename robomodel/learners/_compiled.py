@@ -132,6 +132,7 @@ def pcesn_run(
     standardised input passes INPUT_LIMIT, in which case nothing ran.
     """
     T, d = X.shape
+    lags = history.shape[0]
     if learn:
         for t in range(T):
             for i in range(d):
@@ -153,7 +154,6 @@ def pcesn_run(
             r[i] = (1.0 - leak) * r[i] + leak * np.tanh(pre[i])
         C[t, 0] = 1.0
         C[t, 1 : 1 + d] = u
-        lags = history.shape[0]
         if lags > 0:
             if fresh and t == 0:
                 history[:] = u

@@ -541,8 +541,7 @@ class LWR(Saveable, MultiOutputMixin, RegressorMixin, BaseEstimator):
 
     def _after_load(self) -> None:
         # Saved before field_columns existed: the fields saw every column.
-        if not hasattr(self, "field_columns"):
-            self.field_columns = None
+        self.__dict__.setdefault("field_columns", None)
         if hasattr(self, "centres_") and not hasattr(self, "field_columns_"):
             self.field_columns_ = np.arange(self.centres_.shape[1])
 
