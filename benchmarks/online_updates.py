@@ -3,9 +3,11 @@
 1. Seconds per ``partial_fit`` of one sample after 1e3, 1e4, 1e5 samples seen,
    on the real Baxter data cycled and on one core, beside ReservoirPy's ESN
    of the same size with its RLS readout (``Reservoir.step`` +
-   ``RLS.partial_fit``, through the same wrapper API), in the same run: the
-   pair is repeated, alternating, and each checkpoint's median over the repeats
-   is reported (a shared machine has slow phases of tens of seconds).
+   ``RLS.partial_fit``, through the same wrapper API), in the same run, timed as
+   the forward-dynamics bench times them (``eval.protocols.update_timing``: the
+   median of single updates after each checkpoint); the pair is repeated,
+   alternating, and each checkpoint's median over the repeats is reported (a
+   shared machine has slow phases of tens of seconds).
 2. The recursive Normal-Inverse-Gamma readout after 10^6 updates against the
    batch posterior of the same features (sufficient statistics accumulated in
    float64): relative difference of the weights and of the predictions.
@@ -27,6 +29,7 @@ from scipy.linalg import cho_factor, cho_solve
 
 from robomodel import datasets
 from robomodel.bench.runner import machine_info
+from robomodel.eval.protocols import update_timing
 from robomodel.learners import PCESN
 from robomodel.learners.linear import NIGPosterior
 
@@ -39,21 +42,14 @@ def _data():
 
 
 def time_online(learner, X, Y, checkpoints, window):
-    """Seconds per one-sample ``partial_fit`` after each number of samples seen."""
-    learner.partial_fit(X[:1], Y[:1])
-    out, seen, n = {}, 1, len(X)
-    for cp in checkpoints:
-        while seen < cp:
-            j = seen % n
-            learner.partial_fit(X[j : j + 1], Y[j : j + 1])
-            seen += 1
-        start = time.perf_counter()
-        for _ in range(window):
-            j = seen % n
-            learner.partial_fit(X[j : j + 1], Y[j : j + 1])
-            seen += 1
-        out[cp] = (time.perf_counter() - start) / window
-    return out
+    """Median seconds per one-sample ``partial_fit`` after each number of samples seen."""
+    n = len(X)
+
+    def update(i: int) -> None:
+        j = i % n
+        learner.partial_fit(X[j : j + 1], Y[j : j + 1])
+
+    return update_timing(update, checkpoints, window)
 
 
 def soundness(X, Y, n_reservoir, updates, chunk=20_000):
