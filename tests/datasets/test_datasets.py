@@ -71,6 +71,23 @@ def test_transitions_round_trip_mat_rows_exactly(name: str) -> None:
     assert y_all.shape == (EXPECTED[name]["n_transitions"], 14)
 
 
+def _differentiator_residual(name: str) -> float:
+    """Largest |dq_{t+1} + dq_t / 2 - 100 (q_{t+1} - (q_t + q_{t-1}) / 2)| / max |dq|."""
+    worst = 0.0
+    for traj in datasets.load(name):
+        q, dq = traj.q, traj.dq
+        recursion = 100.0 * (q[2:] - 0.5 * (q[1:-1] + q[:-2])) - 0.5 * dq[1:-1]
+        worst = max(worst, float(np.abs(dq[2:] - recursion).max() / np.abs(dq).max()))
+    return worst
+
+
+def test_kuka_velocities_are_a_recursive_differentiator_of_its_positions() -> None:
+    # The provenance README's finding: on KUKA a one-step model's velocity target is a
+    # fixed function of its position target, with a 10 ms step though the rows are 120 Hz.
+    assert _differentiator_residual("kuka") < 1e-3
+    assert _differentiator_residual("baxter") > 0.1  # Baxter's are measured
+
+
 def test_load_is_case_insensitive_and_cached() -> None:
     assert datasets.load("BAXTER") is datasets.load("baxter")
 
