@@ -9,8 +9,9 @@ states between and beyond the training ones. Here the same protocol runs with
 more trajectories. At every size each learner's setting is chosen again on
 validation trajectories only (fit on 3 .. n-2, score on n-1; the grids of
 validate_regression.py), never on the test folds 0-2, then the three folds
-are scored. Results: benchmarks/results/local_learners_coverage.json and a
-Markdown table on stdout.
+are scored. Results: benchmarks/results/local_learners_coverage.json (merged with
+earlier runs' rows, so that runs of a few learners add up) and a Markdown table of
+this run on stdout.
 """
 
 from __future__ import annotations
@@ -87,9 +88,15 @@ def main() -> None:
             f"| {r['trajectories']} | {r['learner']} | {r['params']} "
             f"| {r['nmse']:.3g} | {ratio:.3g} |"
         )
+    # Merge into earlier runs' rows (a run may measure a few learners only); a
+    # (trajectories, learner) pair measured again replaces its old row.
     path = Path(__file__).parent / "results" / "local_learners_coverage.json"
     path.parent.mkdir(exist_ok=True)
-    path.write_text(json.dumps(rows, indent=1))
+    fresh = {(r["trajectories"], r["learner"]) for r in rows}
+    kept = json.loads(path.read_text()) if path.exists() else []
+    merged = [r for r in kept if (r["trajectories"], r["learner"]) not in fresh] + rows
+    merged.sort(key=lambda r: (r["trajectories"], r["learner"]))
+    path.write_text(json.dumps(merged, indent=1))
 
 
 if __name__ == "__main__":
