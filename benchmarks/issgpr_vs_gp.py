@@ -15,6 +15,9 @@ per output with ARD kernels, hyperparameters by exact marginal likelihood on a s
 
 Run: python benchmarks/issgpr_vs_gp.py [--n-frequencies 500 ...] [--seeds 0,1,2,3,4,5]
 (default 500 frequencies: 1000 features). Writes benchmarks/results/issgpr_vs_gp.json.
+With --gp-hyperparameters it runs only I-SSGPR given the exact GP's own hyperparameters (one
+model per torque, no optimisation): what the feature approximation alone costs. Writes
+benchmarks/results/issgpr_gp_hyperparameters.json.
 
 ISSGPR: standardised inputs and targets (training statistics), hyperparameters by the SSGP
 marginal likelihood (optimize=True, 1000 rows); "shared": one model for the 3 torques, for
@@ -65,6 +68,41 @@ def issgpr(
         max_opt_samples=1000,
         max_opt_iter=200,
     ).fit(Xs, Ys)
+
+
+def with_gp_hyperparameters(
+    name: str, X: np.ndarray, Y: np.ndarray, D: int, seeds: list[int]
+) -> dict:
+    """I-SSGPR given the exact GP's hyperparameters: what the approximation alone costs.
+
+    One I-SSGPR per torque, with that torque's ARD length scales, signal and noise from the
+    GP's marginal likelihood (converted to the same standardised units), no optimisation.
+    """
+    perm = np.random.default_rng(0).permutation(len(X))
+    tr, te = perm[:5000], perm[5000:]
+    Xtr, Ytr, Xte, Yte = X[tr], Y[tr], X[te], Y[te]
+    gp = GaussianProcess(method="exact", max_exact=10_000, max_opt_samples=1000).fit(Xtr, Ytr)
+    gp_nmse = float(np.mean(nmse(gp.predict(Xte), Yte)))
+    xm, xs = Xtr.mean(0), Xtr.std(0)
+    ym, ys = Ytr.mean(0), Ytr.std(0)
+    Xs, Ys, Xts = (Xtr - xm) / xs, (Ytr - ym) / ys, (Xte - xm) / xs
+    ratios = []
+    for seed in seeds:
+        columns = []
+        for j in range(Y.shape[1]):
+            y_units = gp.y_scale_[j] / ys[j]
+            model = ISSGPR(
+                n_frequencies=D,
+                length_scale=gp.lengthscale_[j] * gp.x_scale_ / xs,
+                signal_std=float(np.sqrt(gp.outputscale_[j]) * y_units),
+                noise_std=float(np.sqrt(gp.noise_[j]) * y_units),
+                random_state=seed,
+            ).fit(Xs, Ys[:, j])
+            columns.append(model.predict(Xts))
+        pred = np.column_stack(columns) * ys + ym
+        ratios.append(float(np.mean(nmse(pred, Yte))) / gp_nmse)
+        print(name, "GP hyperparameters, seed", seed, f"ratio {ratios[-1]:.3f}", flush=True)
+    return {"problem": name, "gp_nmse_mean": gp_nmse, "seeds": seeds, "ratio_per_seed": ratios}
 
 
 def run(name: str, X: np.ndarray, Y: np.ndarray, sizes: list[int], seeds: list[int]) -> dict:
@@ -164,6 +202,11 @@ def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.split("\n")[0])
     parser.add_argument("--n-frequencies", type=int, nargs="+", default=[500])
     parser.add_argument("--seeds", default="0,1,2,3,4,5", help="frequency seeds, comma-separated")
+    parser.add_argument(
+        "--gp-hyperparameters",
+        action="store_true",
+        help="only I-SSGPR with the exact GP's hyperparameters, per torque (first size)",
+    )
     args = parser.parse_args()
     seeds = [int(s) for s in args.seeds.split(",")]
     data = collect.babbling("planar-3r", n_trajectories=6, rate_hz=100, duration=10.0)
@@ -174,6 +217,13 @@ def main() -> None:
         [np.hstack([tr.q, tr.dq, savgol_derivative(tr.dq, 1.0 / tr.rate_hz)]) for tr in trajs]
     )
     sizes = args.n_frequencies
+    if args.gp_hyperparameters:
+        problems = (("A-true-ddq", XA), ("B-savgol-ddq", XB))
+        rows = [with_gp_hyperparameters(name, X, Y, sizes[0], seeds) for name, X in problems]
+        out = Path(__file__).parent / "results" / "issgpr_gp_hyperparameters.json"
+        out.parent.mkdir(exist_ok=True)
+        out.write_text(json.dumps(rows, indent=1))
+        return
     results = [run("A-true-ddq", XA, Y, sizes, seeds), run("B-savgol-ddq", XB, Y, sizes, seeds)]
     out = Path(__file__).parent / "results" / "issgpr_vs_gp.json"
     out.parent.mkdir(exist_ok=True)
