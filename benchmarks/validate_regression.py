@@ -1,6 +1,6 @@
 """How the regression benchmark's learner settings were chosen: on validation trajectories only.
 
-    python benchmarks/validate_regression.py [--dataset simulate:planar-3r]
+    python benchmarks/validate_regression.py [--dataset simulate:planar-3r|baxter|kuka]
 
 The benchmark tests on folds 0-2 (leave-one-trajectory-out). Here every
 candidate setting is fitted on trajectories 3-6 and scored (inverse-dynamics
@@ -41,6 +41,7 @@ GRIDS = {
         "epsilon0": [0.02, 0.05, 0.1, 0.2, 0.5],
         "cover_width_range": [(0.5, 2.0)],
         "condition_columns": [None, "q"],
+        "delta_rls": [1000.0, 1.0, 0.1],
     },
     "gmr": {"n_components": [10, 30, 60]},
 }

@@ -121,12 +121,18 @@ def _lwpr(seed: int, **p: Any) -> Any:
 def _xcsf(seed: int, **p: Any) -> Any:
     from robomodel.learners.xcsf import XCSF
 
+    # delta_rls: the prior variance of each local model's weights (P0 = delta I, targets and
+    # inputs standardised). The learner's 1000 is almost flat, and a 21-input local model of
+    # a 7-DoF arm fitted on the few samples its field holds then extrapolates wildly. On the
+    # validation trajectories (fit 3-6, score 7) 0.1 against 1000: planar-3r 0.065 / 0.066,
+    # Baxter 0.40 / 73, KUKA 3.6 / 82 (1: 0.11, 0.27, 4.6), so 0.1 serves all three.
     return XCSF(
         **{
             "n_iterations": 60000,
             "population_size": 800,
             "epsilon0": 0.2,
             "cover_width_range": (0.5, 2.0),
+            "delta_rls": 0.1,
             "random_state": seed,
             **p,
         }
