@@ -43,7 +43,7 @@ GRIDS = {
         "condition_columns": [None, "q"],
         "delta_rls": [1000.0, 1.0, 0.1],
     },
-    "gmr": {"n_components": [10, 30, 60]},
+    "gmr": {"n_components": [10, 30, 60], "reg_covar": [1e-6, 1e-3, 1e-2, 1e-1, 1.0]},
 }
 TRAIN, VALIDATION = (3, 4, 5, 6), 7
 

@@ -142,7 +142,12 @@ def _xcsf(seed: int, **p: Any) -> Any:
 def _gmr(seed: int, **p: Any) -> Any:
     from robomodel.learners.mixture import GMR
 
-    return GMR(**{"n_components": 10, "random_state": seed, **p})
+    # reg_covar: added to every component's covariance diagonal (standardised units). At
+    # scikit-learn's 1e-6 a component's conditional slope Sigma_yx Sigma_xx^-1 follows the
+    # few samples it holds and extrapolates. On the validation trajectories (fit 3-6, score
+    # 7), 10 components, reg_covar 1e-6 / 1e-3 / 1e-2 / 1e-1: planar-3r 1.44 / 1.05 / 0.41 /
+    # 0.66, Baxter 40 / 0.59 / 0.57 / 0.56, KUKA 2023 / 6.0 / 2.6 / 2.1; 1e-2 serves all.
+    return GMR(**{"n_components": 10, "reg_covar": 1e-2, "random_state": seed, **p})
 
 
 def _mlp(seed: int, **p: Any) -> Any:

@@ -132,8 +132,8 @@ def write_tables(records: list[dict[str, Any]], spec: Any, path: Path) -> None:
     lines.append(
         f"nMSE = MSE / variance of the test target, per output, averaged over outputs and "
         f"{folds}; / LS is the ratio to linear least squares. Learners' settings were chosen "
-        "on validation trajectories of the simulated planar 3R (XCSF's local prior also on "
-        "Baxter's and KUKA's), never on a test fold."
+        "on validation trajectories of the simulated planar 3R (XCSF's local prior and GMR's "
+        "covariance floor also on Baxter's and KUKA's), never on a test fold."
     )
     path.write_text("\n".join(lines) + "\n")
 
