@@ -43,11 +43,8 @@ class _Labelled:
         """Nothing to reset: the recorded rows accumulate."""
 
     def __call__(self, t, state, reference):
-        n = self.net.n_joints
-        q, dq = state[:n], state[n:]
-        x = np.concatenate([q, dq, reference.q - q, reference.dq - dq]) * self.net._inv_scale
         residual = self.oracle(t, state, reference) - self.pd(t, state, reference)
-        self.inputs.append(x)
+        self.inputs.append(self.net.network_input(state, reference))
         self.labels.append(residual / self.net.torque_scale)
         return self.actor(t, state, reference)
 

@@ -70,6 +70,24 @@ def issgpr(
     ).fit(Xs, Ys)
 
 
+def split(X: np.ndarray, Y: np.ndarray) -> tuple[np.ndarray, ...]:
+    """The seeded random split: 5000 training rows, the rest to test."""
+    perm = np.random.default_rng(0).permutation(len(X))
+    tr, te = perm[:5000], perm[5000:]
+    return X[tr], Y[tr], X[te], Y[te]
+
+
+def exact_gp(Xtr: np.ndarray, Ytr: np.ndarray) -> GaussianProcess:
+    return GaussianProcess(method="exact", max_exact=10_000, max_opt_samples=1000).fit(Xtr, Ytr)
+
+
+def standardise(Xtr: np.ndarray, Ytr: np.ndarray, Xte: np.ndarray) -> tuple[np.ndarray, ...]:
+    """(Xs, Ys, Xts, x_scale, y_mean, y_scale): both models' inputs, training statistics."""
+    xm, xs = Xtr.mean(0), Xtr.std(0)
+    ym, ys = Ytr.mean(0), Ytr.std(0)
+    return (Xtr - xm) / xs, (Ytr - ym) / ys, (Xte - xm) / xs, xs, ym, ys
+
+
 def with_gp_hyperparameters(
     name: str, X: np.ndarray, Y: np.ndarray, D: int, seeds: list[int]
 ) -> dict:
@@ -78,14 +96,10 @@ def with_gp_hyperparameters(
     One I-SSGPR per torque, with that torque's ARD length scales, signal and noise from the
     GP's marginal likelihood (converted to the same standardised units), no optimisation.
     """
-    perm = np.random.default_rng(0).permutation(len(X))
-    tr, te = perm[:5000], perm[5000:]
-    Xtr, Ytr, Xte, Yte = X[tr], Y[tr], X[te], Y[te]
-    gp = GaussianProcess(method="exact", max_exact=10_000, max_opt_samples=1000).fit(Xtr, Ytr)
+    Xtr, Ytr, Xte, Yte = split(X, Y)
+    gp = exact_gp(Xtr, Ytr)
     gp_nmse = float(np.mean(nmse(gp.predict(Xte), Yte)))
-    xm, xs = Xtr.mean(0), Xtr.std(0)
-    ym, ys = Ytr.mean(0), Ytr.std(0)
-    Xs, Ys, Xts = (Xtr - xm) / xs, (Ytr - ym) / ys, (Xte - xm) / xs
+    Xs, Ys, Xts, xs, ym, ys = standardise(Xtr, Ytr, Xte)
     ratios = []
     for seed in seeds:
         columns = []
@@ -106,12 +120,10 @@ def with_gp_hyperparameters(
 
 
 def run(name: str, X: np.ndarray, Y: np.ndarray, sizes: list[int], seeds: list[int]) -> dict:
-    perm = np.random.default_rng(0).permutation(len(X))
-    tr, te = perm[:5000], perm[5000:]
-    Xtr, Ytr, Xte, Yte = X[tr], Y[tr], X[te], Y[te]
+    Xtr, Ytr, Xte, Yte = split(X, Y)
     out: dict = {"problem": name, "n_train": len(Xtr), "n_test": len(Xte)}
     t = time.perf_counter()
-    gp = GaussianProcess(method="exact", max_exact=10_000, max_opt_samples=1000).fit(Xtr, Ytr)
+    gp = exact_gp(Xtr, Ytr)
     out["gp_fit_s"] = time.perf_counter() - t
     out["gp_nmse"] = nmse(gp.predict(Xte), Yte).tolist()
     out["gp_nmse_mean"] = float(np.mean(out["gp_nmse"]))
@@ -122,9 +134,7 @@ def run(name: str, X: np.ndarray, Y: np.ndarray, sizes: list[int], seeds: list[i
     out["gp_one_std_s"] = best_time(lambda: [gp.predict(one, True) for _ in range(20)]) / 20
     print(name, "GP", json.dumps(out), flush=True)
 
-    xm, xs = Xtr.mean(0), Xtr.std(0)
-    ym, ys = Ytr.mean(0), Ytr.std(0)
-    Xs, Ys, Xts = (Xtr - xm) / xs, (Ytr - ym) / ys, (Xte - xm) / xs
+    Xs, Ys, Xts, _, ym, ys = standardise(Xtr, Ytr, Xte)
     one = Xts[:1]
     runs = []
     for D in sizes:

@@ -163,12 +163,16 @@ class NeuroEvolution:
     def reset(self) -> None:
         """Start an episode with the weights being tried."""
 
-    def __call__(self, t: float, state: np.ndarray, reference: Reference) -> np.ndarray:
+    def network_input(self, state: np.ndarray, reference: Reference) -> np.ndarray:
+        """The network's input (q / q_s, dq / v_s, e_p / e_s, e_v / v_e)."""
         n = self.n_joints
         q, dq = state[:n], state[n:]
-        x = np.concatenate([q, dq, reference.q - q, reference.dq - dq]) * self._inv_scale
+        return np.concatenate([q, dq, reference.q - q, reference.dq - dq]) * self._inv_scale
+
+    def __call__(self, t: float, state: np.ndarray, reference: Reference) -> np.ndarray:
         self.feedback = self.pd(t, state, reference)
-        self.feedforward = self.network.forward(x) * self.torque_scale
+        self.feedforward = self.network.forward(self.network_input(state, reference))
+        self.feedforward *= self.torque_scale
         return self.feedback + self.feedforward
 
     def update(self, episode: Episode) -> None:
