@@ -144,6 +144,31 @@ def test_seeded_fits_reproduce(data) -> None:
     assert np.abs(a - c).max() > 1e-6
 
 
+def test_warm_start_continues_phase_three_from_the_fitted_weights(data) -> None:
+    X, U = data["X"][:10], data["U"][:10]
+    tiny = {**SMALL, "pretrain_iter": 20, "one_block_iter": 20, "recurrent_iter": 20}
+    m = DeepMPC(random_state=3, **tiny).fit(X, U)
+    before = m.loss_curves_["recurrent"].copy()
+    scales = (m.x_scale_.copy(), m.u_mean_.copy(), m.a_scale_.copy())
+    m.set_params(warm_start=True).fit(X, U)
+    after = m.loss_curves_["recurrent"]
+    assert len(after) > len(before)
+    np.testing.assert_array_equal(after[: len(before)], before)
+    # The continuation starts where the first fit stopped and goes lower.
+    assert np.isclose(after[len(before)], before[-1], rtol=1e-5)
+    assert after[-1] < before[-1]
+    for a, b in zip(scales, (m.x_scale_, m.u_mean_, m.a_scale_), strict=True):
+        np.testing.assert_array_equal(a, b)
+    assert set(m.loss_curves_) == {"autoencoder", "one_block", "recurrent"}
+    # Unfitted, a warm start is an ordinary fit; without phase 3 there is nothing to continue.
+    cold = DeepMPC(random_state=3, **tiny).fit(X, U)
+    fresh = DeepMPC(random_state=3, warm_start=True, **tiny).fit(X, U)
+    np.testing.assert_array_equal(cold.loss_curves_["recurrent"], fresh.loss_curves_["recurrent"])
+    two = DeepMPC(recurrent=False, warm_start=True, **tiny).fit(X, U)
+    with pytest.raises(ConfigError, match="warm_start"):
+        two.fit(X, U)
+
+
 def test_progress_reports_every_phase_and_changes_nothing(data) -> None:
     X, U = data["X"][:10], data["U"][:10]
     px, pu, fu, _ = data["test"]

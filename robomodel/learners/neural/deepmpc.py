@@ -154,6 +154,11 @@ class DeepMPC(Saveable, BaseEstimator):
         L-BFGS memory.
     n_threads : int or None, default=1
         Torch intra-op threads during fit and predict (restored afterwards).
+    warm_start : bool, default=False
+        When the model is already fitted, ``fit`` continues phase 3 from its weights for
+        another ``recurrent_iter`` iterations (a fresh L-BFGS memory), keeping its
+        standardisation and skipping phases 1 and 2; ``loss_curves_["recurrent"]`` grows.
+        This is how to train longer without starting again (scikit-learn's convention).
     random_state : int or None, default=0
         Seeds the initialisation and the subsamples.
 
@@ -204,6 +209,7 @@ class DeepMPC(Saveable, BaseEstimator):
         window_stride: int = 1,
         history_size: int = 20,
         n_threads: int | None = 1,
+        warm_start: bool = False,
         random_state: int | None = 0,
     ) -> None:
         self.block_size = block_size
@@ -225,6 +231,7 @@ class DeepMPC(Saveable, BaseEstimator):
         self.window_stride = window_stride
         self.history_size = history_size
         self.n_threads = n_threads
+        self.warm_start = warm_start
         self.random_state = random_state
 
     # ------------------------------------------------------------------ validation
@@ -258,7 +265,7 @@ class DeepMPC(Saveable, BaseEstimator):
                 raise ConfigError(
                     f"{name} must be a finite number in [{low}, {high}); got {value!r}"
                 )
-        for name in ("pretrain", "recurrent"):
+        for name in ("pretrain", "recurrent", "warm_start"):
             if not isinstance(getattr(self, name), bool | np.bool_):
                 raise ConfigError(f"{name} must be a bool; got {getattr(self, name)!r}")
         if not self.pretrain and not self.recurrent:
@@ -546,7 +553,11 @@ class DeepMPC(Saveable, BaseEstimator):
         B = int(self.block_size)
         if max(len(x) for x in Xs) < 3 * B:
             raise DataError(f"every cut is shorter than three blocks ({3 * B} samples)")
-        self._fit_standardisation(Xs, Us)
+        warm = self.warm_start and hasattr(self, "params_")
+        if warm and not self.recurrent:
+            raise ConfigError("warm_start continues phase 3, which recurrent=False skips")
+        if not warm:  # a warm start keeps the scales its weights were learned in
+            self._fit_standardisation(Xs, Us)
         rng = np.random.default_rng(self.random_state)
 
         rows_v, rows_vp, rows_un, rows_y = [], [], [], []
@@ -582,9 +593,13 @@ class DeepMPC(Saveable, BaseEstimator):
             return [torch.tensor(a[idx], dtype=torch.float32) for a in arrays]
 
         with _torch_threads(self.n_threads):
-            p = self._init_params(rng)
-            self.loss_curves_ = {}
-            if self.pretrain:
+            if warm:
+                p = {k: t.clone() for k, t in self.params_.items()}
+                previous = self.loss_curves_.get("recurrent", np.empty(0))
+            else:
+                p = self._init_params(rng)
+                self.loss_curves_, previous = {}, np.empty(0)
+            if self.pretrain and not warm:
                 v, vp, un, y = subsample(
                     [np.concatenate(a) for a in (rows_v, rows_vp, rows_un, rows_y)],
                     int(self.max_rows),
@@ -597,7 +612,8 @@ class DeepMPC(Saveable, BaseEstimator):
                     [np.stack(win_v), np.stack(win_u), np.stack(win_y)], int(self.max_windows)
                 )
                 self.n_train_windows_ = len(V)
-                self.loss_curves_["recurrent"] = self._phase_recurrent(p, V, Uf, Y, progress)
+                curve = self._phase_recurrent(p, V, Uf, Y, progress)
+                self.loss_curves_["recurrent"] = np.concatenate([previous, curve])
         self.params_ = {k: t.detach().clone() for k, t in p.items()}
         return self
 
