@@ -94,7 +94,10 @@ def main() -> None:
     args = parser.parse_args()
     cuts = load_cuts(args.cuts)
     X, U, _ = cuts.cuts("train")
-    log = lambda msg: print(f"{args.model}: {msg}", flush=True)  # noqa: E731
+
+    def log(msg: str) -> None:
+        print(f"{args.model}: {msg}", flush=True)
+
     t = time.perf_counter()
     if args.start:
         model = robomodel.load(args.start)

@@ -567,10 +567,11 @@ class DeepMPC(Saveable, BaseEstimator):
             int(self.horizon_blocks),
             int(self.window_stride),
         )
+        pretraining = self.pretrain and not warm  # phases 1-2 need block pairs
         for x, u in zip(Xs, Us, strict=True):
             V, Ub, A = self._blocks(x, u)
             nb = len(V)
-            if nb >= 3:
+            if pretraining and nb >= 3:
                 rows_v.append(V[1:-1])
                 rows_vp.append(V[:-2])
                 rows_un.append(Ub[2:])
@@ -599,7 +600,7 @@ class DeepMPC(Saveable, BaseEstimator):
             else:
                 p = self._init_params(rng)
                 self.loss_curves_, previous = {}, np.empty(0)
-            if self.pretrain and not warm:
+            if pretraining:
                 v, vp, un, y = subsample(
                     [np.concatenate(a) for a in (rows_v, rows_vp, rows_un, rows_y)],
                     int(self.max_rows),
