@@ -95,9 +95,9 @@ def report(rows: list[dict], arm: str, seeds: str, episodes: int) -> str:
         if long:
             end = np.array([r["best_ratio_end"] for r in mine])
             firsts = [r["first_half"] for r in mine]
-            reached = sorted(f for f in firsts if f is not None)
+            reached = sum(f is not None for f in firsts)
             line += (
-                f"; at {episodes}: mean {end.mean():.3f}, at most 0.5 on {len(reached)} of "
+                f"; at {episodes}: mean {end.mean():.3f}, at most 0.5 on {reached} of "
                 f"{len(mine)}; half of the runs at or below 0.5 by episode "
                 f"{_by_episode(firsts, 0.5, episodes)}, nine in ten by "
                 f"{_by_episode(firsts, 0.9, episodes)}"
@@ -125,15 +125,12 @@ def main() -> None:
     if args.episodes < BUDGET:
         parser.error(f"--episodes must be at least {BUDGET}")
     runs = [(n, int(s)) for n in args.controllers.split(",") for s in args.seeds.split(",")]
-    rows: list[dict] = []
     with Progress() as progress, ProcessPoolExecutor(args.jobs) as pool:
         task = progress.add_task(f"{args.arm} (runs)", total=len(runs))
         futures = [pool.submit(one_seed, args.arm, n, s, args.episodes) for n, s in runs]
-        for future in as_completed(futures):
-            rows.append(future.result())
+        for _ in as_completed(futures):
             progress.advance(task)
-    order = {run: k for k, run in enumerate(runs)}
-    rows.sort(key=lambda r: order[r["controller"], r["seed"]])
+    rows = [future.result() for future in futures]
     args.out.mkdir(parents=True, exist_ok=True)
     (args.out / f"{args.arm}.json").write_text(json.dumps(rows, indent=1) + "\n")
     text = report(rows, args.arm, args.seeds, args.episodes)
