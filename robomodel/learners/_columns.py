@@ -7,21 +7,27 @@ from typing import Any
 import numpy as np
 from sklearn.base import BaseEstimator, MultiOutputMixin, RegressorMixin, clone
 from sklearn.utils.metaestimators import available_if
-from sklearn.utils.validation import check_is_fitted, check_X_y, validate_data
+from sklearn.utils.validation import check_is_fitted
 
 from robomodel.errors import ConfigError
+from robomodel.learners._validation import checked_predictions, checked_xy, validated_x
 from robomodel.saving import Saveable
 
-__all__ = ["Standardised", "column_indices", "fast_valid", "standardisation"]
+__all__ = ["Standardised", "column_indices", "standardisation"]
 
 
 def standardisation(A: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     """Per-column mean and standard deviation of (N, d) rows, for (A - mean) / scale.
 
-    A constant column carries no information; its scale is 1, which avoids dividing by zero.
+    A column whose spread is below 1e-12 of its size max(1, |mean|) is constant up to rounding
+    and carries no information; its scale is that size, which avoids dividing by zero and
+    keeps its standardised values within 1e-12 however large it is (a scale of 1 would leave
+    the mean's rounding error in them: 1e74 for a column of 7e89).
     """
     mean, scale = A.mean(axis=0), A.std(axis=0)
-    scale[scale <= 1e-12 * np.maximum(1.0, np.abs(mean))] = 1.0
+    size = np.maximum(1.0, np.abs(mean))
+    flat = scale <= 1e-12 * size
+    scale[flat] = size[flat]
     return mean, scale
 
 
@@ -51,23 +57,6 @@ def column_indices(name: str, value: Any, n_features: int, allow_empty: bool = F
     return arr.astype(np.int64)
 
 
-def fast_valid(est: BaseEstimator, X: Any) -> bool:
-    """True when X is already what ``validate_data(est, X, reset=False)`` would return.
-
-    validate_data costs about 100 us per call; a rollout calls predict thousands of times with
-    one float64 row. Anything else takes the full sklearn path, with sklearn's own errors.
-    """
-    return (
-        type(X) is np.ndarray
-        and X.dtype == np.float64
-        and X.ndim == 2
-        and X.shape[0] > 0
-        and X.shape[1] == est.n_features_in_
-        and not hasattr(est, "feature_names_in_")
-        and bool(np.isfinite(X).all())
-    )
-
-
 class Standardised(Saveable, MultiOutputMixin, RegressorMixin, BaseEstimator):
     r"""``estimator`` on standardised inputs and targets, cheap enough for a 1 kHz loop.
 
@@ -78,7 +67,8 @@ class Standardised(Saveable, MultiOutputMixin, RegressorMixin, BaseEstimator):
     with the per-column means m and scales s of :func:`standardisation`, taken from the rows of
     ``fit`` or of the first ``partial_fit`` and then frozen, so that online updates keep one
     input space. It does what the regression bench's ``StandardScaler`` pipeline does, but a
-    one-row ``predict`` skips scikit-learn's validation (:func:`fast_valid`): about 1.8 ms a
+    one-row ``predict`` skips scikit-learn's validation
+    (:func:`~robomodel.learners._validation.validated_x`): about 1.8 ms a
     call through the pipeline against the core learner's own cost here. Learners that
     standardise themselves (MLP, GP, LWR, GMR) or normalise their inputs (LWPR) do not need it;
     the linear and random-feature learners (RLS, IRFRLS, I-SSGPR) do.
@@ -99,7 +89,7 @@ class Standardised(Saveable, MultiOutputMixin, RegressorMixin, BaseEstimator):
         self.estimator = estimator
 
     def _rows(self, X: Any, y: Any, reset: bool) -> tuple[np.ndarray, np.ndarray]:
-        X, Y = check_X_y(X, y, multi_output=True, dtype=np.float64, y_numeric=True)
+        X, Y = checked_xy(X, y)
         Y = Y.reshape(len(Y), -1)
         if reset:
             self.n_features_in_ = X.shape[1]
@@ -137,7 +127,9 @@ class Standardised(Saveable, MultiOutputMixin, RegressorMixin, BaseEstimator):
     def predict(self, X: Any) -> np.ndarray:
         """Predictions in the targets' units, shaped like the fitted targets."""
         check_is_fitted(self, "estimator_")
-        if not fast_valid(self, X):
-            X = validate_data(self, X, reset=False, dtype=np.float64)
+        X = validated_x(self, X)
         Z = np.asarray(self.estimator_.predict((X - self.x_mean_) / self.x_scale_))
-        return self._target(Z.reshape(len(X), -1) * self.y_scale_ + self.y_mean_)
+        out = checked_predictions(
+            Z.reshape(len(X), -1) * self.y_scale_ + self.y_mean_, "Standardised"
+        )
+        return self._target(out)

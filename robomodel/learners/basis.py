@@ -30,10 +30,17 @@ from scipy.special import logsumexp
 from sklearn.base import BaseEstimator, MultiOutputMixin, RegressorMixin
 from sklearn.cluster import KMeans
 from sklearn.kernel_ridge import KernelRidge as _SkKernelRidge
-from sklearn.utils.validation import check_is_fitted, check_X_y, validate_data
+from sklearn.utils.validation import check_is_fitted, validate_data
 
-from robomodel.errors import ConfigError, ModelError
-from robomodel.learners.linear import RLSState, checked_inputs, single_threaded_blas
+from robomodel.errors import ConfigError, DataError, ModelError
+from robomodel.learners._validation import (
+    check_fitted,
+    checked_predictions,
+    checked_xy,
+    validated_x,
+    validated_xy,
+)
+from robomodel.learners.linear import RLSState, single_threaded_blas
 from robomodel.learners.unified import UnifiedModel
 from robomodel.saving import Saveable
 
@@ -122,7 +129,7 @@ def _choice(name: str, value: Any, options: tuple[str, ...]) -> str:
 def _check_data(X: Any, y: Any) -> tuple[np.ndarray, np.ndarray]:
     """Validate (X, y) without recording anything on the estimator: the hyperparameter checks
     need the input width, and a bad hyperparameter must leave the estimator unchanged."""
-    return check_X_y(X, y, multi_output=True, y_numeric=True, dtype=np.float64)
+    return checked_xy(X, y)
 
 
 def _diag_metrics(inv_sq: np.ndarray, E: int) -> np.ndarray:
@@ -293,7 +300,17 @@ class RBFN(Saveable, MultiOutputMixin, RegressorMixin, BaseEstimator):
         width = self._check_params(X.shape[1])
         X, y = validate_data(self, X, y, multi_output=True, y_numeric=True, dtype=np.float64)
         Y = y.reshape(len(y), -1)
-        self.centres_, self.widths_ = self._place(X, width)
+        centres, widths = self._place(X, width)
+        if not np.all(widths**2 > 0) or not np.all(np.isfinite(1.0 / widths**2)):
+            # Distances are measured in widths, and squared: a width whose square underflows
+            # (inputs spread over less than about 1e-154) would make every feature NaN.
+            raise DataError(
+                f"RBFN: the inputs are too close together to square their distances in float64 "
+                f"(smallest receptive-field width {float(widths.min()):.3g}); standardise X "
+                "(robomodel.learners.Standardised) or set width",
+                field="X",
+            )
+        self.centres_, self.widths_ = centres, widths
         G = self._features(X)
         alpha = float(self.alpha)
         weights = None
@@ -306,6 +323,7 @@ class RBFN(Saveable, MultiOutputMixin, RegressorMixin, BaseEstimator):
                 weights = None
         if weights is None:
             weights = np.linalg.lstsq(G, Y, rcond=None)[0]
+        check_fitted("RBFN", weights_=weights)
         self.weights_ = weights
         self.n_units_ = len(self.centres_)
         self.y_ndim_ = y.ndim
@@ -314,12 +332,12 @@ class RBFN(Saveable, MultiOutputMixin, RegressorMixin, BaseEstimator):
     def activations(self, X: Any) -> np.ndarray:
         """(N, E) feature values phi_e(x) (normalised for a normalised RBFN)."""
         check_is_fitted(self)
-        X = checked_inputs(self, X)
+        X = validated_x(self, X)
         return self._features(X)
 
     def predict(self, X: Any) -> np.ndarray:
         """phi(x)^T w at the rows of X, shape (N,) or (N, k) like the fitted targets."""
-        out = self.activations(X) @ self.weights_
+        out = checked_predictions(self.activations(X) @ self.weights_, "RBFN")
         return out[:, 0] if self.y_ndim_ == 1 else out
 
     def unified_model(self) -> UnifiedModel:
@@ -403,8 +421,8 @@ class KernelRidge(Saveable, MultiOutputMixin, RegressorMixin, BaseEstimator):
     def predict(self, X: Any) -> np.ndarray:
         """sum_n k(x, x_n) w_n at the rows of X, shape (N,) or (N, k)."""
         check_is_fitted(self)
-        X = checked_inputs(self, X)
-        return self._krr.predict(X / self.length_scale_)
+        X = validated_x(self, X)
+        return checked_predictions(self._krr.predict(X / self.length_scale_), "KernelRidge")
 
     def unified_model(self) -> UnifiedModel:
         """One Gaussian per training point (k is Gaussian), weights the dual coefficients."""
@@ -542,9 +560,7 @@ class IRFRLS(Saveable, MultiOutputMixin, RegressorMixin, BaseEstimator):
                 len(self.phases_), Y.shape[1], delta=1.0 / float(self.alpha)
             )
         else:
-            X, y = validate_data(
-                self, X, y, multi_output=True, y_numeric=True, dtype=np.float64, reset=False
-            )
+            X, y = validated_xy(self, X, y, reset=False)
             Y = y.reshape(len(y), -1)
             if Y.shape[1] != self.state_.coef.shape[1]:
                 raise ModelError(
@@ -559,8 +575,8 @@ class IRFRLS(Saveable, MultiOutputMixin, RegressorMixin, BaseEstimator):
     def predict(self, X: Any) -> np.ndarray:
         """z(x)^T w at the rows of X, shape (N,) or (N, k) like the fitted targets."""
         check_is_fitted(self, "state_")
-        X = checked_inputs(self, X)
-        out = self._features(X) @ self.state_.coef
+        X = validated_x(self, X)
+        out = checked_predictions(self._features(X) @ self.state_.coef, "IRFRLS")
         return out[:, 0] if self.y_ndim_ == 1 else out
 
     def unified_model(self) -> UnifiedModel:
@@ -854,9 +870,7 @@ class ISSGPR(Saveable, MultiOutputMixin, RegressorMixin, BaseEstimator):
             self.phi_y_ = np.zeros((p, Y.shape[1]))
             self.n_seen_ = 0
         else:
-            X, y = validate_data(
-                self, X, y, multi_output=True, y_numeric=True, dtype=np.float64, reset=False
-            )
+            X, y = validated_xy(self, X, y, reset=False)
             Y = y.reshape(len(y), -1)
             if Y.shape[1] != self.phi_y_.shape[1]:
                 raise ModelError(
@@ -880,9 +894,9 @@ class ISSGPR(Saveable, MultiOutputMixin, RegressorMixin, BaseEstimator):
         for every output: they share the hyperparameters).
         """
         check_is_fitted(self, "chol_")
-        X = checked_inputs(self, X)
+        X = validated_x(self, X)
         Phi = self._features(X)
-        mean = Phi @ self.weights_
+        mean = checked_predictions(Phi @ self.weights_, "ISSGPR")
         if self.y_ndim_ == 1:
             mean = mean[:, 0]
         if not return_std:

@@ -24,10 +24,11 @@ from linear_operator.utils.errors import NanError, NotPSDError
 from sklearn.base import BaseEstimator, MultiOutputMixin, RegressorMixin
 from sklearn.cluster import KMeans
 from sklearn.exceptions import ConvergenceWarning
-from sklearn.utils.validation import check_is_fitted, validate_data
+from sklearn.utils.validation import check_is_fitted
 
 from robomodel.errors import ConfigError, ModelError
-from robomodel.learners._columns import fast_valid, standardisation
+from robomodel.learners._columns import standardisation
+from robomodel.learners._validation import checked_predictions, validated_x, validated_xy
 from robomodel.saving import Saveable
 
 __all__ = ["GaussianProcess"]
@@ -200,7 +201,7 @@ class GaussianProcess(Saveable, MultiOutputMixin, RegressorMixin, BaseEstimator)
     inducing_points_ : ndarray of shape (n_outputs, n_inducing_, n_features) or None
         Inducing inputs (standardised) of the sparse GP, ``None`` for the exact GP.
     x_mean_, x_scale_ : ndarray of shape (n_features,)
-        Input standardisation (columns with zero spread get scale 1).
+        Input standardisation (a column without spread gets scale max(1, |mean|)).
     y_mean_, y_scale_ : ndarray of shape (n_outputs,)
         Target standardisation.
     alpha_ : ndarray of shape (n_outputs, M)
@@ -312,7 +313,7 @@ class GaussianProcess(Saveable, MultiOutputMixin, RegressorMixin, BaseEstimator)
             The fitted estimator.
         """
         self._check_params()
-        X, y = validate_data(self, X, y, multi_output=True, y_numeric=True, dtype=np.float64)
+        X, y = validated_xy(self, X, y, reset=True)
         y_ndim = y.ndim
         Y = y.reshape(len(y), -1)
         n, d = X.shape
@@ -538,7 +539,7 @@ class GaussianProcess(Saveable, MultiOutputMixin, RegressorMixin, BaseEstimator)
         in standardised units. Used to check the NumPy predictive against GPyTorch's own.
         """
         check_is_fitted(self)
-        X = validate_data(self, X, reset=False, dtype=np.float64)
+        X = validated_x(self, X)
         Y = np.asarray(y, dtype=np.float64).reshape(len(X), -1)
         if Y.shape[1] != len(self.y_mean_):
             raise ModelError(f"y has {Y.shape[1]} outputs; the model has {len(self.y_mean_)}")
@@ -579,8 +580,7 @@ class GaussianProcess(Saveable, MultiOutputMixin, RegressorMixin, BaseEstimator)
             Only when ``return_std`` is true.
         """
         check_is_fitted(self)
-        if not fast_valid(self, X):
-            X = validate_data(self, X, reset=False, dtype=np.float64)
+        X = validated_x(self, X)
         k, _, M = self.support_t_.shape
         Xs = (X - self.x_mean_) / self.x_scale_
         n = len(Xs)
@@ -600,7 +600,7 @@ class GaussianProcess(Saveable, MultiOutputMixin, RegressorMixin, BaseEstimator)
                 v = Kq @ self.var_factor_  # (k, q, P)
                 quad = (v * v) @ self.var_sign_
                 var[:, start : start + step] = self.outputscale_[:, None] - quad
-        mean_out = mean.T * self.y_scale_ + self.y_mean_
+        mean_out = checked_predictions(mean.T * self.y_scale_ + self.y_mean_, "GaussianProcess")
         if self.y_ndim_ == 1:
             mean_out = mean_out[:, 0]
         if var is None:

@@ -34,13 +34,19 @@ import numpy as np
 from scipy.linalg import LinAlgError, blas, cho_factor, cho_solve, lapack
 from sklearn import linear_model as _sk_linear
 from sklearn.base import BaseEstimator, MultiOutputMixin, RegressorMixin
-from sklearn.utils.validation import check_is_fitted, validate_data
+from sklearn.utils.validation import check_is_fitted
 from threadpoolctl import ThreadpoolController
 
 from robomodel.errors import ConfigError, ModelError
 from robomodel.learners._compiled import nig_absorb
+from robomodel.learners._validation import (
+    check_fitted,
+    checked_predictions,
+    validated_x,
+    validated_xy,
+)
 from robomodel.learners.unified import UnifiedModel
-from robomodel.saving import Saveable
+from robomodel.saving import Saveable, register
 
 __all__ = [
     "BayesianLinearRegression",
@@ -49,7 +55,6 @@ __all__ = [
     "RLSState",
     "RecursiveLeastSquares",
     "Ridge",
-    "checked_inputs",
     "single_threaded_blas",
     "student_t_std",
 ]
@@ -66,6 +71,7 @@ def student_t_std(scale2: np.ndarray, dof: float) -> np.ndarray:
     return np.sqrt(scale2 * dof / (dof - 2.0))
 
 
+@register
 @dataclass
 class NIGPosterior:
     """State of a multi-output Normal-Inverse-Gamma posterior.
@@ -102,7 +108,16 @@ class NIGPosterior:
         n, p = C.shape
         precision = C.T @ C
         precision[np.diag_indices(p)] += 1.0 / prior_scale**2
-        factor = cho_factor(precision, lower=False, check_finite=False)
+        try:
+            factor = cho_factor(precision, lower=False, check_finite=False)
+        except LinAlgError:
+            # Positive definite in exact arithmetic; not in float64 when the prior is lost in
+            # rounding beside C^T C (inputs whose offsets dwarf their spread).
+            raise ModelError(
+                "Bayesian linear regression: C^T C + V0^-1 is not positive definite in float64; "
+                "the inputs' offsets dwarf their spread or the prior is too weak (standardise X "
+                "or lower prior_scale)"
+            ) from None
         mean = cho_solve(factor, C.T @ Y, check_finite=False)
         cov = cho_solve(factor, np.eye(p), check_finite=False)
         # y^T y - m^T Lambda m, written with m^T (C^T y) to avoid forming Lambda m.
@@ -227,7 +242,7 @@ class BayesianLinearRegression(Saveable, MultiOutputMixin, RegressorMixin, BaseE
     def fit(self, X: np.ndarray, y: np.ndarray) -> BayesianLinearRegression:
         """Batch posterior on (X, y). X (N, d), y (N,) or (N, k)."""
         _check_prior(self.prior_scale, self.a0, self.b0)
-        X, y = validate_data(self, X, y, multi_output=True, y_numeric=True, dtype=np.float64)
+        X, y = validated_xy(self, X, y, reset=True)
         self._single_output = y.ndim == 1
         Y = y.reshape(len(y), -1)
         self.posterior_ = NIGPosterior.from_batch(
@@ -240,9 +255,7 @@ class BayesianLinearRegression(Saveable, MultiOutputMixin, RegressorMixin, BaseE
         first = not hasattr(self, "posterior_")
         if first:
             _check_prior(self.prior_scale, self.a0, self.b0)
-        X, y = validate_data(
-            self, X, y, multi_output=True, y_numeric=True, dtype=np.float64, reset=first
-        )
+        X, y = validated_xy(self, X, y, reset=first)
         Y = y.reshape(len(y), -1)
         if first:
             self._single_output = y.ndim == 1
@@ -263,8 +276,9 @@ class BayesianLinearRegression(Saveable, MultiOutputMixin, RegressorMixin, BaseE
     ) -> np.ndarray | tuple[np.ndarray, np.ndarray]:
         """Predictive mean, and with ``return_std`` the Student-t standard deviation."""
         check_is_fitted(self, "posterior_")
-        X = validate_data(self, X, reset=False, dtype=np.float64)
+        X = validated_x(self, X)
         loc, scale2 = self.posterior_.predict(self._design(X))
+        checked_predictions(loc, type(self).__name__)
         if self._single_output:
             loc, scale2 = loc[:, 0], scale2[:, 0]
         if not return_std:
@@ -318,25 +332,6 @@ def single_threaded_blas() -> Any:
     return _THREADPOOLS.limit(limits=1, user_api="blas")
 
 
-def checked_inputs(est: BaseEstimator, X: Any) -> np.ndarray:
-    """X validated for ``predict`` of the fitted ``est``, skipping sklearn's validation when X
-    already is what it would return (a finite float64 (N, n_features_in_) ndarray).
-
-    ``validate_data`` costs about 100 us, more than a single-row prediction of an online
-    learner; anything else takes sklearn's path, with its own errors and warnings.
-    """
-    fast = (
-        type(X) is np.ndarray
-        and X.dtype == np.float64
-        and X.ndim == 2
-        and X.shape[0] > 0
-        and X.shape[1] == getattr(est, "n_features_in_", -1)
-        and not hasattr(est, "feature_names_in_")
-        and bool(np.isfinite(X).all())
-    )
-    return X if fast else validate_data(est, X, reset=False, dtype=np.float64)
-
-
 def _check_positive(name: str, value: Any, *, upper: float | None = None) -> float:
     """``value`` as a float in (0, upper], or a ConfigError that names it."""
     ok = isinstance(value, Real) and not isinstance(value, bool) and math.isfinite(value)
@@ -359,7 +354,9 @@ class _LinearView:
     """
 
     def _linear_predict(self, X: np.ndarray) -> np.ndarray:
-        return X @ np.asarray(self.coef_).T + self.intercept_
+        return checked_predictions(
+            X @ np.asarray(self.coef_).T + self.intercept_, type(self).__name__
+        )
 
     def unified_model(self) -> UnifiedModel:
         """The model as one local-linear unit with an infinitely wide receptive field.
@@ -421,8 +418,9 @@ class LeastSquares(Saveable, _LinearView, MultiOutputMixin, RegressorMixin, Base
     def fit(self, X: Any, y: Any) -> LeastSquares:
         """Least-squares fit on X (N, d), y (N,) or (N, k)."""
         _check_bool("fit_intercept", self.fit_intercept)
-        X, y = validate_data(self, X, y, multi_output=True, y_numeric=True, dtype=np.float64)
+        X, y = validated_xy(self, X, y, reset=True)
         fitted = _sk_linear.LinearRegression(fit_intercept=bool(self.fit_intercept)).fit(X, y)
+        check_fitted("LeastSquares", coef_=fitted.coef_, intercept_=fitted.intercept_)
         self.coef_ = fitted.coef_
         self.intercept_ = fitted.intercept_
         self.rank_ = int(fitted.rank_)
@@ -431,7 +429,7 @@ class LeastSquares(Saveable, _LinearView, MultiOutputMixin, RegressorMixin, Base
     def predict(self, X: Any) -> np.ndarray:
         """X w + b, shape (N,) or (N, k) like the fitted targets."""
         check_is_fitted(self)
-        return self._linear_predict(checked_inputs(self, X))
+        return self._linear_predict(validated_x(self, X))
 
 
 class Ridge(Saveable, _LinearView, MultiOutputMixin, RegressorMixin, BaseEstimator):
@@ -479,11 +477,12 @@ class Ridge(Saveable, _LinearView, MultiOutputMixin, RegressorMixin, BaseEstimat
         """Ridge fit on X (N, d), y (N,) or (N, k)."""
         alpha = _check_positive("alpha", self.alpha)
         _check_bool("fit_intercept", self.fit_intercept)
-        X, y = validate_data(self, X, y, multi_output=True, y_numeric=True, dtype=np.float64)
+        X, y = validated_xy(self, X, y, reset=True)
         # The Cholesky solver is exact (no iterative tolerance) and works for every shape.
         fitted = _sk_linear.Ridge(
             alpha=alpha, fit_intercept=bool(self.fit_intercept), solver="cholesky"
         ).fit(X, y)
+        check_fitted("Ridge", coef_=fitted.coef_, intercept_=fitted.intercept_)
         self.coef_ = fitted.coef_
         self.intercept_ = fitted.intercept_
         return self
@@ -491,9 +490,10 @@ class Ridge(Saveable, _LinearView, MultiOutputMixin, RegressorMixin, BaseEstimat
     def predict(self, X: Any) -> np.ndarray:
         """X w + b, shape (N,) or (N, k) like the fitted targets."""
         check_is_fitted(self)
-        return self._linear_predict(checked_inputs(self, X))
+        return self._linear_predict(validated_x(self, X))
 
 
+@register
 @dataclass
 class RLSState:
     """State of a multi-output recursive least-squares estimator with exponential forgetting.
@@ -539,9 +539,10 @@ class RLSState:
             factor = cho_factor(precision, lower=False, check_finite=False)
         except LinAlgError:
             raise ModelError(
-                "recursive least squares: the forgotten regularisation leaves the normal "
-                "equations singular (the inputs do not excite every direction); use a "
-                "forgetting factor closer to 1 or a larger delta"
+                "recursive least squares: the normal equations are singular in float64: the "
+                "forgotten regularisation leaves a direction the inputs do not excite (use a "
+                "forgetting factor closer to 1 or a larger delta), or the inputs' offsets dwarf "
+                "their spread (standardise X)"
             ) from None
         coef = cho_solve(factor, weighted.T @ Y, check_finite=False)
         # The inverse from the factor, in place; LAPACK writes only the upper triangle, the
@@ -659,14 +660,16 @@ class RecursiveLeastSquares(Saveable, _LinearView, MultiOutputMixin, RegressorMi
     def fit(self, X: Any, y: Any) -> RecursiveLeastSquares:
         """The state after the rows of (X, y) in order, from the prior (a batch solve)."""
         self._check_params()
-        X, y = validate_data(self, X, y, multi_output=True, y_numeric=True, dtype=np.float64)
-        self._single_output = y.ndim == 1
-        self.state_ = RLSState.from_batch(
+        X, y = validated_xy(self, X, y, reset=True)
+        state = RLSState.from_batch(
             self._design(X),
             y.reshape(len(y), -1),
             delta=float(self.delta),
             forgetting=float(self.forgetting),
         )
+        check_fitted("RecursiveLeastSquares", coef_=state.coef)
+        self._single_output = y.ndim == 1
+        self.state_ = state
         return self
 
     def partial_fit(self, X: Any, y: Any) -> RecursiveLeastSquares:
@@ -674,9 +677,7 @@ class RecursiveLeastSquares(Saveable, _LinearView, MultiOutputMixin, RegressorMi
         first = not hasattr(self, "state_")
         if first:
             self._check_params()
-        X, y = validate_data(
-            self, X, y, multi_output=True, y_numeric=True, dtype=np.float64, reset=first
-        )
+        X, y = validated_xy(self, X, y, reset=first)
         Y = y.reshape(len(y), -1)
         if first:
             self._single_output = y.ndim == 1
@@ -696,7 +697,8 @@ class RecursiveLeastSquares(Saveable, _LinearView, MultiOutputMixin, RegressorMi
     def predict(self, X: Any) -> np.ndarray:
         """X w + b, shape (N,) or (N, k) like the fitted targets."""
         check_is_fitted(self, "state_")
-        out = self._design(checked_inputs(self, X)) @ self.state_.coef
+        out = self._design(validated_x(self, X)) @ self.state_.coef
+        checked_predictions(out, type(self).__name__)
         return out[:, 0] if self._single_output else out
 
     @property

@@ -21,10 +21,11 @@ import numpy as np
 from sklearn.base import BaseEstimator, MultiOutputMixin, RegressorMixin
 from sklearn.exceptions import ConvergenceWarning
 from sklearn.neighbors import KDTree
-from sklearn.utils.validation import check_is_fitted, check_X_y, validate_data
+from sklearn.utils.validation import check_is_fitted, validate_data
 
 from robomodel.errors import ConfigError
-from robomodel.learners._columns import column_indices, fast_valid, standardisation
+from robomodel.learners._columns import column_indices, standardisation
+from robomodel.learners._validation import checked_predictions, checked_xy, validated_x
 from robomodel.learners.unified import UnifiedModel
 from robomodel.saving import Saveable
 
@@ -114,7 +115,7 @@ class LWBR(Saveable, MultiOutputMixin, RegressorMixin, BaseEstimator):
     tree_ : sklearn.neighbors.KDTree or None
         KD-tree on ``X_train_ / bandwidth_`` (``None`` when every point is used).
     x_mean_, x_scale_ : ndarray of shape (n_features,)
-        Input standardisation (columns with zero spread get scale 1).
+        Input standardisation (a column without spread gets scale max(1, |mean|)).
     y_mean_, y_scale_ : ndarray of shape (n_outputs,)
         Target standardisation.
     n_features_in_ : int
@@ -236,7 +237,7 @@ class LWBR(Saveable, MultiOutputMixin, RegressorMixin, BaseEstimator):
         """
         # Hyperparameters first (the bandwidth's length needs the input width), so that a bad
         # one raises before validate_data records anything on the estimator.
-        X_checked, _ = check_X_y(X, y, multi_output=True, y_numeric=True, dtype=np.float64)
+        X_checked, _ = checked_xy(X, y)
         h = self._check_params(X_checked.shape[1])
         X, y = validate_data(self, X, y, multi_output=True, y_numeric=True, dtype=np.float64)
         Y = y.reshape(len(y), -1)
@@ -356,15 +357,14 @@ class LWBR(Saveable, MultiOutputMixin, RegressorMixin, BaseEstimator):
             Only when ``return_std`` is true; ``inf`` where the degrees of freedom are <= 2.
         """
         check_is_fitted(self)
-        if not fast_valid(self, X):
-            X = validate_data(self, X, reset=False, dtype=np.float64)
+        X = validated_x(self, X)
         Xq = (X - self.x_mean_) / self.x_scale_
         if self.tree_ is None:
             idx = np.broadcast_to(np.arange(len(self.X_train_)), (len(Xq), len(self.X_train_)))
         else:
             idx = self.tree_.query(Xq / self.bandwidth_, k=self.n_neighbors_, return_distance=False)
         mean, std = self._solve(Xq, idx, self.bandwidth_, need_std=return_std)
-        mean = mean * self.y_scale_ + self.y_mean_
+        mean = checked_predictions(mean * self.y_scale_ + self.y_mean_, "LWBR")
         if self.y_ndim_ == 1:
             mean = mean[:, 0]
         if not return_std:
@@ -459,7 +459,7 @@ class LWR(Saveable, MultiOutputMixin, RegressorMixin, BaseEstimator):
     field_columns_ : ndarray of int
         Columns the fields see.
     x_mean_, x_scale_ : ndarray of shape (n_features,)
-        Input standardisation (columns with zero spread get scale 1).
+        Input standardisation (a column without spread gets scale max(1, |mean|)).
     y_mean_, y_scale_ : ndarray of shape (n_outputs,)
         Target standardisation.
     n_features_in_ : int
@@ -603,7 +603,7 @@ class LWR(Saveable, MultiOutputMixin, RegressorMixin, BaseEstimator):
         """
         # Hyperparameters first (a grid's shape needs the input width), so that a bad one
         # raises before validate_data records anything on the estimator.
-        X_checked, _ = check_X_y(X, y, multi_output=True, y_numeric=True, dtype=np.float64)
+        X_checked, _ = checked_xy(X, y)
         n, d = X_checked.shape
         cols, counts = self._check_params(d)
         if self.centres == "kmeans" and n < counts[0]:
@@ -677,8 +677,7 @@ class LWR(Saveable, MultiOutputMixin, RegressorMixin, BaseEstimator):
             Same dimensionality as the fitted targets.
         """
         check_is_fitted(self)
-        if not fast_valid(self, X):
-            X = validate_data(self, X, reset=False, dtype=np.float64)
+        X = validated_x(self, X)
         E, d = self.centres_.shape
         m = self.offsets_.shape[1]
         out = np.empty((len(X), m))
@@ -690,6 +689,7 @@ class LWR(Saveable, MultiOutputMixin, RegressorMixin, BaseEstimator):
             phi = np.exp(log_phi - log_phi.max(axis=1, keepdims=True))
             local = np.einsum("qed,edm->qem", diff, self.slopes_) + self.offsets_
             out[s : s + step] = np.einsum("qe,qem->qm", phi, local) / phi.sum(axis=1)[:, None]
+        checked_predictions(out, "LWR")
         return out[:, 0] if self.y_ndim_ == 1 else out
 
     # ------------------------------------------------------------------ unified view

@@ -30,11 +30,12 @@ from typing import Any
 
 import numpy as np
 from sklearn.base import BaseEstimator, MultiOutputMixin, RegressorMixin
-from sklearn.utils.validation import check_is_fitted, check_X_y, validate_data
+from sklearn.utils.validation import check_is_fitted, validate_data
 
 from robomodel.errors import ConfigError, DataError, ModelError
+from robomodel.learners._validation import checked_predictions, checked_xy, in_range, validated_x
 from robomodel.learners.unified import UnifiedModel
-from robomodel.saving import Saveable
+from robomodel.saving import Saveable, register
 
 __all__ = ["LWPR", "ReceptiveField"]
 
@@ -88,6 +89,7 @@ class ReceptiveField:
     mse: float
 
 
+@register
 class _Layout:
     """Where each field of an RF's state lives in one packed float64 row.
 
@@ -195,7 +197,7 @@ def _fast_valid(est: BaseEstimator, X: Any, y: Any = None) -> bool:
 
     Validation costs about 100 us per call, more than an update; an online loop calls
     ``partial_fit`` and ``predict`` with one float64 row at control rate. Anything else takes
-    the full sklearn path, with sklearn's own errors.
+    the full path (sklearn's, then robomodel.learners._validation's value check).
     """
     ok = (
         type(X) is np.ndarray
@@ -204,7 +206,7 @@ def _fast_valid(est: BaseEstimator, X: Any, y: Any = None) -> bool:
         and X.shape[0] > 0
         and X.shape[1] == getattr(est, "n_features_in_", -1)
         and not hasattr(est, "feature_names_in_")
-        and bool(np.isfinite(X).all())
+        and in_range(X)
     )
     if ok and y is not None:
         m = est.n_outputs_
@@ -212,7 +214,7 @@ def _fast_valid(est: BaseEstimator, X: Any, y: Any = None) -> bool:
             type(y) is np.ndarray
             and y.dtype == np.float64
             and (y.shape == (len(X), m) or (m == 1 and y.shape == (len(X),)))
-            and bool(np.isfinite(y).all())
+            and in_range(y)
         )
     return ok
 
@@ -324,8 +326,8 @@ class LWPR(Saveable, MultiOutputMixin, RegressorMixin, BaseEstimator):
     norm_in : "auto", float or array-like of shape (n_features,), default="auto"
         Input normalisation, x_n = x / norm_in (as in the reference library). "auto": the
         per-column standard deviation of the first data seen (``fit``'s X, or the first
-        ``partial_fit`` batch; 1 where it is zero or the batch has one row). Fixed once the
-        model is initialised.
+        ``partial_fit`` batch; max(1, |mean|) where it is zero, 1 where the batch has one
+        row). Fixed once the model is initialised.
     norm_out : "auto", float or array-like of shape (n_outputs,), default="auto"
         Output normalisation, y_n = y / norm_out; "auto" as for norm_in.
     init_S2 : float, default=1e-10
@@ -543,8 +545,12 @@ class LWPR(Saveable, MultiOutputMixin, RegressorMixin, BaseEstimator):
             if len(data) < 2:
                 return np.ones(k)
             mean, std = data.mean(axis=0), data.std(axis=0)
-            # A constant column carries no scale; 1 keeps it as it is.
-            std[std <= 1e-12 * np.maximum(1.0, np.abs(mean))] = 1.0
+            # A constant column carries no scale; its size max(1, |mean|) brings it to about
+            # 1 (a scale of 1 would leave a column of 7e89 as it is, and its squares and
+            # products in the RFs' statistics overflow).
+            size = np.maximum(1.0, np.abs(mean))
+            flat = std <= 1e-12 * size
+            std[flat] = size[flat]
             return std
         try:
             v = np.asarray(value, dtype=np.float64)
@@ -560,7 +566,7 @@ class LWPR(Saveable, MultiOutputMixin, RegressorMixin, BaseEstimator):
         """Check data and hyperparameters before anything on the estimator changes."""
         if not reset and _fast_valid(self, X, y):
             return X, y, self._config(X.shape[1], reset)
-        Xc, yc = check_X_y(X, y, multi_output=True, y_numeric=True, dtype=np.float64)
+        Xc, yc = checked_xy(X, y)
         cfg = self._check_params(Xc.shape[1], reset)
         Y = yc.reshape(len(yc), -1)
         if reset:
@@ -1075,7 +1081,7 @@ class LWPR(Saveable, MultiOutputMixin, RegressorMixin, BaseEstimator):
         if not hasattr(self, "_layout"):  # check_is_fitted costs more than a small predict
             check_is_fitted(self)
         if not _fast_valid(self, X):
-            X = validate_data(self, X, reset=False, dtype=np.float64)
+            X = validated_x(self, X)
         Xn = X / self.norm_in_
         N, m, d = len(Xn), self.n_outputs_, self._layout.d
         mean = np.tile(self.y_mean_, (N, 1))
@@ -1088,6 +1094,7 @@ class LWPR(Saveable, MultiOutputMixin, RegressorMixin, BaseEstimator):
             if n_direct <= _DIRECT_QUERIES:
                 self._cache["n_direct"] = n_direct
                 self._predict_direct(Xn, mean, std, return_std)
+                checked_predictions(mean, "LWPR")
                 if self.y_ndim_ == 1:
                     mean, std = mean[:, 0], std[:, 0]
                 return (mean, std) if return_std else mean
@@ -1122,6 +1129,7 @@ class LWPR(Saveable, MultiOutputMixin, RegressorMixin, BaseEstimator):
                     spread = (w * (var_k + yk**2)) @ onehot - swy * yp
                     conf = np.sqrt(np.abs(spread)) / sw1
                     std[a : a + step] = np.where(hit, conf * self.norm_out_, np.inf)
+        checked_predictions(mean, "LWPR")
         if self.y_ndim_ == 1:
             mean, std = mean[:, 0], std[:, 0]
         return (mean, std) if return_std else mean

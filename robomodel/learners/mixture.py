@@ -19,10 +19,11 @@ from scipy.special import logsumexp
 from sklearn.base import BaseEstimator, MultiOutputMixin, RegressorMixin
 from sklearn.exceptions import ConvergenceWarning
 from sklearn.mixture import GaussianMixture
-from sklearn.utils.validation import check_is_fitted, check_X_y, validate_data
+from sklearn.utils.validation import check_is_fitted, validate_data
 
 from robomodel.errors import ConfigError, ModelError
-from robomodel.learners._columns import fast_valid, standardisation
+from robomodel.learners._columns import standardisation
+from robomodel.learners._validation import checked_predictions, checked_xy, validated_x
 from robomodel.learners.unified import UnifiedModel
 from robomodel.saving import Saveable
 
@@ -170,7 +171,7 @@ class GMR(Saveable, MultiOutputMixin, RegressorMixin, BaseEstimator):
         # Validate without recording anything, so that a fit that fails leaves a fitted model
         # as it was; validate_data records the input width and names once EM has succeeded.
         X_in, y_in = X, y
-        X, y = check_X_y(X, y, multi_output=True, y_numeric=True, dtype=np.float64)
+        X, y = checked_xy(X, y)
         Y = y.reshape(len(y), -1)
         n, d = X.shape
         K = int(self.n_components)
@@ -269,8 +270,7 @@ class GMR(Saveable, MultiOutputMixin, RegressorMixin, BaseEstimator):
     def _components(self, X: Any) -> tuple[np.ndarray, np.ndarray]:
         """Responsibilities (N, K) and standardised component means (N, K, m) at X."""
         check_is_fitted(self)
-        if not fast_valid(self, X):
-            X = validate_data(self, X, reset=False, dtype=np.float64)
+        X = validated_x(self, X)
         Xs = (X - self.x_mean_) / self.x_scale_
         K, m, d = self._slopes.shape
         log_p = np.empty((len(Xs), K))
@@ -307,7 +307,7 @@ class GMR(Saveable, MultiOutputMixin, RegressorMixin, BaseEstimator):
         """
         resp, means = self._components(X)
         mean = np.einsum("nk,nkm->nm", resp, means)
-        out = mean * self.y_scale_ + self.y_mean_
+        out = checked_predictions(mean * self.y_scale_ + self.y_mean_, "GMR")
         if self.y_ndim_ == 1:
             out = out[:, 0]
         if not return_std:

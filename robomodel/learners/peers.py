@@ -17,6 +17,7 @@ from sklearn.base import BaseEstimator, RegressorMixin
 from sklearn.utils.validation import check_is_fitted
 
 from robomodel.errors import ModelError
+from robomodel.learners._validation import check_values, checked_predictions
 from robomodel.learners.reservoir import _as_sequences
 
 __all__ = ["ReservoirPyESN"]
@@ -109,7 +110,10 @@ class ReservoirPyESN(RegressorMixin, BaseEstimator):
     def predict(self, X):
         check_is_fitted(self, "readout_")
         single = isinstance(X, np.ndarray) and X.ndim <= 2
-        out = [self.readout_.run(self._states(U)) for U in _as_sequences(X, "X")]
+        out = [
+            checked_predictions(np.asarray(self.readout_.run(self._states(U))), "ReservoirPyESN")
+            for U in _as_sequences(X, "X")
+        ]
         self.reservoir_.reset()
         return out[0] if single else out
 
@@ -119,6 +123,7 @@ class ReservoirPyESN(RegressorMixin, BaseEstimator):
 
     def step(self, x: np.ndarray) -> np.ndarray:
         check_is_fitted(self, "readout_")
-        z = (np.asarray(x, dtype=np.float64) - self.input_mean_) / self.input_scale_
+        x = check_values(np.asarray(x, dtype=np.float64).reshape(1, -1), "x")[0]
+        z = (x - self.input_mean_) / self.input_scale_
         state = np.concatenate([z, self.reservoir_.step(z)])
         return np.asarray(self.readout_.step(state)).ravel()

@@ -50,8 +50,9 @@ from scipy import sparse
 from sklearn.base import BaseEstimator, RegressorMixin
 from sklearn.utils.validation import check_is_fitted
 
-from robomodel.errors import ConfigError, ModelError
+from robomodel.errors import ConfigError, DataError, ModelError
 from robomodel.learners._compiled import INPUT_LIMIT, pcesn_run, sanger_pass
+from robomodel.learners._validation import check_values, checked_predictions
 from robomodel.learners.linear import NIGPosterior, student_t_std
 from robomodel.saving import Saveable
 
@@ -61,8 +62,13 @@ ArrayOrSequences = np.ndarray | Sequence[np.ndarray]
 
 
 def _as_sequences(X: ArrayOrSequences, name: str, width: int | None = None) -> list[np.ndarray]:
-    """One (T, d) array or a list of them -> list of float64 2-D arrays, checked."""
-    seqs = [X] if isinstance(X, np.ndarray) and X.ndim <= 2 else list(X)
+    """One (T, d) array or a list of them -> list of float64 2-D arrays, checked.
+
+    Values must be finite and within the learners' bound (robomodel.learners._validation);
+    otherwise a DataError names the array (``X``, or ``X[i]`` in a list), column and row.
+    """
+    single = isinstance(X, np.ndarray) and X.ndim <= 2
+    seqs = [X] if single else list(X)
     if not seqs:
         raise ModelError(f"{name} is an empty list of sequences")
     out = []
@@ -72,11 +78,7 @@ def _as_sequences(X: ArrayOrSequences, name: str, width: int | None = None) -> l
             arr = arr[:, None]
         if arr.ndim != 2 or arr.shape[0] == 0:
             raise ModelError(f"{name}[{i}] must be a non-empty 2-D array, got shape {arr.shape}")
-        # One sum is cheaper than isfinite on every element, and a sum of finite
-        # values is finite unless it overflows; only then look closer.
-        if not np.isfinite(arr.sum()) and not np.all(np.isfinite(arr)):
-            row = int(np.flatnonzero(~np.isfinite(arr).all(axis=1))[0])
-            raise ValueError(f"{name}[{i}] has a non-finite value at row {row}")
+        check_values(arr, name if single else f"{name}[{i}]")
         if width is not None and arr.shape[1] != width:
             raise ModelError(f"{name}[{i}] has {arr.shape[1]} columns, the model expects {width}")
         out.append(arr)
@@ -331,9 +333,11 @@ class PCESN(Saveable, RegressorMixin, BaseEstimator):
             self.leak_rate, r, history, fresh, C,
         )  # fmt: skip
         if bad >= 0:
-            raise ModelError(
-                f"PCESN: {where} row {bad} lies more than {INPUT_LIMIT:.0e} standard deviations "
-                "from the inputs' mean; its square overflows, so it cannot be learned from"
+            raise DataError(
+                f"PCESN: this input lies more than {INPUT_LIMIT:.0e} standard deviations from "
+                "the inputs' mean; its square overflows, so it cannot be learned from",
+                field=where,
+                row=bad,
             )
         if learn:
             self.n_updates_ += U.shape[0]
@@ -412,7 +416,7 @@ class PCESN(Saveable, RegressorMixin, BaseEstimator):
         means, stds = [], []
         for U in seqs:
             loc, scale2 = self.posterior_.predict(self._features(U, learn=False))
-            means.append(loc)
+            means.append(checked_predictions(loc, "PCESN"))
             stds.append(student_t_std(scale2, self.posterior_.dof))
         single = isinstance(X, np.ndarray) and X.ndim <= 2
         if single:
@@ -431,7 +435,9 @@ class PCESN(Saveable, RegressorMixin, BaseEstimator):
         x = np.asarray(x, dtype=np.float64)
         if x.shape != (self.n_features_in_,):
             raise ModelError(f"step expects an input of shape ({self.n_features_in_},)")
-        return self._run(x[None], learn=False, running=True)[0] @ self.posterior_.mean
+        check_values(x[None], "x")  # a NaN would stay in the reservoir state for good
+        out = self._run(x[None], learn=False, running=True)[0] @ self.posterior_.mean
+        return checked_predictions(out[None], "PCESN")[0]
 
     @property
     def state(self) -> np.ndarray:

@@ -18,12 +18,18 @@ from typing import Any
 
 import numpy as np
 from sklearn.base import BaseEstimator, MultiOutputMixin, RegressorMixin
-from sklearn.utils.validation import check_is_fitted, check_X_y, validate_data
+from sklearn.utils.validation import check_is_fitted, validate_data
 
 from robomodel.errors import ConfigError, ModelError
 from robomodel.learners._columns import column_indices
+from robomodel.learners._validation import (
+    checked_predictions,
+    checked_xy,
+    validated_x,
+    validated_xy,
+)
 from robomodel.learners.unified import UnifiedModel
-from robomodel.saving import Saveable
+from robomodel.saving import Saveable, register
 
 __all__ = ["XCSF"]
 
@@ -51,6 +57,7 @@ def _rotation(angles: np.ndarray, d: int) -> np.ndarray:
     return R
 
 
+@register
 class _Population:
     """Classifier arrays of fixed capacity; rows [0, n) are the macro-classifiers.
 
@@ -500,7 +507,7 @@ class XCSF(Saveable, MultiOutputMixin, RegressorMixin, BaseEstimator):
         self : XCSF
             The fitted estimator.
         """
-        X_checked, _ = check_X_y(X, y, multi_output=True, y_numeric=True, dtype=np.float64)
+        X_checked, _ = checked_xy(X, y)
         cond, pred = self._check_params(X_checked.shape[1])
         X, y = validate_data(self, X, y, multi_output=True, y_numeric=True, dtype=np.float64)
         Y = y.reshape(len(y), -1)
@@ -535,7 +542,7 @@ class XCSF(Saveable, MultiOutputMixin, RegressorMixin, BaseEstimator):
         """
         first = not hasattr(self, "_pop")
         if first:
-            X_checked, _ = check_X_y(X, y, multi_output=True, y_numeric=True, dtype=np.float64)
+            X_checked, _ = checked_xy(X, y)
             cond, pred = self._check_params(X_checked.shape[1])
             rng_given = self._check_input_range(X_checked.shape[1])
             X, y = validate_data(self, X, y, multi_output=True, y_numeric=True, dtype=np.float64)
@@ -545,9 +552,7 @@ class XCSF(Saveable, MultiOutputMixin, RegressorMixin, BaseEstimator):
             self._reset(cond, pred, Y.shape[1], low, high)
         else:
             self._check_params(self.n_features_in_)
-            X, y = validate_data(
-                self, X, y, reset=False, multi_output=True, y_numeric=True, dtype=np.float64
-            )
+            X, y = validated_xy(self, X, y, reset=False)
             Y = y.reshape(len(y), -1)
             if Y.shape[1] != self.n_outputs_:
                 raise ValueError(
@@ -585,9 +590,7 @@ class XCSF(Saveable, MultiOutputMixin, RegressorMixin, BaseEstimator):
                 )
             Xn, Y = self._train
         else:
-            X, y = validate_data(
-                self, X, y, reset=False, multi_output=True, y_numeric=True, dtype=np.float64
-            )
+            X, y = validated_xy(self, X, y, reset=False)
             Y = y.reshape(len(y), -1)
             if Y.shape[1] != self.n_outputs_:
                 raise ValueError(
@@ -909,7 +912,7 @@ class XCSF(Saveable, MultiOutputMixin, RegressorMixin, BaseEstimator):
             Predictions, same dimensionality as the fitted targets.
         """
         check_is_fitted(self)
-        X = validate_data(self, X, reset=False, dtype=np.float64)
+        X = validated_x(self, X)
         Xn = self._normalise(X)
         pop = self._pop
         n, d, p, m = pop.n, pop.d, pop.p, pop.m
@@ -943,6 +946,7 @@ class XCSF(Saveable, MultiOutputMixin, RegressorMixin, BaseEstimator):
                 tot = w.sum(axis=1)
             local = (Xp[a : a + step] @ flat_slopes).reshape(q, n, m) + intercept
             out[a : a + step] = np.einsum("qe,qem->qm", w, local) / tot[:, None]
+        checked_predictions(out, "XCSF")
         return out[:, 0] if self.y_ndim_ == 1 else out
 
     # ------------------------------------------------------------------ views

@@ -49,13 +49,14 @@ from robomodel.data.preprocess import make_scaler
 from robomodel.errors import ConfigError, ModelError
 from robomodel.robots import load as load_robot
 from robomodel.robots.batch import BatchKinematics
-from robomodel.saving import Saveable
+from robomodel.saving import Saveable, register
 
 __all__ = ["LOSSES", "InverseKinematics", "TrainingConfig"]
 
 LOSSES = ("joint", "pose", "joint+pose")
 
 
+@register
 @dataclass(frozen=True)
 class TrainingConfig:
     """How a network is trained (the study's settings by default)."""

@@ -3,7 +3,7 @@
 import numpy as np
 import pytest
 
-from robomodel.errors import ConfigError, ModelError
+from robomodel.errors import ConfigError, DataError, ModelError
 from robomodel.learners import PCESN
 
 
@@ -156,15 +156,18 @@ def test_a_huge_hebbian_rate_stays_stable():
         np.testing.assert_array_less(np.linalg.norm(model.W_in_, axis=1), 1.5)
 
 
-def test_an_input_too_large_to_square_is_a_named_error_that_changes_nothing():
+@pytest.mark.parametrize("spread", [1.0, 1e-10])
+def test_an_input_too_large_to_square_is_a_named_error_that_changes_nothing(spread):
     X, Y = _pendulum(T=300)
+    X[:, 0] *= spread  # 1e-10: 1e95 lies 1e105 standard deviations out, beyond INPUT_LIMIT
     model = PCESN(n_reservoir=10).fit(X, Y)
     before = {k: np.copy(v) for k, v in vars(model).items() if isinstance(v, np.ndarray)}
     mean, n_seen = model.posterior_.mean.copy(), model.posterior_.n_seen
     bad = X[:3].copy()
-    bad[0, 0] = 1e200  # standardised, its square overflows
-    with pytest.raises(ModelError, match="row 0"):
+    bad[1, 0] = 1e200 if spread == 1.0 else 1e95  # raw / standardised, its square overflows
+    with pytest.raises(DataError) as err:
         model.partial_fit(bad, Y[:3])
+    assert err.value.field in ("X", "X[0]") and err.value.row == 1
     for name, value in before.items():
         np.testing.assert_array_equal(getattr(model, name), value, err_msg=name)
     np.testing.assert_array_equal(model.posterior_.mean, mean)

@@ -24,6 +24,7 @@ import torch
 from sklearn.base import BaseEstimator
 
 from robomodel.errors import ConfigError, DataError, ModelError
+from robomodel.learners._validation import check_values, checked_predictions, in_range
 from robomodel.learners.neural.mlp import _torch_threads
 from robomodel.saving import Saveable
 
@@ -54,9 +55,7 @@ def _check_pair(x: Any, u: Any, where: str) -> tuple[np.ndarray, np.ndarray]:
             f"forces must have the positions' shape {xa.shape}; got {ua.shape}", field=where
         )
     for name, a in (("positions", xa), ("forces", ua)):
-        bad = ~np.isfinite(a).all(axis=1)
-        if bad.any():
-            raise DataError(f"non-finite {name}", field=where, row=int(np.argmax(bad)))
+        check_values(a, name, field=where)
     return xa, ua
 
 
@@ -652,8 +651,9 @@ class DeepMPC(Saveable, BaseEstimator):
             raise DataError(f"the past must hold at least two blocks ({2 * B} samples); "
                             f"got {px.shape[1]}")  # fmt: skip
         for name, a in (("past_x", px), ("past_u", pu), ("future_u", fu)):
-            if not np.isfinite(a).all():
-                raise DataError(f"{name} holds non-finite values", field=name)
+            if not in_range(a):  # one dot product; only then find the sequence and row
+                for n, seq in enumerate(a):
+                    check_values(seq, f"{name}[{n}]")
         N, P, _ = px.shape
         H = fu.shape[1]
         pb = P // B
@@ -670,7 +670,7 @@ class DeepMPC(Saveable, BaseEstimator):
                 torch.tensor(Uf, dtype=torch.float32),
             ).numpy()
         pos = rel.astype(np.float64).reshape(N, hb * B, 2) * self.x_scale_ + px[:, -1:, :]
-        return pos[:, :H]
+        return checked_predictions(pos[:, :H], "DeepMPC (float32)", field="past_x")
 
     def weights(self) -> dict[str, np.ndarray]:
         """The learned weights and the standardisation as float64 NumPy arrays (copies)."""

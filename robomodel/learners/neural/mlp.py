@@ -17,10 +17,16 @@ from typing import Any
 import numpy as np
 import torch
 from sklearn.base import BaseEstimator, MultiOutputMixin, RegressorMixin
-from sklearn.utils.validation import check_is_fitted, check_X_y, validate_data
+from sklearn.utils.validation import check_is_fitted, validate_data
 
 from robomodel.errors import ConfigError, ModelError
-from robomodel.learners._columns import fast_valid, standardisation
+from robomodel.learners._columns import standardisation
+from robomodel.learners._validation import (
+    checked_predictions,
+    checked_xy,
+    validated_x,
+    validated_xy,
+)
 from robomodel.saving import Saveable
 
 __all__ = ["MLP"]
@@ -325,7 +331,7 @@ class MLP(Saveable, MultiOutputMixin, RegressorMixin, BaseEstimator):
             The fitted estimator.
         """
         self._check_params()
-        X_checked, _ = check_X_y(X, y, multi_output=True, y_numeric=True, dtype=np.float64)
+        X_checked, _ = checked_xy(X, y)
         n = len(X_checked)
         n_val = max(1, round(self.validation_fraction * n)) if self.early_stopping else 0
         if n_val and n - n_val < 1:
@@ -385,9 +391,7 @@ class MLP(Saveable, MultiOutputMixin, RegressorMixin, BaseEstimator):
         first = not hasattr(self, "net_")
         if first:
             self._check_params()
-        X, y = validate_data(
-            self, X, y, multi_output=True, y_numeric=True, dtype=np.float64, reset=first
-        )
+        X, y = validated_xy(self, X, y, reset=first)
         Y = y.reshape(len(y), -1)
         with _torch_threads(self.n_threads):
             if first:
@@ -417,12 +421,11 @@ class MLP(Saveable, MultiOutputMixin, RegressorMixin, BaseEstimator):
             Same dimensionality as the fitted targets.
         """
         check_is_fitted(self, "net_")
-        if not fast_valid(self, X):
-            X = validate_data(self, X, reset=False, dtype=np.float64)
+        X = validated_x(self, X)
         (x,) = self._tensors(X, None)
         self.net_.eval()
         with _torch_threads(self.n_threads), torch.inference_mode():
             parts = [self.net_(x[s : s + _PREDICT_CHUNK]) for s in range(0, len(x), _PREDICT_CHUNK)]
             out = torch.cat(parts).numpy().astype(np.float64)
-        out = out * self.y_scale_ + self.y_mean_
+        out = checked_predictions(out * self.y_scale_ + self.y_mean_, "MLP (float32)")
         return out[:, 0] if self.y_ndim_ == 1 else out
