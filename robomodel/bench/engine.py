@@ -8,13 +8,18 @@ that the output folder's store does not already hold, in-process, in a pool
 of processes or as Ray tasks, and writes each cell's records to the store as
 soon as it finishes (one file per cell, written then renamed). A rerun of the
 same command therefore finishes only what is missing, and a killed run loses
-at most the cells in flight. Every cell runs with one BLAS and one torch
-thread, in-process as in a worker, so its records do not depend on the engine
-to the last bit.
+at most the cells in flight. A cell file that is not the cell it claims to be
+(copied over another, edited, truncated, malformed) is not used: the cell
+runs again and :attr:`RunSummary.rejected` says why (:mod:`robomodel.bench.store`).
+One run at a time writes a folder: the second stops with a ``ConfigError``.
+Every cell runs with one BLAS and one torch thread, in-process as in a
+worker, so its records do not depend on the engine to the last bit.
 
 Output folder::
 
-    cells/<key>.json     one finished cell: its records, seconds, status, traceback
+    cells/<key>.json     one finished cell: its key, label, study, records, seconds,
+                         status, traceback and checksum
+    .robomodel.lock      the lock of the run writing the folder
     results.json         every record of the study's cells (compatibility)
     results.parquet      the same records, one row each
     spec.json            the spec, the machine, the engine and the wall time
@@ -25,7 +30,6 @@ from __future__ import annotations
 
 import hashlib
 import json
-import math
 import os
 import tempfile
 import time
@@ -38,14 +42,25 @@ from functools import cache
 from pathlib import Path
 from typing import Any, Literal, Protocol
 
+from rich.markup import escape
 from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, TimeElapsedColumn
 
 import robomodel
+from robomodel.bench.store import (
+    CellResult,
+    Rejected,
+    ResultStore,
+    check_records,
+    jsonable,
+    output_lock,
+    write_json_atomic,
+)
 from robomodel.errors import ConfigError, RobomodelError
 
 __all__ = [
     "CellResult",
     "Engine",
+    "Rejected",
     "ResultStore",
     "RunSummary",
     "Study",
@@ -111,82 +126,6 @@ def cell_key(study: Study, cell: Any) -> str:
     return hashlib.sha256(blob).hexdigest()[:24]
 
 
-def write_json_atomic(path: Path, payload: Any) -> None:
-    """Write JSON to a temporary file beside ``path``, then rename it into place."""
-    path.parent.mkdir(parents=True, exist_ok=True)
-    fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=".tmp")
-    umask = os.umask(0)
-    os.umask(umask)
-    os.chmod(tmp, 0o666 & ~umask)  # mkstemp's 0600 would hide results from other users
-    try:
-        with os.fdopen(fd, "w") as fh:
-            json.dump(payload, fh, indent=1, allow_nan=False)
-            fh.write("\n")
-        os.replace(tmp, path)
-    except BaseException:
-        Path(tmp).unlink(missing_ok=True)
-        raise
-
-
-def jsonable(record: dict[str, Any]) -> dict[str, Any]:
-    """JSON has no infinity: a diverged value is written as null with ``diverged``."""
-    value = record.get("value")
-    if isinstance(value, float) and not math.isfinite(value):
-        return {**record, "value": None, "diverged": True}
-    return record
-
-
-@dataclass
-class CellResult:
-    """What one cell produced: records, or the error that stopped it."""
-
-    key: str
-    label: str
-    records: list[dict[str, Any]]
-    seconds: float
-    status: Literal["ok", "error"] = "ok"
-    error: str | None = None
-
-    def to_dict(self) -> dict[str, Any]:
-        return {
-            "key": self.key,
-            "label": self.label,
-            "status": self.status,
-            "seconds": self.seconds,
-            "error": self.error,
-            "records": [jsonable(r) for r in self.records],
-        }
-
-
-class ResultStore:
-    """Finished cells of an output folder, one JSON file per cell under ``cells/``."""
-
-    def __init__(self, out: Path) -> None:
-        self.root = Path(out) / "cells"
-        self.root.mkdir(parents=True, exist_ok=True)
-
-    def path(self, key: str) -> Path:
-        return self.root / f"{key}.json"
-
-    def put(self, result: CellResult) -> None:
-        write_json_atomic(self.path(result.key), result.to_dict())
-
-    def get(self, key: str) -> dict[str, Any] | None:
-        """The stored cell, or None if missing or unreadable (a rerun redoes it)."""
-        try:
-            return json.loads(self.path(key).read_text())
-        except (OSError, ValueError):
-            return None
-
-    def finished(self, key: str) -> bool:
-        stored = self.get(key)
-        return stored is not None and stored.get("status") == "ok"
-
-    def clear(self) -> None:
-        for p in self.root.glob("*.json"):
-            p.unlink()
-
-
 def _one_thread_per_worker() -> None:
     """Workers share the cores: BLAS and torch get one thread each."""
     from threadpoolctl import threadpool_limits
@@ -223,10 +162,13 @@ def run_group(study: Study, group: list[Any], keys: list[str]) -> list[CellResul
         label = study.cell_label(cell)
         try:
             records = study.run_cell(cell)
-            out.append(CellResult(key, label, records, time.perf_counter() - start))
+            check_records(records)  # here, so a record the store cannot hold fails its cell
+            seconds = time.perf_counter() - start
+            out.append(CellResult(key, label, records, seconds, study=study.name))
         except Exception:  # a cell's failure is data: it must not stop the others
             seconds = time.perf_counter() - start
-            out.append(CellResult(key, label, [], seconds, "error", traceback.format_exc()))
+            error = traceback.format_exc()
+            out.append(CellResult(key, label, [], seconds, "error", error, study=study.name))
     return out
 
 
@@ -243,7 +185,10 @@ def ray_session(jobs: int, address: str | None) -> Iterator[Any]:
     started_here = not ray.is_initialized()
     if started_here:
         kwargs: dict[str, Any] = {"address": address} if address else {"num_cpus": jobs}
-        ray.init(include_dashboard=False, log_to_driver=False, **kwargs)
+        try:
+            ray.init(include_dashboard=False, log_to_driver=False, **kwargs)
+        except ConnectionError as err:
+            raise ConfigError(f"cannot reach the Ray cluster at {address!r}: {err}") from err
     try:
         yield ray
     finally:
@@ -258,13 +203,32 @@ def _ray_group(study: Study, group: list[Any], keys: list[str]) -> list[CellResu
 
 @dataclass
 class RunSummary:
-    """What a run did: records of every cell of the study, and what happened to the cells."""
+    """What a run did: records of every cell of the study, and what happened to the cells.
+
+    ``rejected`` maps the label of each cell whose stored file was not used
+    to the reason (the cell ran again, unless ``fail_fast`` stopped first).
+    """
 
     records: list[dict[str, Any]]
     ran: list[str] = field(default_factory=list)
     skipped: list[str] = field(default_factory=list)
     failed: dict[str, str] = field(default_factory=dict)
     wall_seconds: float = 0.0
+    rejected: dict[str, str] = field(default_factory=dict)
+
+    def warnings(self) -> list[str]:
+        """One line per rejected cell file, for the command line to print."""
+        lines = []
+        for label, reason in self.rejected.items():
+            outcome = (
+                "it ran again"
+                if label in self.ran
+                else "it ran again and failed"
+                if label in self.failed
+                else "it did not run again (the run stopped first)"
+            )
+            lines.append(f"cell {label}: its stored file was not used ({reason}); {outcome}")
+        return lines
 
 
 def _execute(
@@ -275,6 +239,7 @@ def _execute(
     address: str | None,
     on_result: Callable[[CellResult], None],
 ) -> None:
+    """Run the pending groups with ``jobs`` workers (already capped at their number)."""
     if engine == "ray":
         with ray_session(jobs, address) as ray:
             remote = ray.remote(num_cpus=1)(_ray_group)
@@ -295,9 +260,14 @@ def _execute(
     else:
         with ProcessPoolExecutor(max_workers=jobs, initializer=_one_thread_per_worker) as pool:
             futures = [pool.submit(run_group, study, g, k) for g, k in pending]
-            for future in as_completed(futures):
-                for result in future.result():
-                    on_result(result)
+            try:
+                for future in as_completed(futures):
+                    for result in future.result():
+                        on_result(result)
+            except BaseException:
+                for future in futures:  # --fail-fast or Ctrl-C: start nothing more
+                    future.cancel()
+                raise
 
 
 class _FailFast(RobomodelError):
@@ -320,29 +290,75 @@ def run(
 
     ``engine="local"`` runs in this process (``jobs=1``) or a process pool;
     ``engine="ray"`` submits one Ray task per group of cells, to the cluster
-    at ``address`` or to a local one of ``jobs`` CPUs. The records are the
-    same either way. ``resume=False`` discards what the store holds.
+    at ``address`` or to a local one of ``jobs`` CPUs. Either way at most one
+    worker per pending group starts. The records are the same either way.
+    ``resume=False`` discards what the store holds. The run holds the
+    folder's lock (:func:`~robomodel.bench.store.output_lock`) throughout: a
+    second run on ``out`` raises :class:`~robomodel.errors.ConfigError`.
     """
     if engine not in ("local", "ray"):
         raise ConfigError(f"engine must be 'local' or 'ray', not {engine!r}")
     if jobs < 1:
         raise ConfigError(f"jobs must be >= 1, got {jobs}")
     out = Path(out)
-    store = ResultStore(out)
-    if not resume:
-        store.clear()
-    all_cells = study.cells()
-    keys = {study.cell_label(c): cell_key(study, c) for c in all_cells}
-    summary = RunSummary(records=[])
-    pending = []
-    for group in study.groups(all_cells):
-        todo = [c for c in group if not store.finished(keys[study.cell_label(c)])]
-        summary.skipped += [study.cell_label(c) for c in group if c not in todo]
+    try:
+        with output_lock(out):
+            return _run_locked(
+                study, out, engine, jobs, address, resume, fail_fast, show_progress, machine
+            )
+    except OSError as err:  # the folder, a table or a figure could not be written
+        where = f" ({err.filename})" if err.filename else ""
+        raise ConfigError(f"the run writing {out} stopped: {err.strerror or err}{where}") from err
+
+
+def _plan(
+    study: Study, store: ResultStore, keys: dict[str, str], summary: RunSummary
+) -> tuple[list[tuple[list[Any], list[str]]], dict[str, CellResult]]:
+    """The groups of cells to run, and the finished cells the store holds (checked)."""
+    pending, done = [], {}
+    for group in study.groups(study.cells()):
+        todo = []
+        for cell in group:
+            label = study.cell_label(cell)
+            stored = store.read(keys[label], label=label, study=study.name)
+            if isinstance(stored, Rejected):
+                summary.rejected[label] = stored.reason
+                store.ensure_writable(keys[label])  # before any work, not after it
+            if isinstance(stored, CellResult) and stored.status == "ok":
+                done[label] = stored
+                summary.skipped.append(label)
+            else:
+                todo.append(cell)
         if todo:
             pending.append((todo, [keys[study.cell_label(c)] for c in todo]))
+    return pending, done
+
+
+def _run_locked(
+    study: Study,
+    out: Path,
+    engine: Engine,
+    jobs: int,
+    address: str | None,
+    resume: bool,
+    fail_fast: bool,
+    show_progress: bool,
+    machine: dict[str, Any] | None,
+) -> RunSummary:
+    """:func:`run`'s work, with the folder's lock held."""
+    store = ResultStore(out)
+    store.remove_partial_writes()  # no other run writes here: these are a killed run's
+    if not resume:
+        store.clear()
+    keys = {study.cell_label(c): cell_key(study, c) for c in study.cells()}
+    summary = RunSummary(records=[])
+    pending, done = _plan(study, store, keys, summary)
+    # One worker per pending group at most: --jobs 24 for one cell forks nothing.
+    workers = max(1, min(jobs, len(pending)))
     started = time.perf_counter()
     base_spec = {"study": study.name, "spec": study.spec_dict(), "machine": machine or {}}
-    write_json_atomic(out / "spec.json", {**base_spec, "engine": engine, "jobs": jobs})
+    base_spec |= {"engine": engine, "jobs": jobs, "workers": workers}
+    write_json_atomic(out / "spec.json", base_spec)
 
     columns = (
         TextColumn("[bold]{task.description}"),
@@ -355,55 +371,46 @@ def run(
         task = progress.add_task(f"{study.name}: {n_todo} cells to run", total=n_todo)
 
         def on_result(result: CellResult) -> None:
-            store.put(result)
+            stored = store.put(result)  # as a later run reads it: records to the last bit
             progress.advance(task)
             if result.status == "ok":
+                done[result.label] = stored
                 summary.ran.append(result.label)
                 progress.update(task, description=f"done {result.label}")
             else:
                 summary.failed[result.label] = result.error or ""
-                progress.console.print(f"[red]cell {result.label} failed[/]:\n{result.error}")
+                progress.console.print(f"[red]cell {escape(result.label)} failed[/]:")
+                progress.console.print(result.error or "", markup=False, highlight=False)
                 if fail_fast:
                     raise _FailFast(f"cell {result.label} failed (--fail-fast)")
 
         try:
-            _execute(study, pending, engine, jobs, address, on_result)
+            if pending:
+                _execute(study, pending, engine, workers, address, on_result)
         except _FailFast:
             pass
     summary.wall_seconds = time.perf_counter() - started
 
     cell_seconds, records = {}, []
-    for label, key in keys.items():
-        stored = store.get(key)
-        if stored is not None and stored["status"] == "ok":
-            records.extend(_restore(r) for r in stored["records"])
-            cell_seconds[label] = stored["seconds"]
+    for label in keys:  # the study's order, whatever order the cells finished in
+        if label in done:
+            records.extend(done[label].records)
+            cell_seconds[label] = done[label].seconds
     summary.records = records
     write_records(records, out)
+    cells = {"ran": len(summary.ran), "skipped": len(summary.skipped)}
+    cells |= {"failed": sorted(summary.failed), "rejected": dict(sorted(summary.rejected.items()))}
     write_json_atomic(
         out / "spec.json",
         {
             **base_spec,
-            "engine": engine,
-            "jobs": jobs,
             "wall_seconds": summary.wall_seconds,
-            "cells": {
-                "ran": len(summary.ran),
-                "skipped": len(summary.skipped),
-                "failed": sorted(summary.failed),
-            },
+            "cells": cells,
             "cell_seconds": cell_seconds,
         },
     )
     study.write_outputs(records, out)
     return summary
-
-
-def _restore(record: dict[str, Any]) -> dict[str, Any]:
-    """Undo :func:`jsonable`: a diverged value is infinite again for tables and figures."""
-    if record.get("diverged") and record.get("value") is None:
-        return {k: v for k, v in record.items() if k != "diverged"} | {"value": math.inf}
-    return record
 
 
 def write_records(records: list[dict[str, Any]], out: Path) -> None:
