@@ -18,6 +18,9 @@ errors scaled):
 
 The action is clipped to +- ``max_action`` per joint; ``exploration`` tau decays per
 episode.
+
+A NaN, inf or complex state or reference raises a DataError naming it, before anything
+is learned from it (see :mod:`robomodel.control.base`).
 """
 
 from __future__ import annotations
@@ -26,7 +29,7 @@ from collections.abc import Sequence
 
 import numpy as np
 
-from robomodel.control.base import Reference
+from robomodel.control.base import Reference, finite_inputs, per_joint
 from robomodel.control.pd import PD
 from robomodel.errors import ConfigError
 
@@ -75,19 +78,22 @@ class ActorCritic:
         n = int(n_joints)
         if int(grid) < 2 or int(period) < 1:
             raise ConfigError("need grid >= 2 and period >= 1")
-        if not (0 <= gamma < 1 and 0 <= trace <= 1 and critic_rate > 0 and actor_rate > 0):
+        rates_ok = all(np.isfinite(r) and r > 0 for r in (critic_rate, actor_rate))
+        if not (0 <= gamma < 1 and 0 <= trace <= 1 and rates_ok):
             raise ConfigError("need 0 <= gamma < 1, 0 <= trace <= 1 and positive rates")
-        if len(error_range) != 2 or min(error_range) <= 0:
+        if len(error_range) != 2 or not all(np.isfinite(e) and e > 0 for e in error_range):
             raise ConfigError(f"error_range must be two positive numbers, got {error_range}")
-        if len(error_scale) != 2 or min(error_scale) <= 0:
+        if len(error_scale) != 2 or not all(np.isfinite(e) and e > 0 for e in error_scale):
             raise ConfigError(f"error_scale must be two positive numbers, got {error_scale}")
         self.pd = PD(kp, kd, n_joints=n)
         self.n_joints, self.grid, self.period = n, int(grid), int(period)
         self.gamma, self.trace = float(gamma), float(trace)
         self.critic_rate, self.actor_rate = float(critic_rate), float(actor_rate)
-        self.exploration = np.broadcast_to(np.asarray(exploration, dtype=np.float64), (n,)).copy()
+        self.exploration = per_joint(exploration, "exploration", n)
+        if not 0 < exploration_decay <= 1:
+            raise ConfigError(f"exploration_decay must be in (0, 1], got {exploration_decay}")
         self.exploration_decay = float(exploration_decay)
-        self.max_action = np.broadcast_to(np.asarray(max_action, dtype=np.float64), (n,))
+        self.max_action = per_joint(max_action, "max_action", n)
         self.e_s, self.v_e = (float(s) for s in error_scale)
         e_max, v_max = error_range
         g = self.grid
@@ -126,6 +132,7 @@ class ActorCritic:
         return reference.q - state[:n], reference.dq - state[n:]
 
     def __call__(self, t: float, state: np.ndarray, reference: Reference) -> np.ndarray:
+        finite_inputs("ActorCritic", state, reference)  # before the critic learns from it
         # The decision clock counts calls, learning or not: frozen, the policy still acts
         # every ``period`` steps, as it learned to.
         decide = self._step % self.period == 0
@@ -151,6 +158,7 @@ class ActorCritic:
 
     def observe(self, t: float, state: np.ndarray, reference: Reference) -> None:
         """Accumulate r(s_{k+1}) over the decision (its mean is the transition's reward)."""
+        finite_inputs("ActorCritic", state, reference)
         e_p, e_v = self._errors(state, reference)
         self._reward_sum += np.exp(-((e_p / self.e_s) ** 2)) + np.exp(-((e_v / self.v_e) ** 2))
 

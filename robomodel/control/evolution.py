@@ -26,6 +26,10 @@ they would dominate every trial once the output layer has grown).
 
 The network starts with a zero output layer, so the first episode is PD alone and
 E_best starts at PD's error.
+
+A NaN, inf or complex state or reference raises a DataError naming it (the PD part
+checks them first; see :mod:`robomodel.control.base`); an episode whose integrated
+error is not finite counts as a failed trial.
 """
 
 from __future__ import annotations
@@ -37,7 +41,7 @@ from typing import TYPE_CHECKING
 import numpy as np
 
 from robomodel.control._mlp import TanhNetwork
-from robomodel.control.base import Reference
+from robomodel.control.base import Reference, per_joint
 from robomodel.control.pd import PD
 from robomodel.errors import ConfigError
 
@@ -112,11 +116,11 @@ class NeuroEvolution:
     ) -> None:
         if len(hidden) < 1 or any(int(h) < 1 for h in hidden):
             raise ConfigError(f"hidden must be positive layer sizes, got {hidden}")
-        if not (step > 0 and 0 < decay <= 1 and min_step >= 0):
+        if not (0 < step < np.inf and 0 < decay <= 1 and 0 <= min_step < np.inf):
             raise ConfigError("need step > 0, 0 < decay <= 1 and min_step >= 0")
         if on_failure not in FAILURE_RULES:
             raise ConfigError(f"on_failure must be one of {FAILURE_RULES}, got {on_failure!r}")
-        if not hidden_step >= 0:
+        if not 0 <= hidden_step < np.inf:
             raise ConfigError(f"hidden_step must be >= 0, got {hidden_step}")
         if len(input_scale) != 4 or any(not s > 0 for s in input_scale):
             raise ConfigError(
@@ -125,7 +129,7 @@ class NeuroEvolution:
         n = int(n_joints)
         self.pd = PD(kp, kd, n_joints=n)
         self.n_joints = n
-        self.torque_scale = np.broadcast_to(np.asarray(torque_scale, dtype=np.float64), (n,))
+        self.torque_scale = per_joint(torque_scale, "torque_scale", n)
         self.step, self.decay, self.min_step = float(step), float(decay), float(min_step)
         self.hidden_step = float(hidden_step)
         self.on_failure = on_failure
@@ -170,7 +174,7 @@ class NeuroEvolution:
         return np.concatenate([q, dq, reference.q - q, reference.dq - dq]) * self._inv_scale
 
     def __call__(self, t: float, state: np.ndarray, reference: Reference) -> np.ndarray:
-        self.feedback = self.pd(t, state, reference)
+        self.feedback = self.pd(t, state, reference)  # first: PD refuses a non-finite input
         self.feedforward = self.network.forward(self.network_input(state, reference))
         self.feedforward *= self.torque_scale
         return self.feedback + self.feedforward

@@ -16,6 +16,10 @@ torque is ever measured.
 - :class:`FeedbackErrorRegression`: any robomodel learner with ``partial_fit`` in the
   place of the network, trained on the pairs (x_d, f(x_d) + tau_fb), i.e. told to move
   its prediction by the feedback torque, in batches every ``update_every`` steps.
+
+Both raise a DataError naming a NaN, inf or complex state or reference before they
+compute or learn anything (a NaN would otherwise enter the weights for good; see
+:mod:`robomodel.control.base`).
 """
 
 from __future__ import annotations
@@ -26,7 +30,7 @@ from typing import Any
 import numpy as np
 from sklearn.base import clone
 
-from robomodel.control.base import Reference
+from robomodel.control.base import Reference, finite_inputs
 from robomodel.control.dynamics_basis import DynamicsBasis
 from robomodel.control.pd import PD
 from robomodel.errors import ConfigError
@@ -67,10 +71,10 @@ class FeedbackErrorLearning:
         epsilon: float = 1e-3,
     ) -> None:
         self.basis = DynamicsBasis(basis) if isinstance(basis, str) else basis
-        if not 0 < learning_rate < 2:
+        if not 0 < learning_rate < 2:  # also refuses NaN
             raise ConfigError(f"learning_rate must be in (0, 2) (NLMS), got {learning_rate}")
-        if not epsilon > 0:
-            raise ConfigError(f"epsilon must be positive, got {epsilon}")
+        if not (np.isfinite(epsilon) and epsilon > 0):
+            raise ConfigError(f"epsilon must be finite and positive, got {epsilon}")
         n = self.basis.n_joints
         self.pd = _pd(kp, kd, n)
         self.learning_rate, self.epsilon = float(learning_rate), float(epsilon)
@@ -85,6 +89,8 @@ class FeedbackErrorLearning:
         self._phi = None
 
     def __call__(self, t: float, state: np.ndarray, reference: Reference) -> np.ndarray:
+        self._phi = None  # a refused step leaves observe nothing to learn from
+        finite_inputs("FeedbackErrorLearning", state, reference, ("q", "dq", "ddq"))
         self._phi = self.basis(reference.q, reference.dq, reference.ddq)
         self.feedforward = np.array(
             [w @ phi for w, phi in zip(self.weights, self._phi, strict=True)]
@@ -134,8 +140,8 @@ class FeedbackErrorRegression:
             raise ConfigError(f"{type(learner).__name__} has no partial_fit (needed online)")
         if int(update_every) < 1:
             raise ConfigError(f"update_every must be >= 1, got {update_every}")
-        if not gain > 0:
-            raise ConfigError(f"gain must be positive, got {gain}")
+        if not (np.isfinite(gain) and gain > 0):
+            raise ConfigError(f"gain must be finite and positive, got {gain}")
         self.learner = learner
         self.pd = _pd(kp, kd, n_joints)
         self.n_joints = int(n_joints)
@@ -153,7 +159,11 @@ class FeedbackErrorRegression:
         self._x, self._y, self._last_x = [], [], None
 
     def __call__(self, t: float, state: np.ndarray, reference: Reference) -> np.ndarray:
-        x = np.concatenate([reference.q, reference.dq, reference.ddq])
+        self._last_x = None  # a refused step leaves observe nothing to learn from
+        _, q_d, dq_d, ddq_d = finite_inputs(
+            "FeedbackErrorRegression", state, reference, ("q", "dq", "ddq")
+        )
+        x = np.concatenate([q_d, dq_d, ddq_d])
         self._last_x = x
         if self.model is None:
             self.feedforward = np.zeros(self.n_joints)

@@ -36,6 +36,15 @@ Above the limit the vertical force gets a damping toward it,
 planned push :math:`F` the speed can exceed the limit by about :math:`F / c_v`). The forces are
 then clipped to the force limit. All arithmetic is on Python floats, with no allocation, so
 that the guard costs about a microsecond of the 1 ms tick.
+
+**Non-finite input: stop safely, flagged, never raise.** The guard runs inside the 1 kHz loop,
+where an exception would leave the knife with whatever force the motors last had. A NaN
+passes every comparison above (it would come out as the force) and a NaN position would
+poison the velocity estimate and the sliding filter for good, so a tick whose planned force
+is NaN or inf plans no force (the limits still brake and restore), a tick whose position is
+NaN or inf commands no force at all and keeps the filter's state; either sets
+:attr:`CuttingGuard.fault` (latched until :meth:`CuttingGuard.reset`) and counts in
+``fault_ticks``, for the caller to read and stop the cut.
 """
 
 from __future__ import annotations
@@ -131,6 +140,11 @@ class CuttingGuard:
     ----------
     wall_ticks, speed_ticks : int
         Ticks on which the sawing-range rule / a speed limit changed the force.
+    fault : bool
+        Whether a tick since :meth:`reset` had a NaN or infinite input (see the module): the
+        guard then commanded no planned force (a bad plan) or no force (a bad position).
+    fault_ticks : int
+        Ticks with such an input.
     """
 
     def __init__(
@@ -145,8 +159,9 @@ class CuttingGuard:
     ) -> None:
         if not (math.isfinite(saw_center) and math.isfinite(board_height)):
             raise ConfigError("saw_center and board_height must be finite")
-        if not (dt > 0 and force_limit > 0 and mass > 0):
-            raise ConfigError("dt, force_limit and mass must be > 0")
+        for name, value in (("dt", dt), ("force_limit", force_limit), ("mass", mass)):
+            if not (math.isfinite(value) and value > 0):
+                raise ConfigError(f"{name} must be finite and > 0; got {value!r}")
         for name in ("speed_damping", "wall_damping"):
             if getattr(settings, name) * dt >= 2.0 * mass:
                 raise ConfigError(
@@ -167,13 +182,31 @@ class CuttingGuard:
         self.x_prev = self.z_prev = 0.0
         self.slide = 0.0
         self.started = False
-        self.wall_ticks = self.speed_ticks = 0
+        self.wall_ticks = self.speed_ticks = self.fault_ticks = 0
+        self.fault = False
+        self._ticks = 1  # control periods since the last finite position
 
     def reset(self, x: float, z: float) -> None:
-        """Start from the knife at (x, z) at rest."""
+        """Start from the knife at (x, z) at rest; clears :attr:`fault`.
+
+        A NaN or infinite position flags a fault instead (never raises): the guard then
+        starts at the first finite position it is called with.
+        """
+        self.fault = False
+        if not math.isfinite(x + z):
+            self._fault()
+            return
+        self._start(x, z)
+
+    def _start(self, x: float, z: float) -> None:
         self.x_prev, self.z_prev = float(x), float(z)
         self.slide = 0.0
+        self._ticks = 1
         self.started = True
+
+    def _fault(self) -> None:
+        self.fault = True
+        self.fault_ticks += 1
 
     def speed_limit(self, z: float) -> float:
         """The downward speed limit (m/s) at height z with the current sliding speed."""
@@ -186,11 +219,23 @@ class CuttingGuard:
         return lim
 
     def __call__(self, fx: float, fz: float, x: float, z: float) -> tuple[float, float]:
-        """The guarded force (Fx, Fz) for the planned (fx, fz) with the knife at (x, z)."""
+        """The guarded force (Fx, Fz) for the planned (fx, fz) with the knife at (x, z).
+
+        Never raises on a NaN or infinite input: it commands the safe force and sets
+        :attr:`fault` (see the module).
+        """
+        # One sum tells whether any input is NaN or inf (they survive addition).
+        if not math.isfinite(fx + fz + x + z):
+            self._fault()
+            if not math.isfinite(x + z):
+                self._ticks += 1  # the next finite position is this many periods after the last
+                return 0.0, 0.0
+            fx = fz = 0.0  # a broken plan: plan nothing, the limits still brake and restore
         if not self.started:
-            self.reset(x, z)
+            self._start(x, z)
         s = self.s
-        dt = self.dt
+        dt = self.dt * self._ticks
+        self._ticks = 1
         vx = (x - self.x_prev) / dt
         vz = (z - self.z_prev) / dt
         self.x_prev, self.z_prev = x, z

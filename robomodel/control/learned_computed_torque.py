@@ -5,6 +5,10 @@
 with f any fitted :class:`~robomodel.models.InverseDynamics` (or an object with
 ``predict_arrays(q, dq, ddq)``). With f the true inverse dynamics the error obeys
 e'' + Kd e' + Kp e = 0; a learned f leaves what it misses to the feedback part.
+
+A NaN, inf or complex state or reference raises a DataError naming it, and so does a
+non-finite torque from the model (a learned model outside its data can return one):
+this controller runs simulated episodes (see :mod:`robomodel.control.base`).
 """
 
 from __future__ import annotations
@@ -13,8 +17,8 @@ from typing import Any
 
 import numpy as np
 
-from robomodel.control.base import Reference
-from robomodel.errors import ConfigError
+from robomodel.control.base import Reference, finite_inputs, positive
+from robomodel.errors import ConfigError, DataError
 
 __all__ = ["LearnedComputedTorque"]
 
@@ -32,8 +36,7 @@ class LearnedComputedTorque:
     def __init__(
         self, model: Any, n_joints: int, bandwidth_hz: float = 5.0, damping: float = 1.0
     ) -> None:
-        if bandwidth_hz <= 0 or damping <= 0:
-            raise ConfigError("bandwidth_hz and damping must be positive")
+        bandwidth_hz, damping = positive("bandwidth_hz", bandwidth_hz), positive("damping", damping)
         if not hasattr(model, "predict_arrays"):
             raise ConfigError(f"{type(model).__name__} has no predict_arrays(q, dq, ddq)")
         w = 2 * np.pi * bandwidth_hz
@@ -44,7 +47,16 @@ class LearnedComputedTorque:
         """No state."""
 
     def __call__(self, t: float, state: np.ndarray, reference: Reference) -> np.ndarray:
+        state, q_d, dq_d, ddq_d = finite_inputs(
+            "LearnedComputedTorque", state, reference, ("q", "dq", "ddq")
+        )
         n = self.n_joints
         q, dq = state[:n], state[n:]
-        command = reference.ddq + self.kp * (reference.q - q) + self.kd * (reference.dq - dq)
-        return np.asarray(self.model.predict_arrays(q, dq, command), dtype=np.float64)[0]
+        command = ddq_d + self.kp * (q_d - q) + self.kd * (dq_d - dq)
+        tau = np.asarray(self.model.predict_arrays(q, dq, command), dtype=np.float64)[0]
+        if not np.isfinite(tau).all():
+            raise DataError(
+                f"LearnedComputedTorque: the model predicts a non-finite torque {tau} at t = {t}",
+                field="tau",
+            )
+        return tau

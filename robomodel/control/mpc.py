@@ -27,6 +27,7 @@ import numpy as np
 from scipy.special import expit
 
 from robomodel.errors import ConfigError, DataError, ModelError
+from robomodel.robots.robot import finite_array
 
 __all__ = ["CuttingCost", "DeepMPCRollout", "MPCOptimizer", "SawingStarts"]
 
@@ -417,10 +418,12 @@ class MPCOptimizer:
         self.start_choice = best
 
     def initialise(self, U: np.ndarray) -> None:
-        """Set the current solution (T, 2), clipped to the limits."""
-        U = np.asarray(U, dtype=np.float64)
+        """Set the current solution (T, 2), clipped to the limits (NaN or inf: a DataError,
+        which the clip would pass on or turn into a full push)."""
+        U = np.asarray(U)
         if U.shape != (self.horizon, 2):
             raise DataError(f"a solution must be ({self.horizon}, 2); got {U.shape}")
+        U = finite_array(U, "U", "MPCOptimizer.initialise")
         lo, hi = self.cost.bounds()
         self.U = np.clip(U, lo, hi)
 

@@ -34,7 +34,7 @@ from collections.abc import Sequence
 import numpy as np
 
 from robomodel.control._mlp import TanhNetwork
-from robomodel.control.base import Reference
+from robomodel.control.base import Reference, finite_inputs, per_joint, positive
 from robomodel.errors import ConfigError
 
 __all__ = ["QLearningGains"]
@@ -102,29 +102,28 @@ class QLearningGains:
         seed: int | None = 0,
     ) -> None:
         n = int(n_joints)
-        self.kp0 = np.broadcast_to(np.asarray(kp, dtype=np.float64), (n,)).copy()
-        self.kd0 = np.broadcast_to(np.asarray(kd, dtype=np.float64), (n,)).copy()
-        if np.any(self.kp0 <= 0) or np.any(self.kd0 <= 0):
-            raise ConfigError("the initial gains must be positive")
+        self.kp0 = per_joint(kp, "kp", n, allow_zero=False)  # the initial gains
+        self.kd0 = per_joint(kd, "kd", n, allow_zero=False)
         if int(horizon) < 1 or int(reward_every) < 1:
             raise ConfigError("need horizon >= 1 and reward_every >= 1")
         if int(batch_size) < 1 or int(buffer_size) < int(batch_size) or int(train_steps) < 1:
             raise ConfigError("need buffer_size >= batch_size >= 1 and train_steps >= 1")
         if not (0 <= min_epsilon <= epsilon <= 1 and 0 < epsilon_decay <= 1):
             raise ConfigError("need 0 <= min_epsilon <= epsilon <= 1 and 0 < epsilon_decay <= 1")
-        if len(error_scale) != 3 or any(s <= 0 for s in error_scale):
+        if len(error_scale) != 3 or any(not (np.isfinite(s) and s > 0) for s in error_scale):
             raise ConfigError(f"error_scale must be three positive scales, got {error_scale}")
-        if torque_cost < 0 or not 0 < min_factor <= 1 <= max_factor:
+        if not torque_cost >= 0 or not 0 < min_factor <= 1 <= max_factor < np.inf:
             raise ConfigError("need torque_cost >= 0 and 0 < min_factor <= 1 <= max_factor")
         self.n_joints = n
         self.horizon, self.reward_every = int(horizon), int(reward_every)
         self.decision_steps = self.horizon * self.reward_every
         self.epsilon, self.epsilon_decay, self.min_epsilon = epsilon, epsilon_decay, min_epsilon
-        self.learning_rate, self.train_steps = float(learning_rate), int(train_steps)
+        self.learning_rate = positive("learning_rate", learning_rate)
+        self.train_steps = int(train_steps)
         self.batch_size, self.buffer_size = int(batch_size), int(buffer_size)
         self.e_s, self.v_e, self.v_s = (float(s) for s in error_scale)
         self.torque_cost = float(torque_cost)
-        self.torque_scale = np.broadcast_to(np.asarray(torque_scale, dtype=np.float64), (n,))
+        self.torque_scale = per_joint(torque_scale, "torque_scale", n, allow_zero=False)
         self.min_factor, self.max_factor = float(min_factor), float(max_factor)
         self._rng = np.random.default_rng(seed)
         self.actions = np.array([(p, d) for p in KP_STEPS for d in KD_STEPS])
@@ -192,6 +191,9 @@ class QLearningGains:
         return float(r)
 
     def __call__(self, t: float, state: np.ndarray, reference: Reference) -> np.ndarray:
+        """The PD torque at the current gains; a DataError names a NaN, inf or complex state
+        or reference (this controller runs simulated episodes, and learns from them)."""
+        finite_inputs("QLearningGains", state, reference)
         # The decision clock counts calls, learning or not (frozen, the gains still move
         # every ``decision_steps`` steps, as during learning).
         decide = self._step % self.decision_steps == 0
@@ -215,6 +217,7 @@ class QLearningGains:
         """Add r(s_{k+1}); at the end of a decision, store its return and train."""
         if not self.learning or self._input is None:
             return
+        finite_inputs("QLearningGains", state, reference)  # a NaN reward would train Q on NaN
         self._sub += self._reward(state, reference, self._tau)
         if self._step % self.reward_every == 0:
             self._return += self._sub / self.reward_every

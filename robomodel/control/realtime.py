@@ -10,6 +10,14 @@ memory. Until the first plan exists (and whenever the plan runs out) a fallback 
 applied: the study lets a stiffness controller make the initial inward motion while the
 optimiser warms up.
 
+**Non-finite values: stop safely, flagged, never raise in the loop.** A NaN passes every
+comparison of a clip and an infinite force would be clipped to a full push, so each tick checks
+what it is about to apply: a NaN or infinite planned (or fallback, or guarded) force on the MPC
+axes is replaced by no force on both, a NaN or infinite restoring force (a NaN position) by
+none on its axis, and a tick with any non-finite input or force counts in
+:attr:`RealtimeResult.n_faults`. The optimiser process, offline, raises a
+:class:`~robomodel.errors.DataError` on a context with non-finite positions.
+
 **Deadlines.** Tick i is released at t0 + i ms and its deadline is t0 + (i + 1) ms; a tick
 whose work (plan read, force, plant substep, sample) ends after its deadline is a deadline
 miss. The schedule never slips: after an overrun the next ticks start at once, and each is
@@ -108,6 +116,9 @@ class RealtimeResult:
     n_miss_episodes : int
         Runs of consecutive missed ticks: a stall of d ms shows as one episode of about d
         misses.
+    n_faults : int
+        Ticks with a NaN or infinite position or force, on which no force was applied on the
+        bad axes (see the module); a non-zero count means the run is not to be trusted.
     """
 
     positions: np.ndarray
@@ -128,6 +139,7 @@ class RealtimeResult:
     tick_p999_s: float = math.nan
     max_wakeup_late_s: float = math.nan
     n_miss_episodes: int = 0
+    n_faults: int = 0
 
     @property
     def miss_rate(self) -> float:
@@ -142,7 +154,7 @@ class RealtimeResult:
 
 _STATS = (
     "n_ticks", "n_misses", "max_tick", "max_late", "fifo", "cpu", "mlocked", "n_long",
-    "p50", "p999", "max_wake", "episodes",
+    "p50", "p999", "max_wake", "episodes", "faults",
 )  # fmt: skip
 
 
@@ -290,7 +302,8 @@ def _control_loop(
         stats[_STATS.index("mlocked")] = float(got["mlocked"])
         if guard is not None:
             guard.reset(float(pos[mx]), float(pos[mz]))
-        n_ticks = n_misses = n_long = episodes = 0
+        n_ticks = n_misses = n_long = episodes = n_faults = 0
+        isfinite = math.isfinite
         missed_last = False
         max_tick = max_late = max_wake = 0
         sum_x = sum_z = 0.0
@@ -327,8 +340,14 @@ def _control_loop(
             else:
                 fb = fallback(step, pos)
                 fx, fz = float(fb[0]), float(fb[1])
+            x_m, z_m = pos.item(mx), pos.item(mz)
+            # NaN and inf survive a sum: one test per tick finds a bad input or force
+            fault = not isfinite(fx + fz + x_m + z_m)
             if guard is not None:
-                fx, fz = guard(fx, fz, pos.item(mx), pos.item(mz))
+                fx, fz = guard(fx, fz, x_m, z_m)
+            if not isfinite(fx + fz):  # NaN would pass the clip, inf be clipped to a full push
+                fx = fz = 0.0
+                fault = True
             fx = force_limit if fx > force_limit else (-force_limit if fx < -force_limit else fx)
             fz = force_limit if fz > force_limit else (-force_limit if fz < -force_limit else fz)
             force[mx] = fx
@@ -336,8 +355,14 @@ def _control_loop(
             for n, i in enumerate(others):
                 p_i = pos.item(i)
                 f_i = kp * (hold[n] - p_i) - kd * (p_i - prev[n]) * 1e3
-                prev[n] = p_i
-                force[i] = min(force_limit, max(-force_limit, f_i))
+                if isfinite(f_i):
+                    prev[n] = p_i
+                    force[i] = min(force_limit, max(-force_limit, f_i))
+                else:  # a NaN position: max(-limit, nan) would be a full push the wrong way
+                    force[i] = 0.0
+                    fault = True
+            if fault:
+                n_faults += 1
             pos = plant.substep(force)
             sum_x += fx
             sum_z += fz
@@ -372,7 +397,8 @@ def _control_loop(
         for key, value in (("n_ticks", n_ticks), ("n_misses", n_misses),
                            ("max_tick", max_tick * 1e-9), ("max_late", max_late * 1e-9),
                            ("n_long", n_long), ("p50", p50), ("p999", p999),
-                           ("max_wake", max_wake * 1e-9), ("episodes", episodes)):  # fmt: skip
+                           ("max_wake", max_wake * 1e-9), ("episodes", episodes),
+                           ("faults", n_faults)):  # fmt: skip
             stats[_STATS.index(key)] = value
     finally:
         sh["flags"][1] = 1.0
@@ -537,6 +563,7 @@ def run_realtime(
             tick_p999_s=float(st["p999"]),
             max_wakeup_late_s=float(st["max_wake"]),
             n_miss_episodes=int(st["episodes"]),
+            n_faults=int(st["faults"]),
         )
     finally:
         sh["flags"][0] = 1.0

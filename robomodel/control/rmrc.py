@@ -28,6 +28,10 @@ model.
 
 The reference of these controllers is an :class:`OperationalReference` (a desired task
 position and velocity), the operational counterpart of :class:`~robomodel.control.Reference`.
+
+They run simulated reaching episodes: a NaN, inf or complex time, state or reference given to
+``__call__``, or state or torque given to ``observe``, raises a DataError naming it before the
+integral or an online model takes it in (see :mod:`robomodel.control.base`).
 """
 
 from __future__ import annotations
@@ -40,8 +44,10 @@ import numpy as np
 from scipy.signal import savgol_coeffs
 
 from robomodel.collect.references import PEAK_SPEED, minimum_jerk
-from robomodel.errors import ConfigError, ModelError
+from robomodel.control.base import finite_inputs
+from robomodel.errors import ConfigError, DataError, ModelError
 from robomodel.robots import Robot
+from robomodel.robots.robot import finite_array
 
 __all__ = [
     "RMRC",
@@ -514,6 +520,9 @@ class RMRC:
         return np.clip(tau, -limit, limit)
 
     def __call__(self, t: float, state: np.ndarray, reference: OperationalReference) -> np.ndarray:
+        if not np.isfinite(t):
+            raise DataError(f"RMRC: the time must be finite, got {t}", field="t")
+        state, _, _ = finite_inputs("RMRC", state, reference, ("x", "dx"))
         n = state.size // 2
         q, dq = state[:n], state[n:]
         return self._saturate(self.torque(q, dq, self.command(t, q, dq, reference)))
@@ -544,8 +553,12 @@ class _AccelerationSamples:
         self._steps = 0
 
     def push(self, state: np.ndarray, tau: np.ndarray):
-        """Record one step; returns (q, dq, ddq, tau) of the window's centre when one is due."""
-        self._buffer.append((np.array(state, dtype=np.float64), np.array(tau, dtype=np.float64)))
+        """Record one step; returns (q, dq, ddq, tau) of the window's centre when one is due.
+
+        A NaN, inf or complex state or torque is a DataError (it would be learned)."""
+        state = np.array(finite_array(state, "state", "observe"), dtype=np.float64)
+        tau = np.array(finite_array(tau, "tau", "observe"), dtype=np.float64)
+        self._buffer.append((state, tau))
         if len(self._buffer) > self.window:
             del self._buffer[0]
         self._steps += 1

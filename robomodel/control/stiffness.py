@@ -15,6 +15,10 @@ A *stroke* is one pass from one end of the range to the other (or
 ``max_stroke`` seconds when barely sawing); :meth:`StiffnessCutter.step`
 reports the cuts whose stroke ended, so that a collector can draw new
 parameters per stroke.
+
+Non-finite measurements stop a cut safely, flagged, and never raise (the
+controller runs at 1 kHz): a cut whose position or velocity holds NaN or inf
+gets no force on that period and its ``fault`` is set.
 """
 
 from __future__ import annotations
@@ -81,6 +85,12 @@ class StiffnessCutter:
         Forces are clipped to +-this (N).
     dt
         Control period (s).
+
+    Attributes
+    ----------
+    fault
+        (B,) whether a period of that cut had a NaN or infinite position or velocity; the
+        cut then got no force on that period.
     """
 
     def __init__(
@@ -103,8 +113,19 @@ class StiffnessCutter:
         params = np.array(params, dtype=np.float64).reshape(b, 4)
         if not np.all(np.isfinite(params)) or np.any(params < 0):
             raise ConfigError("stiffness parameters must be finite and >= 0")
-        if saw_range < 0 or damping_ratio < 0 or mass <= 0 or max_stroke <= 0 or dt <= 0:
-            raise ConfigError("saw_range, damping_ratio >= 0 and mass, max_stroke, dt > 0")
+        for name, value, low in (
+            ("saw_range", saw_range, 0.0),
+            ("damping_ratio", damping_ratio, 0.0),
+            ("mass", mass, None),
+            ("max_stroke", max_stroke, None),
+            ("force_limit", force_limit, None),
+            ("dt", dt, None),
+        ):
+            if not np.isfinite(value) or value < 0 or (low is None and value == 0):
+                rule = ">= 0" if low is not None else "> 0"
+                raise ConfigError(f"{name} must be finite and {rule}, got {value}")
+        if not np.all(np.isfinite(start)):
+            raise ConfigError("start positions must be finite")
         self.params = params
         self.centre = start[:, 0].copy()
         self.ref = start.copy()
@@ -117,6 +138,7 @@ class StiffnessCutter:
         self.max_stroke = max_stroke
         self.limit = force_limit
         self.dt = dt
+        self.fault = np.zeros(b, dtype=bool)
 
     def set_params(self, mask: np.ndarray, params: np.ndarray) -> None:
         """Replace the parameters of the cuts in ``mask`` by ``params`` (mask.sum(), 4)."""
@@ -144,5 +166,9 @@ class StiffnessCutter:
         dz = 2 * self.zeta * np.sqrt(kz * self.mass)
         fx = kx * (self.ref[:, 0] - pos[:, 0]) + dx * (vx_ref - vel[:, 0])
         fz = kz * (self.ref[:, 1] - pos[:, 1]) + dz * (vz_ref - vel[:, 1])
-        force = np.clip(np.stack([fx, fz], axis=1), -self.limit, self.limit)
-        return force, ended
+        force = np.stack([fx, fz], axis=1)
+        if not np.isfinite(force).all():  # NaN passes the clip, inf becomes a full push
+            bad = ~np.isfinite(force).all(axis=1)
+            self.fault |= bad
+            force[bad] = 0.0
+        return np.clip(force, -self.limit, self.limit, out=force), ended

@@ -148,6 +148,7 @@ import gymnasium as gym
 import numpy as np
 
 from robomodel.errors import ConfigError
+from robomodel.robots.robot import finite_array
 
 __all__ = [
     "CONSTANTS",
@@ -415,6 +416,9 @@ class CuttingPhysics:
         fracture, board), N; what a force sensor at the wrist would read minus F.
     impact_speed
         (B,) vertical speed (m/s) when the blade first reached the board (NaN before).
+    fault
+        (B,) whether a substep of that cut was commanded a NaN or infinite force; such a
+        force is applied as zero, so that the state stays finite (see :meth:`step`).
     time
         Seconds simulated.
     """
@@ -444,6 +448,7 @@ class CuttingPhysics:
         self.impact_speed = np.full(b, np.nan)
         self.clamp = np.zeros(b)
         self.split = np.zeros(b, dtype=bool)
+        self.fault = np.zeros(b, dtype=bool)
         self.time = 0.0
         self.dt = 1.0 / self.c["sim_rate"]
 
@@ -465,10 +470,20 @@ class CuttingPhysics:
         return np.where(in_core, it["core"], f)
 
     def step(self, force: np.ndarray) -> None:
-        """Advance one 1 kHz substep with ``force`` (B, 2), clipped to the force limit."""
+        """Advance one 1 kHz substep with ``force`` (B, 2), clipped to the force limit.
+
+        A cut commanded a NaN or infinite force gets no force on that substep and its
+        :attr:`fault` is set (a stop, not an exception: this is the 1 kHz plant; a NaN would
+        otherwise pass the clip and leave its state NaN for good).
+        """
         c, it, dt = self.c, self.items, self.dt
         lim = c["force_limit"]
-        f = np.clip(np.asarray(force, dtype=np.float64).reshape(self.n, 2), -lim, lim)
+        f = np.asarray(force, dtype=np.float64).reshape(self.n, 2)
+        if not np.isfinite(f).all():
+            bad = ~np.isfinite(f).all(axis=1)
+            self.fault |= bad
+            f = np.where(bad[:, None], 0.0, f)
+        f = np.clip(f, -lim, lim)
         pz = self.pos[:, 1]
         vx, vz = self.vel[:, 0], self.vel[:, 1]
         h = it["thickness"]
@@ -556,7 +571,13 @@ class CuttingEnv(gym.Env):
     Reward: the depth cut during the step (m). ``terminated`` when the cut
     reaches the board; ``truncated`` after ``max_seconds``. ``info`` holds
     ``force`` (mean applied force of the step, N), ``depth`` (of the cut, m),
-    ``thickness`` (m), ``material``, ``time`` (s).
+    ``thickness`` (m), ``material``, ``time`` (s) and ``fault`` (a substep was
+    commanded a non-finite force).
+
+    Non-finite forces: :meth:`step` (100 Hz, the agent's API) raises a
+    DataError naming ``action``; :meth:`substep` (the 1 kHz plant of the
+    real-time loop, which must not raise) applies no force instead and sets
+    :attr:`fault`, so the state stays finite.
 
     Parameters
     ----------
@@ -627,10 +648,18 @@ class CuttingEnv(gym.Env):
             "thickness": float(p.items["thickness"][0]),
             "material": self.current_material,
             "time": p.time,
+            "fault": bool(p.fault[0]),
         }
 
+    @property
+    def fault(self) -> bool:
+        """Whether a substep of this episode was commanded a NaN or infinite force."""
+        return self.physics is not None and bool(self.physics.fault[0])
+
     def substep(self, force: np.ndarray) -> np.ndarray:
-        """One 1 kHz physics substep with ``force`` (2,); returns the true (Px, Pz)."""
+        """One 1 kHz physics substep with ``force`` (2,); returns the true (Px, Pz).
+
+        A NaN or infinite force is applied as zero and sets :attr:`fault` (never raises)."""
         if self.physics is None:
             raise ConfigError("call reset() before substep()")
         self.physics.step(np.asarray(force, dtype=np.float64).reshape(1, 2))
@@ -639,9 +668,10 @@ class CuttingEnv(gym.Env):
     def step(self, action: np.ndarray) -> tuple[np.ndarray, float, bool, bool, dict[str, Any]]:
         if self.physics is None:
             raise ConfigError("call reset() before step()")
-        action = np.asarray(action, dtype=np.float64).reshape(2)
-        if not np.all(np.isfinite(action)):
-            raise ConfigError(f"action must be finite, got {action}")
+        action = finite_array(action, "action", "cutting env")
+        if action.size != 2:
+            raise ConfigError(f"action must be two forces (Fx, Fz), got {action}")
+        action = action.reshape(2)
         depth0 = -self.physics.front[0]
         applied = np.zeros(2)
         for _ in range(SUBSTEPS):

@@ -213,8 +213,10 @@ def _load(name: str, joint_names: tuple[str, ...] | None) -> Robot:
 def load(name: str, joint_names: Sequence[str] | None = None) -> Robot:
     """The robot ``name``, its joints ordered as ``joint_names`` (default: the chain's order).
 
-    A robot is built once per joint order and shared: treat it as read-only
-    (:meth:`Robot.with_payload` and :meth:`Robot.with_gravity` return copies).
+    A robot is built once per joint order and shared by every caller, so it is
+    immutable: its attributes cannot be set and :attr:`Robot.model` returns a
+    copy, so that no caller can change what another one gets. Variants are new
+    robots (:meth:`Robot.with_payload`, :meth:`Robot.with_gravity`).
     """
     s = spec(name)
     if joint_names is not None and set(joint_names) != set(s.joints):

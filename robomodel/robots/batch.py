@@ -17,7 +17,7 @@ from __future__ import annotations
 import numpy as np
 
 from robomodel.errors import ConfigError
-from robomodel.robots.robot import Robot
+from robomodel.robots.robot import Robot, finite_array
 
 __all__ = ["BatchKinematics"]
 
@@ -42,7 +42,8 @@ class BatchKinematics:
 
     Works for a serial chain of revolute joints (every joint's parent is the
     previous one), which all the arms of :mod:`robomodel.robots` are.
-    Inputs are (N, n) in the robot's joint order.
+    Inputs are (N, n) in the robot's joint order; NaN, inf or complex values are
+    refused with a DataError naming ``q`` and the first bad row.
     """
 
     def __init__(self, robot: Robot, frame: str | None = None) -> None:
@@ -87,7 +88,7 @@ class BatchKinematics:
         running rotation (col_i <- c col_i + s col_j, col_j <- c col_j - s col_i),
         which is several times cheaper than building and multiplying 3 x 3 matrices.
         """
-        q = np.asarray(q, dtype=np.float64)
+        q = finite_array(q, "q", self.robot.name)  # NaN, inf or complex: a DataError
         if q.ndim != 2 or q.shape[1] != self.robot.n_joints:
             raise ConfigError(f"batch kinematics expects (N, {self.robot.n_joints}) joint values")
         N = len(q)

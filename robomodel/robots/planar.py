@@ -49,10 +49,15 @@ def _check(lengths: Sequence[float], masses: Sequence[float], n: int | None = No
 
 
 def _add_limits(model: pin.Model, velocity: float, effort: Sequence[float]) -> None:
+    effort_arr = np.asarray(effort, dtype=np.float64)
+    if not (np.isfinite(velocity) and velocity > 0):
+        raise ConfigError(f"velocity_limit must be finite and positive, got {velocity}")
+    if effort_arr.shape not in ((), (model.nv,)) or not np.all(effort_arr > 0):
+        raise ConfigError(f"effort_limit must be {model.nv} positive numbers, got {effort}")
     model.lowerPositionLimit[:] = -np.pi
     model.upperPositionLimit[:] = np.pi
     model.velocityLimit[:] = velocity
-    model.effortLimit[:] = np.asarray(effort, dtype=np.float64)
+    model.effortLimit[:] = effort_arr
 
 
 def _chain(

@@ -20,8 +20,8 @@ from typing import Literal, Protocol
 
 import numpy as np
 
-from robomodel.errors import ConfigError, ModelError
-from robomodel.robots.robot import Robot
+from robomodel.errors import ConfigError, DataError, ModelError
+from robomodel.robots.robot import Robot, finite_array
 
 __all__ = ["ConstantForce", "ForceField", "Payload", "Plant", "ViscousForceField"]
 
@@ -135,7 +135,7 @@ class Plant:
         self.integrator = integrator
         self.viscous = self._per_joint(viscous, "viscous", n)
         self.coulomb = self._per_joint(coulomb, "coulomb", n)
-        if coulomb_velocity <= 0:
+        if not (np.isfinite(coulomb_velocity) and coulomb_velocity > 0):
             raise ConfigError(f"coulomb_velocity must be positive, got {coulomb_velocity}")
         self.coulomb_velocity = float(coulomb_velocity)
         self.payload = payload
@@ -214,14 +214,18 @@ class Plant:
         n = self.robot.n_joints
         self.q = self._state(self.robot.neutral() if q is None else q, "q", n)
         self.dq = self._state(np.zeros(n) if dq is None else dq, "dq", n)
+        if not np.isfinite(t):
+            raise DataError(f"plant: the start time must be finite, got {t}", field="t")
         self.t = float(t)
         self.applied_tau = np.zeros(n)
         return self.measure()
 
     @staticmethod
     def _state(value: Sequence[float], name: str, n: int) -> np.ndarray:
-        arr = np.array(value, dtype=np.float64)
-        if arr.shape != (n,) or not np.all(np.isfinite(arr)):
+        """``value`` as a new float64 array of n finite numbers: a DataError naming ``name``
+        for NaN, inf or complex values, a ConfigError for the wrong length."""
+        arr = np.array(finite_array(value, name, "plant"), dtype=np.float64)
+        if arr.shape != (n,):
             raise ConfigError(f"{name} must be {n} finite numbers, got {value}")
         return arr
 
@@ -234,7 +238,12 @@ class Plant:
         )
 
     def step(self, tau: Sequence[float]) -> tuple[np.ndarray, np.ndarray]:
-        """Apply ``tau`` (N m) for ``dt`` seconds; returns the measured (q, dq)."""
+        """Apply ``tau`` (N m) for ``dt`` seconds; returns the measured (q, dq).
+
+        A simulator raises on a command it cannot apply (NaN, inf or complex
+        ``tau``: a DataError naming ``tau``) and leaves its state unchanged; a
+        diverged step is a ModelError.
+        """
         command = self._state(tau, "tau", self.robot.n_joints)
         applied = self.saturate(command)
         t, q, dq, h = self.t, self.q, self.dq, self.dt

@@ -12,10 +12,24 @@ centrifugal terms and g the gravity torques::
 
 ``inverse_dynamics`` is the recursive Newton-Euler algorithm (tau from ddq),
 ``forward_dynamics`` the articulated-body algorithm (ddq from tau).
+
+Every public method refuses joint values that are complex, not numbers, NaN or
+inf with a :class:`~robomodel.errors.DataError` naming the argument (``q``,
+``dq``, ``ddq``, ``tau``) and, in a batch, the first bad row: Pinocchio would
+turn them into NaN poses and torques, and a cast to float64 would drop an
+imaginary part without a word.
+
+A Robot is immutable: :func:`robomodel.robots.load` builds each robot once and
+hands the same object to every caller, so nothing a caller does may change it.
+Its attributes cannot be set, its index arrays are read-only, and
+:attr:`Robot.model` is a copy of the Pinocchio model; variants
+(:meth:`Robot.with_payload`, :meth:`Robot.with_gravity`, ``Robot(model, ...)``)
+are new robots.
 """
 
 from __future__ import annotations
 
+import math
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 from pathlib import Path
@@ -24,9 +38,9 @@ from typing import Any
 import numpy as np
 import pinocchio as pin
 
-from robomodel.errors import ConfigError
+from robomodel.errors import ConfigError, DataError
 
-__all__ = ["Limits", "Pose", "Robot"]
+__all__ = ["Limits", "Pose", "Robot", "finite_array"]
 
 
 @dataclass(frozen=True)
@@ -75,18 +89,78 @@ class Limits:
         return np.clip(q, self.lower, self.upper)
 
 
-def _batched(arity: int) -> Callable[[Callable[..., np.ndarray]], Callable[..., np.ndarray]]:
+_sum = np.add.reduce  # the ufunc itself: ndarray.sum adds a Python-level wrapper
+_F64 = np.dtype(np.float64)
+_isfinite = math.isfinite
+
+
+def _all_finite(a: np.ndarray) -> bool:
+    """Whether float64 ``a`` holds no NaN and no inf.
+
+    One reduction decides: NaN and inf survive a sum and a sum of squares;
+    only huge finite values (above 1e154 squared, 1e308 summed) overflow to
+    inf too, and the exact test then clears them (with numpy's overflow
+    warning). A BLAS dot product is the cheapest reduction of one
+    configuration, a third of ``np.isfinite(a).all()`` on 7 joints.
+    """
+    fast = a.dot(a) if a.ndim == 1 else _sum(a, axis=None)
+    return _isfinite(fast) or bool(np.isfinite(a).all())
+
+
+def finite_array(value: Any, field: str, who: str = "") -> np.ndarray:
+    """``value`` as a float64 array; a DataError naming ``field`` unless it is real and finite.
+
+    Refused: complex values (a cast would drop the imaginary part), strings,
+    booleans and other non-numbers, NaN and inf. The error names the first bad
+    row of a 2-D batch and the first bad column; ``who`` prefixes the message
+    (the robot's or the controller's name). A float64 array is returned as it
+    is, not copied.
+    """
+    # The control-loop case first, in as few operations as possible: one float64 configuration.
+    if type(value) is np.ndarray and value.dtype is _F64 and value.ndim == 1:
+        if _isfinite(value.dot(value)):
+            return value
+    arr = value if type(value) is np.ndarray else np.asarray(value)
+    if arr.dtype is not _F64:
+        kind = arr.dtype.kind
+        try:
+            if kind not in "iufO":
+                raise TypeError(f"dtype {arr.dtype}")
+            arr = arr.astype(np.float64)
+        except (TypeError, ValueError) as err:
+            raise DataError(
+                f"{who + ': ' if who else ''}{field} must be real numbers, got {err}", field=field
+            ) from None
+    if _all_finite(arr):
+        return arr
+    bad = ~np.isfinite(arr)
+    where = np.argwhere(bad)[0]
+    row = int(where[0]) if arr.ndim == 2 else None
+    column = int(where[-1]) if arr.ndim >= 1 else 0
+    value_bad = arr[tuple(where)]
+    raise DataError(
+        f"{who + ': ' if who else ''}{field} must be finite, got {value_bad} in column {column}",
+        field=field,
+        row=row,
+    )
+
+
+def _batched(*fields: str) -> Callable[[Callable[..., np.ndarray]], Callable[..., np.ndarray]]:
     """Let a method of one configuration also take (N, n) arrays, row by row.
 
-    The first ``arity`` arguments are the joint arrays (q, dq, ...); the rest
+    The first ``len(fields)`` arguments are the joint arrays, named ``fields``
+    (q, dq, ...) in errors; they are checked (real, finite, n columns). The rest
     (a frame name) pass through.
     """
+    arity = len(fields)
 
     def decorate(method: Callable[..., np.ndarray]) -> Callable[..., np.ndarray]:
         def wrapper(self: Robot, *args: Any, **kwargs: Any) -> np.ndarray:
-            arrays = tuple(np.asarray(a, dtype=np.float64) for a in args[:arity])
+            arrays = [
+                finite_array(a, name, self.name) for a, name in zip(args, fields, strict=False)
+            ]
             rest = args[arity:]
-            for name, a in zip(("q", "dq", "third argument"), arrays, strict=False):
+            for name, a in zip(fields, arrays, strict=False):
                 if a.shape[-1:] != (self.n_joints,) or a.ndim > 2:
                     raise ConfigError(
                         f"{self.name}: {method.__name__} expects {name} of shape (n,) or (N, n) "
@@ -117,6 +191,9 @@ class Robot:
     end_effector : the default frame of :meth:`fk` and :meth:`jacobian`.
     name : a short name for tables and errors.
 
+    A Robot is immutable and shared (see the module): setting an attribute
+    raises AttributeError, and :attr:`model` returns a copy.
+
     Examples
     --------
     >>> from robomodel.robots import load
@@ -135,24 +212,28 @@ class Robot:
     ) -> None:
         self.name = name or model.name
         self.source = source
+        self._frozen = False
         missing = [j for j in joint_names if not model.existJointName(j)]
         if missing:
             raise ConfigError(f"{self.name}: the model has no joint(s) {missing}")
         keep = set(joint_names)
         lock = [model.getJointId(n) for n in model.names[1:] if n not in keep]
-        self.model = pin.buildReducedModel(model, lock, pin.neutral(model)) if lock else model
-        self.data = self.model.createData()
-        if not self.model.existFrame(end_effector):
+        # Our own model, never the caller's object: a caller changing theirs cannot reach us.
+        self._model = (
+            pin.buildReducedModel(model, lock, pin.neutral(model)) if lock else model.copy()
+        )
+        self._data = self._model.createData()
+        if not self._model.existFrame(end_effector):
             raise ConfigError(f"{self.name}: the model has no frame {end_effector!r}")
         for j in joint_names:
-            joint = self.model.joints[self.model.getJointId(j)]
+            joint = self._model.joints[self._model.getJointId(j)]
             if joint.nv != 1:
                 raise ConfigError(f"{self.name}: joint {j} has {joint.nv} degrees of freedom")
         self.joint_names = tuple(joint_names)
         self.end_effector = end_effector
         # Column j of our arrays is joint joint_names[j]; Pinocchio orders joints by the tree,
         # and a continuous joint takes two numbers (cos, sin) in Pinocchio's configuration.
-        joints = [self.model.joints[self.model.getJointId(j)] for j in joint_names]
+        joints = [self._model.joints[self._model.getJointId(j)] for j in joint_names]
         self._q_index = np.array([j.idx_q for j in joints])
         self._v_index = np.array([j.idx_v for j in joints])
         self._continuous = np.array([j.nq == 2 for j in joints])
@@ -160,11 +241,23 @@ class Robot:
         # Our arrays are Pinocchio's own (no reordering, no continuous joint): the
         # conversions can hand them over as they are.
         self._native = (
-            self.model.nq == self.model.nv == n
+            self._model.nq == self._model.nv == n
             and np.array_equal(self._q_index, np.arange(n))
             and np.array_equal(self._v_index, np.arange(n))
         )
-        self._frame_id = self.model.getFrameId(end_effector)
+        self._frame_id = self._model.getFrameId(end_effector)
+        for index in (self._q_index, self._v_index, self._continuous):
+            index.flags.writeable = False
+        self._frozen = True
+
+    def __setattr__(self, name: str, value: Any) -> None:
+        # Robots are shared (robots.load caches them): a change would reach every user.
+        if getattr(self, "_frozen", False):
+            raise AttributeError(
+                f"{self.name}: a Robot is read-only (it is shared by robots.load), cannot set "
+                f"{name!r}; build a variant with with_payload, with_gravity or Robot(model, ...)"
+            )
+        object.__setattr__(self, name, value)
 
     @classmethod
     def from_urdf(
@@ -180,13 +273,18 @@ class Robot:
     # -- description ------------------------------------------------------------------------
 
     @property
+    def model(self) -> pin.Model:
+        """A copy of the reduced Pinocchio model (yours to change: the robot keeps its own)."""
+        return self._model.copy()
+
+    @property
     def n_joints(self) -> int:
         return len(self.joint_names)
 
     @property
     def limits(self) -> Limits:
         """Position, velocity and effort limits from the model (the URDF)."""
-        m = self.model
+        m = self._model
         lower = np.where(self._continuous, -np.inf, m.lowerPositionLimit[self._q_index])
         upper = np.where(self._continuous, np.inf, m.upperPositionLimit[self._q_index])
         velocity = m.velocityLimit[self._v_index].copy()
@@ -201,20 +299,20 @@ class Robot:
     @property
     def frames(self) -> tuple[str, ...]:
         """Names of the model's frames (bodies, joints and fixed frames)."""
-        return tuple(f.name for f in self.model.frames)
+        return tuple(f.name for f in self._model.frames)
 
     @property
     def link_masses(self) -> dict[str, float]:
         """Mass moved by each joint (kg): its body with everything locked onto it."""
         return {
-            name: float(self.model.inertias[self.model.getJointId(name)].mass)
+            name: float(self._model.inertias[self._model.getJointId(name)].mass)
             for name in self.joint_names
         }
 
     @property
     def gravity_vector(self) -> np.ndarray:
         """Gravitational acceleration in the base frame (m/s^2)."""
-        return self.model.gravity.linear.copy()
+        return self._model.gravity.linear.copy()
 
     def neutral(self) -> np.ndarray:
         """The zero configuration, clipped into the limits."""
@@ -228,7 +326,7 @@ class Robot:
     def _q(self, q: np.ndarray) -> np.ndarray:
         if self._native:
             return np.ascontiguousarray(q)
-        q_pin = pin.neutral(self.model)
+        q_pin = pin.neutral(self._model)
         plain = ~self._continuous
         q_pin[self._q_index[plain]] = q[plain]
         q_pin[self._q_index[self._continuous]] = np.cos(q[self._continuous])
@@ -238,7 +336,7 @@ class Robot:
     def _v(self, v: np.ndarray) -> np.ndarray:
         if self._native:
             return np.ascontiguousarray(v)
-        v_pin = np.zeros(self.model.nv)
+        v_pin = np.zeros(self._model.nv)
         v_pin[self._v_index] = v
         return v_pin
 
@@ -248,15 +346,14 @@ class Robot:
     def _frame(self, frame: str | None) -> int:
         if frame is None:
             return self._frame_id
-        if not self.model.existFrame(frame):
+        if not self._model.existFrame(frame):
             raise ConfigError(f"{self.name} has no frame {frame!r}")
-        return self.model.getFrameId(frame)
+        return self._model.getFrameId(frame)
 
     # -- kinematics -------------------------------------------------------------------------
 
     def fk(self, q: np.ndarray, frame: str | None = None) -> Pose:
         """Pose of the end effector (or ``frame``) in the base frame: q (n,) or (N, n)."""
-        q = np.asarray(q, dtype=np.float64)
         placements = self._placements(q, frame=frame)
         rotation = placements[..., :3, :3]
         return Pose(
@@ -269,13 +366,13 @@ class Robot:
         """Position of the end effector (or ``frame``): (n,) -> (3,), (N, n) -> (N, 3)."""
         return self.fk(q, frame).position
 
-    @_batched(1)
+    @_batched("q")
     def _placements(self, q: np.ndarray, frame: str | None = None) -> np.ndarray:
         frame_id = self._frame(frame)
-        pin.framesForwardKinematics(self.model, self.data, self._q(q))
-        return self.data.oMf[frame_id].homogeneous
+        pin.framesForwardKinematics(self._model, self._data, self._q(q))
+        return self._data.oMf[frame_id].homogeneous
 
-    @_batched(1)
+    @_batched("q")
     def jacobian(self, q: np.ndarray, frame: str | None = None) -> np.ndarray:
         """(6, n) Jacobian of the frame: rows (linear; angular) velocity, base-frame axes.
 
@@ -284,19 +381,19 @@ class Robot:
         """
         frame_id = self._frame(frame)
         J = pin.computeFrameJacobian(
-            self.model, self.data, self._q(q), frame_id, pin.LOCAL_WORLD_ALIGNED
+            self._model, self._data, self._q(q), frame_id, pin.LOCAL_WORLD_ALIGNED
         )
         return J[:, self._v_index]
 
     # -- dynamics ---------------------------------------------------------------------------
 
-    @_batched(3)
+    @_batched("q", "dq", "ddq")
     def inverse_dynamics(self, q: np.ndarray, dq: np.ndarray, ddq: np.ndarray) -> np.ndarray:
         """tau = M(q) ddq + C(q, dq) dq + g(q), by recursive Newton-Euler."""
-        tau = pin.rnea(self.model, self.data, self._q(q), self._v(dq), self._v(ddq))
+        tau = pin.rnea(self._model, self._data, self._q(q), self._v(dq), self._v(ddq))
         return self._from_v(tau)
 
-    @_batched(3)
+    @_batched("q", "dq", "tau")
     def forward_dynamics(self, q: np.ndarray, dq: np.ndarray, tau: np.ndarray) -> np.ndarray:
         """ddq = M(q)^-1 (tau - C(q, dq) dq - g(q)), by the articulated-body algorithm."""
         return self._aba(q, dq, tau)
@@ -304,32 +401,32 @@ class Robot:
     def _aba(self, q: np.ndarray, dq: np.ndarray, tau: np.ndarray) -> np.ndarray:
         """``forward_dynamics`` of one state without the input checks: for the simulator's
         inner loop (four calls a 1 kHz RK4 step), whose arrays are its own, already checked."""
-        ddq = pin.aba(self.model, self.data, self._q(q), self._v(dq), self._v(tau))
+        ddq = pin.aba(self._model, self._data, self._q(q), self._v(dq), self._v(tau))
         return self._from_v(ddq)
 
-    @_batched(1)
+    @_batched("q")
     def mass_matrix(self, q: np.ndarray) -> np.ndarray:
         """(n, n) joint-space inertia M(q), symmetric positive definite."""
-        M = pin.crba(self.model, self.data, self._q(q))
+        M = pin.crba(self._model, self._data, self._q(q))
         M = np.triu(M) + np.triu(M, 1).T  # CRBA fills the upper triangle only
         return M[np.ix_(self._v_index, self._v_index)]
 
-    @_batched(1)
+    @_batched("q")
     def gravity(self, q: np.ndarray) -> np.ndarray:
         """(n,) gravity torques g(q)."""
-        return self._from_v(pin.computeGeneralizedGravity(self.model, self.data, self._q(q)))
+        return self._from_v(pin.computeGeneralizedGravity(self._model, self._data, self._q(q)))
 
-    @_batched(2)
+    @_batched("q", "dq")
     def nonlinear_effects(self, q: np.ndarray, dq: np.ndarray) -> np.ndarray:
         """(n,) C(q, dq) dq + g(q): the torque that holds ddq at zero."""
-        return self._from_v(pin.nonLinearEffects(self.model, self.data, self._q(q), self._v(dq)))
+        return self._from_v(pin.nonLinearEffects(self._model, self._data, self._q(q), self._v(dq)))
 
-    @_batched(2)
+    @_batched("q", "dq")
     def energy(self, q: np.ndarray, dq: np.ndarray) -> np.ndarray:
         """(2,) kinetic and potential energy (J); potential is zero at the base height."""
         q_pin, v_pin = self._q(q), self._v(dq)
-        kinetic = pin.computeKineticEnergy(self.model, self.data, q_pin, v_pin)
-        potential = pin.computePotentialEnergy(self.model, self.data, q_pin)
+        kinetic = pin.computeKineticEnergy(self._model, self._data, q_pin, v_pin)
+        potential = pin.computePotentialEnergy(self._model, self._data, q_pin)
         return np.array([kinetic, potential])
 
     # -- variants ---------------------------------------------------------------------------
@@ -338,20 +435,40 @@ class Robot:
         self, mass: float, offset: Sequence[float] = (0.0, 0.0, 0.0), frame: str | None = None
     ) -> Robot:
         """The same robot holding a point mass ``mass`` (kg) at ``offset`` (m) in ``frame``."""
+        mass = _real(mass, "payload mass")
         if not np.isfinite(mass) or mass < 0:
             raise ConfigError(f"payload mass must be finite and >= 0, got {mass}")
-        model = self.model.copy()
+        at_frame = _vector3(offset, "payload offset")
+        model = self._model.copy()
         frame_obj = model.frames[self._frame(frame)]
-        at = frame_obj.placement.act(np.asarray(offset, dtype=np.float64))
+        at = frame_obj.placement.act(at_frame)
         point = pin.Inertia(mass, at, np.zeros((3, 3)))
         model.inertias[frame_obj.parentJoint] = model.inertias[frame_obj.parentJoint] + point
         return Robot(model, self.joint_names, self.end_effector, self.name, self.source)
 
     def with_gravity(self, gravity: Sequence[float]) -> Robot:
         """The same robot under another gravitational acceleration (m/s^2, base frame)."""
-        model = self.model.copy()
-        model.gravity = pin.Motion(np.asarray(gravity, dtype=np.float64), np.zeros(3))
+        model = self._model.copy()
+        model.gravity = pin.Motion(_vector3(gravity, "gravity"), np.zeros(3))
         return Robot(model, self.joint_names, self.end_effector, self.name, self.source)
+
+
+def _real(value: Any, name: str) -> float:
+    """A real number (a complex or a string is a ConfigError, not a silent cast)."""
+    if isinstance(value, bool) or not isinstance(value, int | float | np.integer | np.floating):
+        raise ConfigError(f"{name} must be a real number, got {value!r}")
+    return float(value)
+
+
+def _vector3(value: Any, name: str) -> np.ndarray:
+    """Three finite real numbers as a float64 array (a ConfigError otherwise)."""
+    try:
+        arr = finite_array(value, name)
+    except DataError as err:
+        raise ConfigError(f"{name} must be 3 finite numbers, got {value!r}") from err
+    if arr.shape != (3,):
+        raise ConfigError(f"{name} must be 3 finite numbers, got {value!r}")
+    return arr
 
 
 def _quaternions(rotation: np.ndarray) -> np.ndarray:

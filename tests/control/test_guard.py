@@ -112,3 +112,64 @@ def test_bad_settings_raise() -> None:
         CuttingGuard(GuardSettings(), float("inf"), -0.05)
     with pytest.raises(ConfigError, match="force limit"):
         CuttingGuard(GuardSettings(brake_accel=20.0), 0.0, -0.05, force_limit=10.0)
+    for name in ("dt", "force_limit", "mass"):
+        for value in (math.nan, math.inf, -1.0):
+            with pytest.raises(ConfigError, match=name):
+                CuttingGuard(GuardSettings(), 0.0, -0.05, **{name: value})
+
+
+_BAD = (math.nan, math.inf, -math.inf)
+
+
+@pytest.mark.parametrize("bad", _BAD)
+@pytest.mark.parametrize("slot", range(4))
+def test_a_non_finite_input_commands_the_safe_force_and_flags_a_fault(slot, bad) -> None:
+    """Never a NaN out and never an exception (the guard runs inside the 1 kHz loop)."""
+    g = CuttingGuard(GuardSettings(), 0.0, -0.05)
+    knife = _FreeKnife()
+    g.reset(*knife.p)
+    for _ in range(50):  # a normal cut first: sawing outward and pushing down
+        f = g(20.0, -10.0, knife.p[0], knife.p[1])
+        knife.step(f)
+    assert not g.fault and g.fault_ticks == 0
+    slide = g.slide
+    args = [20.0, -10.0, float(knife.p[0]), float(knife.p[1])]
+    args[slot] = bad
+    fx, fz = g(*args)
+    assert math.isfinite(fx) and math.isfinite(fz)
+    assert abs(fx) <= g.force_limit and abs(fz) <= g.force_limit
+    assert g.fault and g.fault_ticks == 1
+    if slot >= 2:  # no position: no force at all, and the filter keeps its state
+        assert (fx, fz) == (0.0, 0.0) and g.slide == slide
+    else:  # a broken plan: nothing planned, the limits may still brake or restore
+        assert fx * 20.0 <= 0.0 and fz <= g.s.speed_damping * 0.1
+    # the next finite tick is guarded as before, the flag stays until reset
+    fx, fz = g(20.0, -10.0, float(knife.p[0]), float(knife.p[1]))
+    assert math.isfinite(fx) and math.isfinite(fz) and math.isfinite(g.slide)
+    assert g.fault and g.fault_ticks == 1
+    g.reset(*knife.p)
+    assert not g.fault
+
+
+def test_a_sensor_dropout_does_not_fake_a_velocity() -> None:
+    # near the board the descent is limited to 5 cm/s; the knife sinks at 4 cm/s (0.04 mm a
+    # tick). After three ticks without a position, the next one is 0.16 mm lower: that is 4 cm/s
+    # over four periods (no braking), not 16 cm/s over one
+    s = GuardSettings(descent_max=math.inf, descent_ratio=math.inf)
+    g = CuttingGuard(s, 0.0, -0.005)
+    g.reset(0.0, 0.0)
+    assert g(0.0, 0.0, 0.0, -4e-5) == (0.0, 0.0)
+    for _ in range(3):
+        assert g(0.0, 0.0, math.nan, math.nan) == (0.0, 0.0)
+    assert g(0.0, 0.0, 0.0, -2e-4) == (0.0, 0.0) and g.fault_ticks == 3
+    # one tick later at 16 cm/s the guard brakes
+    assert g(0.0, 0.0, 0.0, -3.6e-4)[1] > 0.0
+
+
+def test_a_non_finite_start_waits_for_the_first_finite_position() -> None:
+    g = CuttingGuard(GuardSettings(), 0.0, -0.05)
+    g.reset(math.nan, 0.0)
+    assert g.fault and not g.started
+    assert g(5.0, 0.0, math.inf, 0.0) == (0.0, 0.0)
+    fx, fz = g(5.0, 0.0, 0.001, 0.0)
+    assert g.started and (fx, fz) == (5.0, 0.0) and g.fault

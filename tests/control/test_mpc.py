@@ -266,3 +266,15 @@ def test_harden_process_disables_and_freezes_the_collector() -> None:
     assert got == {"cpu": -1, "fifo": False, "mlocked": False}
     assert not enabled and frozen > 0
     assert gc.isenabled()  # the test process itself is untouched
+
+
+def test_a_non_finite_initial_plan_is_a_data_error(model) -> None:
+    opt = MPCOptimizer(model, CuttingCost(force_limit=5.0), horizon=50)
+    before = opt.U.copy()
+    for bad in (np.nan, np.inf):
+        plan = np.zeros((50, 2))
+        plan[7, 1] = bad
+        with pytest.raises(DataError) as err:
+            opt.initialise(plan)  # the clip would pass NaN on and turn inf into a full push
+        assert (err.value.field, err.value.row) == ("U", 7)
+    np.testing.assert_array_equal(opt.U, before)

@@ -16,7 +16,7 @@ from robomodel.control.rmrc import (
     prioritised_velocity,
 )
 from robomodel.envs import ReachingEnv
-from robomodel.errors import ConfigError
+from robomodel.errors import ConfigError, DataError
 from robomodel.learners.linear import RecursiveLeastSquares, Ridge
 from robomodel.learners.xcsf import XCSF
 from robomodel.models import VelocityKinematics
@@ -145,8 +145,7 @@ def test_bad_options_raise_config_error():
 
 def _overshoot(anti_windup: bool):
     """A 15 cm reach of a gravity-free planar-2r whose motors saturate at 0.5 and 0.25 N m."""
-    robot = load("planar-2r")
-    robot.model.gravity.linear[:] = 0.0
+    robot = load("planar-2r").with_gravity([0.0, 0.0, 0.0])  # a copy: the cached one is shared
     env = ReachingEnv(robot, duration=1.5, torque_limit=[0.5, 0.25])
     goal = env.centre + np.array([0.15, 0.0])
     ctrl = RMRC(
@@ -277,3 +276,30 @@ def test_broyden_correction_makes_a_wrong_jacobian_hold_a_compatible_task():
     assert dist < 1e-2 and abs(task.error(q)[0]) < 1e-2 and kin.n_updates > 10
     with pytest.raises(ConfigError):
         BroydenKinematics(home, alpha=0.0)
+
+
+@pytest.mark.parametrize("bad", [np.nan, np.inf, 0.1 + 0.1j])
+def test_non_finite_inputs_are_named_errors_before_the_integral_or_the_learner_take_them(bad):
+    robot = load("planar-2r")
+    kin = RobotKinematics(robot, (0, 1))
+    ctrl = AdaptiveRMRC(kin, robot, RecursiveLeastSquares(), learn_every=1, window=5)
+    state, goal = np.array([0.3, 0.4, 0.0, 0.0]), OperationalReference.goal([0.5, 0.5])
+    for k in range(8):
+        tau = ctrl(k * 1e-3, state, goal)
+        ctrl.observe(k * 1e-3, state, tau)
+    integral, updates = ctrl._integral.copy(), ctrl.n_updates
+    for field, call in (
+        ("state", lambda b: ctrl(0.01, np.where([1, 0, 0, 0], b, state), goal)),
+        ("reference.x", lambda b: ctrl(0.01, state, OperationalReference(np.array([b, 0.5]),
+                                                                          np.zeros(2)))),
+        ("reference.dx", lambda b: ctrl(0.01, state, OperationalReference(np.array([0.5, 0.5]),
+                                                                           np.array([0.0, b])))),
+        ("t", lambda b: ctrl(np.real(b) * np.nan, state, goal)),
+        ("state", lambda b: ctrl.observe(0.01, np.where([0, 0, 1, 0], b, state), np.zeros(2))),
+        ("tau", lambda b: ctrl.observe(0.01, state, np.array([b, 0.0]))),
+    ):  # fmt: skip
+        with pytest.raises(DataError) as err:
+            call(bad)
+        assert err.value.field == field
+    np.testing.assert_array_equal(ctrl._integral, integral)
+    assert ctrl.n_updates == updates

@@ -12,7 +12,7 @@ from robomodel.envs.cutting import (
     material_table,
     sample_items,
 )
-from robomodel.errors import ConfigError
+from robomodel.errors import ConfigError, DataError
 
 
 def _rollout(seed: int, steps: int = 60) -> np.ndarray:
@@ -130,3 +130,48 @@ def test_kerf_clamp_grows_with_descent_speed_and_sawing_clears_it():
         peak[name] = top
     assert np.all(peak["fast"] > 2 * peak["slow"])
     assert np.all(peak["fast-saw"] < 0.5 * peak["fast"])
+
+
+@pytest.mark.parametrize("bad", [np.nan, np.inf, -np.inf])
+def test_a_non_finite_substep_force_stops_the_knife_safely_and_flags_it(bad):
+    env, clean = CuttingEnv("potato"), CuttingEnv("potato")
+    env.reset(seed=0)
+    clean.reset(seed=0)
+    for _ in range(30):
+        env.substep(np.array([5.0, -10.0]))
+        clean.substep(np.array([5.0, -10.0]))
+    assert not env.fault
+    pos = env.substep(np.array([bad, -10.0]))  # never raises: the 1 kHz plant
+    expected = clean.substep(np.zeros(2))  # the same as no force on that substep
+    np.testing.assert_array_equal(pos, expected)
+    np.testing.assert_array_equal(env.physics.force, [[0.0, 0.0]])
+    assert env.fault
+    for _ in range(50):  # the state stays finite and the knife responds to good forces again
+        pos = env.substep(np.array([5.0, -10.0]))
+    assert np.isfinite(pos).all() and np.isfinite(env.physics.vel).all()
+    assert env._info(np.zeros(2))["fault"]
+    env.reset(seed=1)
+    assert not env.fault  # a new episode
+
+
+def test_batched_physics_flags_only_the_cut_with_a_bad_force():
+    items = sample_items(["tofu", "apple", "lemon"], np.random.default_rng(0))
+    ph = CuttingPhysics(items, np.zeros((3, 2)))
+    ph.step(np.array([[1.0, -5.0], [np.nan, -5.0], [1.0, -5.0]]))
+    np.testing.assert_array_equal(ph.fault, [False, True, False])
+    np.testing.assert_array_equal(ph.force, [[1.0, -5.0], [0.0, 0.0], [1.0, -5.0]])
+    assert np.isfinite(ph.pos).all() and np.isfinite(ph.vel).all()
+
+
+@pytest.mark.parametrize("action", [[np.nan, 0.0], [0.0, np.inf], [1j, 0.0], ["a", "b"]])
+def test_a_non_finite_step_action_is_a_data_error_and_changes_nothing(action):
+    env = CuttingEnv("lemon")
+    env.reset(seed=0)
+    before = env.physics.pos.copy(), env.physics.time
+    with pytest.raises(DataError) as err:
+        env.step(action)
+    assert err.value.field == "action"
+    np.testing.assert_array_equal(env.physics.pos, before[0])
+    assert env.physics.time == before[1]
+    with pytest.raises(ConfigError, match="two forces"):
+        env.step([1.0, 2.0, 3.0])

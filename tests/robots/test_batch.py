@@ -1,7 +1,7 @@
 import numpy as np
 import pytest
 
-from robomodel.errors import ConfigError
+from robomodel.errors import ConfigError, DataError
 from robomodel.robots import available, load
 from robomodel.robots.batch import BatchKinematics
 
@@ -28,3 +28,15 @@ def test_joint_order_of_the_data_is_respected():
     np.testing.assert_allclose(J, robot.jacobian(q), atol=1e-12)
     with pytest.raises(ConfigError):
         BatchKinematics(robot).fk(np.zeros(7))
+
+
+def test_non_finite_or_complex_joints_are_data_errors_naming_the_row():
+    robot = load("kuka-iiwa")
+    batch = BatchKinematics(robot)
+    q = np.zeros((4, robot.n_joints))
+    q[1, 2] = np.nan
+    with pytest.raises(DataError) as err:
+        batch.fk(q)
+    assert (err.value.field, err.value.row) == ("q", 1)
+    with pytest.raises(DataError):
+        batch.jacobian(q.astype(complex) + 1j)

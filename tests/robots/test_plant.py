@@ -1,7 +1,7 @@
 import numpy as np
 import pytest
 
-from robomodel.errors import ConfigError
+from robomodel.errors import ConfigError, DataError
 from robomodel.robots import ConstantForce, Payload, Plant, ViscousForceField, load
 
 
@@ -124,7 +124,19 @@ def test_bad_arguments_are_config_errors():
     with pytest.raises(ConfigError, match="viscous"):
         Plant(robot, viscous=-1.0)
     plant = Plant(robot)
-    with pytest.raises(ConfigError, match="tau"):
-        plant.step([np.nan, 0.0])
+    with pytest.raises(ConfigError, match="coulomb_velocity"):
+        Plant(robot, coulomb_velocity=np.nan)
+    # a command the simulator cannot apply is refused, naming it, and the state is kept
+    for tau in ([np.nan, 0.0], [0.0, np.inf], [1.0 + 1.0j, 0.0], ["a", "b"]):
+        with pytest.raises(DataError) as err:
+            plant.step(tau)
+        assert err.value.field == "tau"
+    np.testing.assert_array_equal(plant.q, robot.neutral())
+    assert plant.t == 0.0
+    with pytest.raises(DataError) as err:
+        plant.reset([0.0, np.nan])
+    assert err.value.field == "q"
+    with pytest.raises(DataError):
+        plant.reset(t=np.nan)
     with pytest.raises(ConfigError, match="q must be"):
         plant.reset([0.0, 0.0, 0.0])

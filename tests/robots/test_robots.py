@@ -3,7 +3,7 @@ import pinocchio as pin
 import pytest
 
 from robomodel import datasets
-from robomodel.errors import ConfigError
+from robomodel.errors import ConfigError, DataError
 from robomodel.robots import available, load, planar_arm
 
 ROBOTS = available()
@@ -193,3 +193,127 @@ def test_kuka_urdf_explains_the_gravity_load_of_the_real_data():
     # The heavier iiwa 14 over-predicts the same load.
     heavy = load("kuka-iiwa14", data.joint_names).gravity(q)
     assert np.mean(heavy[:, 1]) > np.mean(g[:, 1])
+
+
+# -- shared robots are immutable ---------------------------------------------------------------
+
+
+def _snapshot(robot):
+    """Everything a mutation of the shared model could change, as plain arrays."""
+    model = robot.model
+    return {
+        "masses": np.array([inertia.mass for inertia in model.inertias]),
+        "levers": np.array([inertia.lever for inertia in model.inertias]),
+        "inertias": np.array([inertia.inertia for inertia in model.inertias]),
+        "gravity": model.gravity.linear.copy(),
+        "effort": model.effortLimit.copy(),
+        "lower": model.lowerPositionLimit.copy(),
+        "placements": np.array([p.homogeneous for p in model.jointPlacements]),
+        "gravity_torque": robot.gravity(robot.neutral() + 0.3),
+    }
+
+
+@pytest.mark.parametrize("name", ["planar-2r", "kuka-iiwa"])
+def test_no_api_can_change_the_shared_robot(name):
+    robot = load(name)
+    before = _snapshot(robot)
+    # every API that builds a variant or touches the model, and direct writes to what it hands out
+    robot.with_payload(5.0, (0.1, 0.0, 0.0))
+    robot.with_gravity([0.0, 0.0, 0.0])
+    model = robot.model
+    model.gravity.linear[:] = 0.0
+    model.inertias[1] = pin.Inertia.Zero()
+    model.effortLimit[:] = 1.0
+    robot.model.gravity = pin.Motion.Zero()
+    robot.model.inertias[1].mass = 99.0
+    robot.limits.lower[:] = 0.0
+    robot.gravity_vector[:] = 0.0
+    robot.link_masses[robot.joint_names[0]] = 0.0
+    with pytest.raises(AttributeError, match="read-only"):
+        robot.end_effector = robot.frames[0]
+    with pytest.raises(AttributeError, match="read-only"):
+        robot.model = pin.Model()
+    with pytest.raises(ValueError):
+        robot._q_index[0] = 1  # the column maps are read-only arrays
+    for fresh in (robot, load(name)):
+        after = _snapshot(fresh)
+        for key, value in before.items():
+            np.testing.assert_array_equal(after[key], value, err_msg=key)
+    assert load(name) is robot  # still one shared robot per joint order
+
+
+def test_a_robot_does_not_share_the_model_it_was_built_from():
+    model = load("planar-2r").model
+    from robomodel.robots import Robot
+
+    robot = Robot(model, ["joint1", "joint2"], "end_effector")
+    g = robot.gravity([0.0, 0.0])
+    model.gravity.linear[:] = 0.0  # the caller's object, not the robot's
+    np.testing.assert_array_equal(robot.gravity([0.0, 0.0]), g)
+
+
+# -- non-finite and complex joint values are refused ----------------------------------------
+
+
+_CALLS = {
+    "fk": (lambda r, a, z: r.fk(a), "q"),
+    "position": (lambda r, a, z: r.position(a), "q"),
+    "jacobian": (lambda r, a, z: r.jacobian(a), "q"),
+    "mass_matrix": (lambda r, a, z: r.mass_matrix(a), "q"),
+    "gravity": (lambda r, a, z: r.gravity(a), "q"),
+    "inverse_dynamics q": (lambda r, a, z: r.inverse_dynamics(a, z, z), "q"),
+    "inverse_dynamics dq": (lambda r, a, z: r.inverse_dynamics(z, a, z), "dq"),
+    "inverse_dynamics ddq": (lambda r, a, z: r.inverse_dynamics(z, z, a), "ddq"),
+    "forward_dynamics tau": (lambda r, a, z: r.forward_dynamics(z, z, a), "tau"),
+    "forward_dynamics dq": (lambda r, a, z: r.forward_dynamics(z, a, z), "dq"),
+    "nonlinear_effects": (lambda r, a, z: r.nonlinear_effects(z, a), "dq"),
+    "energy": (lambda r, a, z: r.energy(a, z), "q"),
+}
+
+
+@pytest.mark.parametrize("bad", [np.nan, np.inf, -np.inf, 0.5 + 0.5j])
+@pytest.mark.parametrize("call", sorted(_CALLS))
+def test_non_finite_or_complex_joint_values_are_data_errors(call, bad):
+    robot = load("kuka-iiwa")
+    run, field = _CALLS[call]
+    zero = np.zeros(robot.n_joints)
+    one = zero.astype(type(bad))
+    one[3] = bad
+    with pytest.raises(DataError) as err:
+        run(robot, one, zero)
+    assert err.value.field == field and err.value.row is None
+    assert "column 3" in str(err.value) or "real numbers" in str(err.value)
+    # in a batch the error names the first bad row
+    batch = np.zeros((5, robot.n_joints), dtype=one.dtype)
+    batch[2] = one
+    batch[4] = one
+    with pytest.raises(DataError) as err:
+        run(robot, batch, np.zeros((5, robot.n_joints)))
+    assert err.value.field == field
+    if np.isrealobj(batch):
+        assert err.value.row == 2
+
+
+def test_non_numbers_are_data_errors_and_finite_values_still_pass():
+    robot = load("planar-2r")
+    for bad in (["a", "b"], [True, False], [None, 0.0]):
+        with pytest.raises(DataError, match="q"):
+            robot.fk(bad)
+    # integers, float32 and lists are real numbers; a huge finite value is finite
+    np.testing.assert_allclose(robot.fk([0, 0]).position, [1.0, 0.0, 0.0])
+    np.testing.assert_allclose(robot.fk(np.zeros(2, dtype=np.float32)).position, [1.0, 0.0, 0.0])
+    with np.errstate(over="ignore"):  # the fast test's sum of squares overflows, the exact passes
+        assert np.isfinite(robot.gravity([1e200, 0.0])).all()
+
+
+def test_variants_refuse_non_finite_parameters():
+    robot = load("planar-2r")
+    for kwargs in ({"mass": np.nan}, {"mass": 1j}, {"mass": 1.0, "offset": (np.nan, 0, 0)}):
+        with pytest.raises(ConfigError, match="payload"):
+            robot.with_payload(**kwargs)
+    for g in ([0.0, np.inf, 0.0], [0.0, 0.0], [1j, 0, 0]):
+        with pytest.raises(ConfigError, match="gravity"):
+            robot.with_gravity(g)
+    for kwargs in ({"velocity_limit": np.nan}, {"effort_limit": (np.nan, 1.0)}):
+        with pytest.raises(ConfigError):
+            planar_arm(**kwargs)
