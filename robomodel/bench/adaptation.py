@@ -36,6 +36,7 @@ import numpy as np
 
 from robomodel.bench.engine import write_json_atomic
 from robomodel.bench.rmrc import Progress, run_trial
+from robomodel.bench.specs import SEED, check, integer, number, record, string
 from robomodel.control.rmrc import RMRC, AdaptiveRMRC, MinimumJerkReference, RobotKinematics
 from robomodel.envs import ReachingEnv
 from robomodel.errors import ConfigError
@@ -44,6 +45,27 @@ from robomodel.robots import ViscousForceField
 __all__ = ["ADAPTATION_LEARNERS", "AdaptationSettings", "residual_learner", "run_adaptation_bench"]
 
 ADAPTATION_LEARNERS = ("issgpr", "lwpr", "rls")
+_GAIN = number(0)
+# The arguments of AdaptationSettings, their types and ranges.
+SCHEMA = record(
+    {
+        "arm": string(),
+        "seed": SEED,
+        "learner": string(ADAPTATION_LEARNERS),
+        "baseline": integer(1),
+        "field": integer(1),
+        "after": integer(1),
+        "strength": number(),
+        "n_targets": integer(1),
+        "radius": number(exclusive_minimum=0),
+        "movement_time": number(exclusive_minimum=0),
+        "duration": number(exclusive_minimum=0),
+        "kp": _GAIN,
+        "kv": _GAIN,
+        "ki": _GAIN,
+        "learn_rate_hz": number(exclusive_minimum=0, maximum=1000),
+    }
+)
 
 
 class AdaptationSettings:
@@ -67,6 +89,7 @@ class AdaptationSettings:
         ki: float = 50.0,
         learn_rate_hz: float = 100.0,
     ) -> None:
+        check({k: v for k, v in locals().items() if k != "self"}, SCHEMA, "AdaptationSettings")
         if not arm.startswith("planar"):
             raise ConfigError(f"the adaptation study runs on a planar arm, not {arm!r}")
         if learner not in ADAPTATION_LEARNERS:

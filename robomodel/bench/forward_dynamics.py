@@ -13,8 +13,9 @@ joint (records without a joint are the mean over joints).
 
 from __future__ import annotations
 
+import csv
 import json
-from collections.abc import Callable, Iterable, Iterator, Sequence
+from collections.abc import Callable, Iterable, Iterator, Mapping, Sequence
 from dataclasses import asdict, dataclass, field
 from functools import lru_cache
 from pathlib import Path
@@ -25,7 +26,19 @@ from sklearn.base import clone
 from sklearn.linear_model import LinearRegression
 
 from robomodel import datasets
+from robomodel.bench.specs import (
+    SEED,
+    array,
+    check,
+    integer,
+    load_spec,
+    mapping,
+    number,
+    record,
+    string,
+)
 from robomodel.data import TrajectorySet, read
+from robomodel.data.rosbag import BAG_SUFFIXES
 from robomodel.errors import ConfigError
 from robomodel.eval import protocols
 from robomodel.learners.reservoir import PCESN
@@ -209,6 +222,28 @@ def make_model(
 
 
 # ---------------------------------------------------------------------- the grid
+_SIZE = integer(1)
+# The settings of a study and their types and ranges (learner names are checked by name, as
+# they include residual:NAME); a spec file is validated against it field by field.
+SCHEMA = record(
+    {
+        "datasets": array(string()),
+        "learners": array(string()),
+        "protocols": array(string(PROTOCOLS)),
+        "folds": array(integer(0), nullable=True),
+        "seed": SEED,
+        "horizons": array(_SIZE),
+        "horizon_warmup": integer(0),
+        "convergence_sizes": array(_SIZE),
+        "timing_checkpoints": array(_SIZE),
+        "timing_refit_sizes": array(_SIZE),
+        "learner_params": mapping(mapping(), nullable=True),  # null: an empty section, none
+        "data_rate_hz": {**number(exclusive_minimum=0), "type": ["number", "null"]},
+        "tuning": mapping(nullable=True),
+    }
+)
+
+
 @dataclass(frozen=True)
 class StudySpec:
     """Everything a study run depends on; written beside its results."""
@@ -228,50 +263,56 @@ class StudySpec:
     tuning: dict[str, Any] | None = None  # how `robomodel tune` chose learner_params, if it did
 
     def __post_init__(self) -> None:
-        for p in self.protocols:
-            if p not in PROTOCOLS:
-                raise ConfigError(f"unknown protocol {p!r}; choose from {', '.join(PROTOCOLS)}")
-        for name in self.learners:
-            check_learner(name)
+        if self.learner_params is None:  # as in a file: an empty section means none
+            object.__setattr__(self, "learner_params", {})
+        self._check("StudySpec")
+
+    def _check(self, source: str) -> None:
+        """Types and ranges by :data:`SCHEMA`, then the names: learners (also those of
+        ``learner_params``, so a misspelt one is not ignored) must be known."""
+        check(self.to_dict(), SCHEMA, source)
+        for i, name in enumerate(self.learners):
+            try:
+                check_learner(name)
+            except ConfigError as err:
+                raise ConfigError(f"{source}: field 'learners[{i}]': {err}") from None
+        for name in self.learner_params:
+            base = name.split(":", 1)[1] if name.startswith("residual:") else name
+            if name != "rbd" and base not in LEARNERS:
+                raise ConfigError(
+                    f"{source}: field 'learner_params': no learner {name!r}; "
+                    f"choose from {', '.join(LEARNERS)}, rbd or residual:NAME"
+                )
 
     def to_dict(self) -> dict[str, Any]:
         return asdict(self)
 
     @classmethod
     def from_dict(cls, payload: dict[str, Any], source: str = "spec") -> StudySpec:
-        """A spec from plain data (a YAML or JSON file); unknown keys are refused."""
-        if not isinstance(payload, dict):
+        """A spec from plain data (a YAML or JSON file), validated by :data:`SCHEMA`:
+        wrong types, out-of-range values and unknown settings are refused, naming the field.
+        """
+        if not isinstance(payload, Mapping):
             raise ConfigError(f"{source}: a study spec is a mapping of settings")
-        known = set(cls.__dataclass_fields__)
-        unknown = sorted(set(payload) - known)
-        if unknown:
-            raise ConfigError(f"{source}: unknown setting(s) {unknown}; known: {sorted(known)}")
+        body = load_spec(payload, SCHEMA, name=source)
         kwargs = {
             k: tuple(v) if isinstance(v, list) else v
-            for k, v in payload.items()
+            for k, v in body.items()
             if k not in ("learner_params", "tuning")
         }
-        kwargs["tuning"] = payload.get("tuning")
-        params = payload.get("learner_params") or {}
-        if not isinstance(params, dict) or not all(isinstance(v, dict) for v in params.values()):
-            raise ConfigError(f"{source}: learner_params maps a learner to its parameters")
+        kwargs["tuning"] = body.get("tuning")
         try:
-            return cls(**kwargs, learner_params=params)
-        except TypeError as err:
-            raise ConfigError(f"{source}: {err}") from err
+            return cls(**kwargs, learner_params=body.get("learner_params") or {})
+        except ConfigError as err:  # a name the schema cannot know: say which file
+            message = str(err).removeprefix("StudySpec: ")
+            raise ConfigError(f"{source}: {message}") from None
 
     @classmethod
     def from_yaml(cls, path: str | Path) -> StudySpec:
-        """Read a spec written by :meth:`to_yaml` (or by hand)."""
-        import yaml
-
-        p = Path(path)
-        try:
-            payload = yaml.safe_load(p.read_text())
-        except (OSError, yaml.YAMLError) as err:
-            raise ConfigError(f"cannot read the spec {p}: {err}") from err
-        body = payload.get("forward-dynamics", payload) if isinstance(payload, dict) else payload
-        return cls.from_dict(body, source=str(p))
+        """Read a spec written by :meth:`to_yaml` (or by hand), safely (see
+        :func:`robomodel.bench.specs.load_spec`)."""
+        body = load_spec(path, SCHEMA, section="forward-dynamics")
+        return cls.from_dict(body, source=str(path))
 
     def to_yaml(self, path: str | Path) -> None:
         """Write the spec as YAML, under the study's name."""
@@ -296,13 +337,53 @@ class Cell:
 
 
 @lru_cache(maxsize=8)
+def _csv_has_time(path: Path) -> bool:
+    """Whether a CSV file's header has the time column ``t`` (unreadable: no, and the reader
+    then says why)."""
+    try:
+        with path.open(newline="", encoding="utf-8-sig") as fh:
+            header = next(csv.reader(fh), [])
+    except (OSError, UnicodeDecodeError, csv.Error):
+        return False
+    return "t" in (name.strip() for name in header)
+
+
+def _check_rate_applies(path: Path) -> None:
+    """Refuse a rate for a file that has its own timing, where it could only contradict it.
+
+    A .mat transition file and a CSV without a ``t`` column store no time: the
+    rate gives it. A ROS bag is resampled onto the rate
+    (:func:`robomodel.data.read_bag`). A .npz and a CSV with ``t`` are refused.
+    """
+    suffix = path.suffix.lower()
+    if suffix == ".mat" or suffix in BAG_SUFFIXES or path.is_dir() or path.name == "metadata.yaml":
+        return
+    if suffix == ".csv" and not _csv_has_time(path):
+        return
+    what = "its own time column 't'" if suffix == ".csv" else "its own timing"
+    raise ConfigError(
+        f"--rate (rate_hz) applies to .mat files and CSV files without a 't' column, which "
+        f"carry no timing, and resamples ROS bags; {path.name} has {what}: drop --rate"
+    )
+
+
 def load_dataset(name: str, rate_hz: float | None = None) -> TrajectorySet:
-    """A bundled data set by name, or any file :func:`robomodel.data.read` reads."""
+    """A bundled data set by name, or any file :func:`robomodel.data.read` reads.
+
+    ``rate_hz`` is the sampling rate of a file that stores no time (a .mat, a CSV
+    without ``t``) or the rate a ROS bag is resampled to; a .npz or a CSV with
+    ``t`` has its own timing and is refused with ConfigError rather than
+    relabelled. A bundled data set keeps its own rate (a spec's ``data_rate_hz``
+    is for its files).
+    """
     if name in datasets.available():
         return datasets.load(name)
     path = Path(name)
     if path.exists():
-        return read(path, rate_hz=rate_hz) if rate_hz is not None else read(path)
+        if rate_hz is None:
+            return read(path)
+        _check_rate_applies(path)
+        return read(path, rate_hz=rate_hz)
     raise ConfigError(
         f"dataset {name!r} is neither bundled ({', '.join(datasets.available())}) nor a file"
     )

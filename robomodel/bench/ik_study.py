@@ -37,6 +37,7 @@ import numpy as np
 from scipy.spatial.transform import Rotation
 
 from robomodel.bench.reported import IK_STUDY_REPORTED, IK_STUDY_SOURCE
+from robomodel.bench.specs import SEED, array, check, integer, mapping, number, record, string
 from robomodel.errors import ConfigError
 
 __all__ = ["IkStudy", "IkStudySpec", "StudyCell"]
@@ -46,6 +47,28 @@ SCALERS = ("none", "standard", "minmax", "maxabs", "robust")
 NETWORKS = ("simple-mlp", "deep-mlp", "subnet-mlp", "cnn", "simple-rnn", "lstm")
 CURRICULA = ("none", "distance-plateau", "distance-threshold", "count-plateau", "count-threshold")
 TABLES = ("encoding", "scaler", "network", "curriculum", "classic")
+
+
+_CAPS = mapping(integer(1), keys=NETWORKS)
+# The settings of the reproduction, their types and ranges.
+SCHEMA = record(
+    {
+        "robot": string(),
+        "samples_small": integer(100),
+        "samples": integer(100),
+        "seed": SEED,
+        "lr_start": number(exclusive_minimum=0),
+        "lr_min": number(exclusive_minimum=0),
+        "patience": integer(1),
+        "max_epochs": integer(1),
+        "epoch_caps": _CAPS,
+        "train_caps": _CAPS,
+        "curriculum_parts": integer(1),
+        "ours_params": mapping(),
+        "ours_epochs": integer(1),
+        "tables": array(string(TABLES)),
+    }
+)
 
 
 @dataclass(frozen=True)
@@ -73,6 +96,7 @@ class IkStudySpec:
     tables: tuple[str, ...] = TABLES
 
     def __post_init__(self) -> None:
+        check(self.to_dict(), SCHEMA, "IkStudySpec")
         if self.samples_small < 100 or self.samples < 100:
             raise ConfigError("the study needs at least 100 samples per data set")
         unknown = set(self.tables) - set(TABLES)

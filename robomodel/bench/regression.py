@@ -35,6 +35,7 @@ from sklearn.pipeline import make_pipeline
 from sklearn.preprocessing import StandardScaler
 
 from robomodel import datasets
+from robomodel.bench.specs import SEED, array, check, integer, mapping, number, record, string
 from robomodel.data import TrajectorySet, read
 from robomodel.errors import ConfigError
 from robomodel.eval.metrics import nmse
@@ -195,7 +196,8 @@ def make_learner(name: str, seed: int = 0, params: dict[str, Any] | None = None)
     )
 
 
-def _check_learner_name(name: str) -> None:
+def check_learner_name(name: str) -> None:
+    """ConfigError unless ``name`` is a learner, a physics model or ``residual:LEARNER``."""
     base = name.split(":", 1)[1] if name.startswith("residual:") else name
     if name in PHYSICS:
         return
@@ -204,6 +206,24 @@ def _check_learner_name(name: str) -> None:
             f"unknown learner {name!r}; choose from {', '.join([*LEARNERS, *PHYSICS])} "
             "or residual:NAME"
         )
+
+
+# The settings of a regression run, their types and ranges (learner names by name, below).
+SCHEMA = record(
+    {
+        "task": string(TASKS),
+        "datasets": array(string()),
+        "learners": array(string()),
+        "protocol": string(PROTOCOLS),
+        "split": string(("trajectory", "random")),
+        "folds": array(integer(0), nullable=True),
+        "seed": SEED,
+        "online_checkpoints": array(integer(1)),
+        "simulate_trajectories": integer(2),  # leave-one-out needs two
+        "simulate_duration": number(exclusive_minimum=0),
+        "learner_params": mapping(mapping()),
+    }
+)
 
 
 @dataclass(frozen=True)
@@ -223,6 +243,9 @@ class RegressionSpec:
     learner_params: dict[str, dict[str, Any]] = field(default_factory=dict)
 
     def __post_init__(self) -> None:
+        check(self.to_dict(), SCHEMA, "RegressionSpec")
+        for name in self.learner_params:
+            check_learner_name(name)
         if self.task not in TASKS:
             raise ConfigError(f"unknown task {self.task!r}; choose from {', '.join(TASKS)}")
         if self.split not in ("trajectory", "random"):
@@ -230,7 +253,7 @@ class RegressionSpec:
         if self.protocol not in PROTOCOLS:
             raise ConfigError(f"protocol must be batch or online, not {self.protocol!r}")
         for name in self.learners:
-            _check_learner_name(name)
+            check_learner_name(name)
             if (name in PHYSICS or name.startswith("residual:")) and (
                 self.task != "inverse-dynamics"
             ):

@@ -80,6 +80,16 @@ import numpy as np
 import pinocchio as pin
 
 from robomodel.bench.engine import write_json_atomic
+from robomodel.bench.specs import (
+    SEED,
+    array,
+    boolean,
+    check,
+    integer,
+    number,
+    record,
+    string,
+)
 from robomodel.collect import babbling
 from robomodel.control.rmrc import (
     RMRC,
@@ -124,6 +134,28 @@ REFERENCES = ("minimum-jerk", "step")
 # get the shared Standardised wrapper.
 SELF_SCALING = ("mlp", "gp", "lwr", "gmr", "lwpr")
 Progress = Callable[[int, int], None]
+# The arguments of RMRCSettings, their types and ranges (dynamics model names by name).
+SCHEMA = record(
+    {
+        "arm": string(ARMS),
+        "seed": SEED,
+        "controllers": array(string(CONTROLLERS)),
+        "jacobian": string(JACOBIAN_LEARNERS),
+        "dynamics": array(string()),
+        "n_goals": integer(1),
+        "n_redundancy_goals": integer(0),
+        "trajectories": integer(2),
+        "trajectory_duration": number(exclusive_minimum=0),
+        "rate_hz": number(exclusive_minimum=0),
+        "duration": number(exclusive_minimum=0),
+        "goal_sets": array(string(GOAL_SETS)),
+        "practice": integer(0),
+        "prior_error": number(0, exclusive_maximum=1),
+        "reference": string(REFERENCES),
+        "movement_time": number(exclusive_minimum=0),
+        "broyden": boolean(),
+    }
+)
 
 
 def _parse_dynamics(spec: str) -> tuple[str, bool]:
@@ -165,6 +197,11 @@ class RMRCSettings:
         movement_time: float = 1.5,
         broyden: bool = True,
     ) -> None:
+        given = {k: v for k, v in locals().items() if k != "self"}  # the arguments, as passed
+        for key in ("dynamics", "goal_sets"):  # one bare name is a list of one (the API's)
+            if isinstance(given[key], str):
+                given[key] = (given[key],)
+        check(given, SCHEMA, "RMRCSettings")
         if arm not in ARMS:
             raise ConfigError(f"unknown arm {arm!r}; choose from {', '.join(ARMS)}")
         bad = [c for c in controllers if c not in CONTROLLERS]

@@ -15,9 +15,10 @@ import numpy as np
 import typer
 from rich.table import Table
 
-from robomodel.cli._common import console, err_console
+from robomodel.cli._common import MAX_SEED, console, err_console, writes
 from robomodel.cli._common import fail as _fail
-from robomodel.cli._common import split as _split
+from robomodel.cli._common import indices as _indices
+from robomodel.cli._common import names as _names
 from robomodel.errors import ConfigError, RobomodelError
 
 app = typer.Typer(
@@ -95,6 +96,7 @@ _FD_HELP = (
 
 
 @bench_app.command("forward-dynamics", help=_FD_HELP)
+@writes(out="folder")
 def forward_dynamics_cmd(
     dataset: DatasetChoice = typer.Option(
         DatasetChoice.all, "--dataset", help="Bundled data set, or all of them."
@@ -132,7 +134,11 @@ def forward_dynamics_cmd(
         ..., "--out", help="Output folder for results.json, results.md, PNGs."
     ),
     seed: int | None = typer.Option(
-        None, "--seed", help="Seed of every random choice (reservoir, GP); default 0."
+        None,
+        "--seed",
+        min=0,
+        max=MAX_SEED,
+        help="Seed of every random choice (reservoir, GP); default 0.",
     ),
     folds: int | None = typer.Option(
         None, "--folds", min=1, help="Run only the first K leave-one-out folds (default: all)."
@@ -160,10 +166,25 @@ def forward_dynamics_cmd(
 ) -> None:
     from dataclasses import replace
 
-    from robomodel.bench.forward_dynamics import DEFAULT_LEARNERS, StudySpec, load_dataset
+    from robomodel.bench.forward_dynamics import (
+        DEFAULT_LEARNERS,
+        LEARNERS,
+        PROTOCOLS,
+        StudySpec,
+        check_learner,
+        load_dataset,
+    )
     from robomodel.bench.runner import run_study
 
     try:
+        chosen = _names(
+            learners,
+            "--learners",
+            (*LEARNERS, "rbd", "residual:NAME"),
+            what="learner",
+            check=check_learner,
+        )
+        chosen_protocols = _names(protocols, "--protocols", PROTOCOLS, what="protocol")
         base = StudySpec.from_yaml(spec_file) if spec_file else StudySpec()
         if data:
             names: tuple[str, ...] = (str(data),)
@@ -178,8 +199,8 @@ def forward_dynamics_cmd(
         spec = replace(
             base,
             datasets=names,
-            learners=_split(learners) or (base.learners if spec_file else DEFAULT_LEARNERS),
-            protocols=_split(protocols) or base.protocols,
+            learners=chosen or (base.learners if spec_file else DEFAULT_LEARNERS),
+            protocols=chosen_protocols or base.protocols,
             folds=fold_ids,
             seed=seed if seed is not None else base.seed,
             data_rate_hz=rate if data else base.data_rate_hz,
@@ -198,6 +219,8 @@ def forward_dynamics_cmd(
         _fail(error)
     if summary.skipped:
         console.print(f"[dim]{len(summary.skipped)} cells were already in {out}: skipped[/]")
+    for line in summary.warnings():  # a cell file that was not used, and why
+        err_console.print(f"warning: {line}", style="yellow", markup=False, soft_wrap=True)
     if summary.failed:
         err_console.print(f"[bold red]{len(summary.failed)} cells failed[/]: see {out}/cells")
     console.print((out / "results.md").read_text(), markup=False, highlight=False)
@@ -303,6 +326,7 @@ _GENERATE_HELP = (
 
 
 @data_app.command("generate", help=_GENERATE_HELP)
+@writes(out="file")
 def data_generate_cmd(
     kind: KindChoice = typer.Argument(..., help="What to generate."),
     robot: str = typer.Option(..., "--robot", help="A robot of `robomodel robots list`."),
@@ -321,7 +345,7 @@ def data_generate_cmd(
     distance_from: str | None = typer.Option(
         None, "--distance-from", help="fk-samples: the frame of --max-distance."
     ),
-    seed: int = typer.Option(0, "--seed", help="Seed of every random choice."),
+    seed: int = typer.Option(0, "--seed", min=0, max=MAX_SEED, help="Seed of every random choice."),
     quiet: bool = typer.Option(False, "--quiet", help="No progress bar."),
 ) -> None:
     from rich.progress import Progress
@@ -378,12 +402,19 @@ _IMPORT_HELP = (
 
 
 @data_app.command("import", help=_IMPORT_HELP)
+@writes(out="file")
 def data_import_cmd(
     file: Path = typer.Argument(..., exists=True, help="The log: .csv, .bag, .mcap, .db3, dir."),
     out: Path = typer.Option(..., "--out", help="Output file: .npz, .csv or .mat."),
     topic: str | None = typer.Option(None, "--topic", help="Bags: the JointState topic."),
     joints: str = typer.Option("", "--joints", help="Comma-separated joints to keep, in order."),
-    rate: float | None = typer.Option(None, "--rate", min=0.0, help="Resampling rate (Hz)."),
+    rate: float | None = typer.Option(
+        None,
+        "--rate",
+        min=0.0,
+        help="Bags: the rate (Hz) to resample to. CSV: the rate of a log without a time "
+        "column (refused for one with a time column, which has its own).",
+    ),
     robot: str | None = typer.Option(None, "--robot", help="Which robot the log comes from."),
     column: list[str] = typer.Option(
         [],
@@ -405,18 +436,26 @@ def data_import_cmd(
                     raise ConfigError(f"--column {item!r}: expected FIELD=HEADER[;HEADER...]")
                 parts = names.split(";")
                 columns[field.strip()] = parts[0] if field in ("t", "trajectory") else parts
+            if rate is not None:
+                from robomodel.bench.forward_dynamics import _csv_has_time
+
+                if "t" in columns or _csv_has_time(file):
+                    raise ConfigError(
+                        f"--rate gives the timing of a CSV without a time column; {file.name} "
+                        "has its own time column (it is not resampled): drop --rate"
+                    )
             result = read_csv(
                 file,
                 columns=columns or None,
                 rate_hz=rate,
-                joint_names=_split(joints),
+                joint_names=_names(joints, "--joints", what="joint"),
                 robot=robot,
             )
         else:
             result = read_bag(
                 file,
                 topic=topic,
-                joint_names=_split(joints) or None,
+                joint_names=_names(joints, "--joints", what="joint") or None,
                 rate_hz=rate,
                 robot=robot,
             )
@@ -435,10 +474,24 @@ def _load_data(dataset: str | None, data: Path | None, rate: float | None) -> An
 
     if (dataset is None) == (data is None):
         raise ConfigError("give exactly one of --dataset and --data")
+    if dataset is not None and rate is not None:
+        raise ConfigError(
+            f"--rate applies to a --data file that carries no timing (a .mat); the bundled "
+            f"data set {dataset!r} has its own rate"
+        )
+    # load_dataset refuses a rate for a file with its own timing (.npz, a CSV with 't').
     return load_dataset(str(data) if data else dataset, rate)
 
 
+_RATE_HELP = (
+    "Sampling rate (Hz) of a --data file that stores no time: a .mat, or a CSV without a "
+    "'t' column (a ROS bag is resampled to it). Refused for a .npz, a CSV with 't' and a "
+    "bundled data set, which have their own."
+)
+
+
 @app.command("fit")
+@writes(save="file")
 def fit_cmd(
     learner: str = typer.Option(..., "--learner", help="A learner of `bench forward-dynamics`."),
     save: Path = typer.Option(..., "--save", help="Where to write the fitted model (.npz)."),
@@ -446,7 +499,7 @@ def fit_cmd(
     data: Path | None = typer.Option(
         None, "--data", exists=True, dir_okay=False, help="Your trajectories (.mat, .csv, .npz)."
     ),
-    rate: float | None = typer.Option(None, "--rate", min=0.0, help="Rate (Hz) of a .mat file."),
+    rate: float | None = typer.Option(None, "--rate", min=0.0, help=_RATE_HELP),
     exclude: str = typer.Option(
         "", "--exclude", help="Comma-separated trajectory indices to hold out."
     ),
@@ -457,7 +510,9 @@ def fit_cmd(
         dir_okay=False,
         help="Take the learner's parameters from this spec.",
     ),
-    seed: int = typer.Option(0, "--seed", help="Seed of the learner's random choices."),
+    seed: int = typer.Option(
+        0, "--seed", min=0, max=MAX_SEED, help="Seed of the learner's random choices."
+    ),
 ) -> None:
     """Fit a forward-dynamics model, s(t+1) = f(s(t), tau(t)), and save it (no pickle).
 
@@ -467,7 +522,7 @@ def fit_cmd(
 
     try:
         trajs = _load_data(dataset, data, rate)
-        held = {int(i) for i in _split(exclude)}
+        held = set(_indices(exclude, "--exclude", len(trajs)))
         params = StudySpec.from_yaml(spec_file).learner_params.get(learner, {}) if spec_file else {}
         model = make_model(learner, seed, params, trajs.n_joints)
         train = [t for i, t in enumerate(trajs) if i not in held]
@@ -487,6 +542,7 @@ def fit_cmd(
                 "excluded": sorted(held),
                 "joint_names": list(trajs.joint_names),
                 "rate_hz": trajs.rate_hz,
+                "robot": trajs.robot,
                 "inputs": "q, dq, tau at t",
                 "outputs": "q, dq at t + 1",
             },
@@ -496,7 +552,38 @@ def fit_cmd(
     console.print(f"[green]saved[/] {save}: {learner} fitted on {len(train)} trajectories")
 
 
+def _left_out(traj: Any, defined: np.ndarray) -> tuple[str, str]:
+    """The joints whose nMSE is undefined: the table's 'left out' cell, and the reason
+    (empty strings when every joint has one)."""
+    if traj.n_samples == 2:
+        return "all", "one transition: nMSE undefined for every joint"
+    n = traj.n_joints
+    parts = [
+        f"{label} {', '.join(traj.joint_names[j] for j in np.flatnonzero(~mask))}"
+        for label, mask in (("q", defined[:n]), ("dq", defined[n:]))
+        if not mask.all()
+    ]
+    if not parts:
+        return "", ""
+    cell = "; ".join(parts)
+    return cell, f"{cell}: constant in the data, nMSE undefined (left out of the mean)"
+
+
+def _score(err: np.ndarray, defined: np.ndarray, stopped: str | None) -> str:
+    """One nMSE cell: the mean over the joints where it is defined, or why there is none."""
+    if stopped:
+        return stopped
+    return f"{np.mean(err[defined]):.3g}" if defined.any() else "undefined"
+
+
+def _first_bad_row(states: np.ndarray) -> int | None:
+    """The first predicted row with a non-finite value (a diverged rollout), or None."""
+    bad = ~np.isfinite(states).all(axis=1)
+    return int(np.argmax(bad)) if bad.any() else None
+
+
 @app.command("predict")
+@writes(out="file")
 def predict_cmd(
     model_path: Path = typer.Option(
         ...,
@@ -513,56 +600,119 @@ def predict_cmd(
         dir_okay=False,
         help="Trajectories to predict (.mat, .csv, .npz).",
     ),
-    rate: float | None = typer.Option(None, "--rate", min=0.0, help="Rate (Hz) of a .mat file."),
+    rate: float | None = typer.Option(None, "--rate", min=0.0, help=_RATE_HELP),
     rollout: bool = typer.Option(
         False, "--rollout", help="Free-running from the first state instead of one step."
     ),
     out: Path | None = typer.Option(
         None, "--out", help="Write the predicted trajectories (.npz or .csv)."
     ),
+    allow_mismatch: bool = typer.Option(
+        False,
+        "--allow-mismatch",
+        help="Predict even where the data's robot, joint names or rate differ from the "
+        "model's (the data are taken as the model's; the joint count must match).",
+    ),
 ) -> None:
     """Predict with a saved model and print the nMSE of each trajectory.
 
+    The model refuses data of another robot, other joints or another rate (beyond 1 %)
+    than it was fitted on, unless --allow-mismatch. A joint that is constant in the data
+    (a locked joint; a trajectory of one transition) has no nMSE: the table names it and
+    averages the other joints. A rollout that diverges is reported as 'diverged at step
+    k' (the k-th predicted sample) and --out gets its finite part.
+
     Example: robomodel predict --model kuka.npz --dataset kuka --out pred.npz
     """
+    from rich.markup import escape
+
     import robomodel
     from robomodel.data import Trajectory, TrajectorySet, write
-    from robomodel.eval.metrics import nmse
+    from robomodel.errors import ModelError
+    from robomodel.eval.metrics import nmse_where_defined
+    from robomodel.models import ForwardDynamics
 
+    mode = "rollout" if rollout else "one-step"
+    notes: list[str] = []
     try:
         model = robomodel.load(model_path)
+        if not isinstance(model, ForwardDynamics):
+            raise ModelError(
+                f"{model_path} holds a {type(model).__name__}; predict needs a forward-dynamics "
+                "model written by `robomodel fit`"
+            )
         trajs = _load_data(dataset, data, rate)
-        table = Table(title=f"{model_path.name}: {'rollout' if rollout else 'one-step'} nMSE")
-        for col in ("trajectory", "position", "velocity"):
+        inputs = [model.relabel(t) for t in trajs] if allow_mismatch else list(trajs)
+        for traj in inputs:  # every trajectory before any work
+            try:
+                model.check_data(traj)
+            except ModelError as error:
+                raise ModelError(f"{error}; --allow-mismatch predicts anyway") from error
+        table = Table(title=escape(f"{model_path.name}: {mode} nMSE"))
+        for col in ("trajectory", "position", "velocity", "left out"):
             table.add_column(col)
         predicted = []
-        for i, traj in enumerate(trajs):
-            states = model.rollout(traj) if rollout else model.predict(traj)
+        for i, (traj, given) in enumerate(zip(trajs, inputs, strict=True)):
+            states = model.rollout(given) if rollout else model.predict(given)
             n = traj.n_joints
-            err = nmse(traj.state[1:], states)
-            table.add_row(str(i), f"{np.mean(err[:n]):.3g}", f"{np.mean(err[n:]):.3g}")
+            err, defined = nmse_where_defined(traj.state[1:], states)
+            bad = _first_bad_row(states)
+            stopped = None
+            if bad is not None:
+                what = "diverged" if rollout else "non-finite"
+                stopped = f"{what} at step {bad + 1}"
+                kept = f"its first {bad} predicted samples" if bad >= 2 else "nothing for it"
+                notes.append(
+                    f"trajectory {i}: {mode} {stopped} of {len(states)}"
+                    + (f"; --out gets {kept}" if out else "")
+                )
+            rows = states if bad is None else states[:bad]
+            left_out, why = _left_out(traj, defined)
+            if why:
+                notes.append(f"trajectory {i}: {why}")
+            table.add_row(
+                str(i),
+                _score(err[:n], defined[:n], stopped),
+                _score(err[n:], defined[n:], stopped),
+                escape(left_out),
+            )
+            if len(rows) < 2:
+                if bad is None and out:
+                    notes.append(f"trajectory {i}: one predicted sample, not written to --out")
+                continue
             predicted.append(
                 Trajectory(
-                    t=traj.t[1:],
-                    q=states[:, :n],
-                    dq=states[:, n:],
-                    tau=traj.tau[1:],
+                    t=traj.t[1 : 1 + len(rows)],
+                    q=rows[:, :n],
+                    dq=rows[:, n:],
+                    tau=traj.tau[1 : 1 + len(rows)],
                     joint_names=traj.joint_names,
                     rate_hz=traj.rate_hz,
                     robot=traj.robot,
                     name=f"{traj.name or i}-predicted",
                 )
             )
-        if out:
+        if out and predicted:
             write(TrajectorySet(predicted, name="predicted"), out)
     except RobomodelError as error:
         _fail(error)
     console.print(table)
-    if out:
-        console.print(f"[green]wrote[/] {out}")
+    for note in notes:
+        console.print(f"[yellow]note[/] {escape(note)}", soft_wrap=True)
+    if out and predicted:
+        console.print(
+            f"[green]wrote[/] {escape(str(out))}: {len(predicted)} trajectories", soft_wrap=True
+        )
+    elif out:
+        console.print(
+            f"[yellow]nothing written[/] to {escape(str(out))}: no trajectory has "
+            "two finite predicted samples",
+            soft_wrap=True,
+        )
 
 
 @app.command("report")
+@writes(out="file")
 def report_cmd(
     folders: list[Path] = typer.Argument(
         ..., exists=True, file_okay=False, help="One or more results folders."
@@ -574,15 +724,24 @@ def report_cmd(
 ) -> None:
     """Turn results folders into one static HTML page: tables, figures, spec, machine.
 
+    The page is self-contained and runs no script. A folder's files are not
+    trusted: links leading out of it, special files, oversized files and
+    figures that are not PNG are skipped, each with a note here and on the page.
+
     Example: robomodel report results/forward-dynamics   (then open its report.html)
     """
+    from rich.markup import escape
+
     from robomodel.bench.report import build_report
 
+    skipped: list[str] = []
     try:
-        path = build_report(list(folders), out or folders[0] / "report.html", title)
+        path = build_report(list(folders), out or folders[0] / "report.html", title, skipped)
     except RobomodelError as error:
         _fail(error)
-    console.print(f"[green]wrote[/] {path}")
+    for note in skipped:
+        console.print(f"[yellow]skipped[/] {escape(note)}")
+    console.print(f"[green]wrote[/] {escape(str(path))}")
 
 
 _TUNE_HELP = (
@@ -600,6 +759,7 @@ _TUNE_HELP = (
 
 
 @app.command("tune", help=_TUNE_HELP)
+@writes(out="file")
 def tune_cmd(
     learner: str = typer.Option(..., "--learner", help="The learner to tune."),
     trials: int = typer.Option(20, "--trials", min=1, help="How many trials to run."),
@@ -631,7 +791,7 @@ def tune_cmd(
                 learner,
                 trials,
                 storage=storage,
-                pool=tuple(int(i) for i in _split(pool)) or None,
+                pool=_indices(pool, "--pool") or None,
                 engine=engine.value,
                 jobs=jobs,
                 address=address,
@@ -678,6 +838,7 @@ _REGRESSION_HELP = (
 
 
 @bench_app.command("regression", help=_REGRESSION_HELP)
+@writes(out="folder")
 def regression_cmd(
     out: Path = typer.Option(..., "--out", help="Output folder."),
     task: TaskChoice = typer.Option(TaskChoice.inverse_dynamics, "--task", help="What to learn."),
@@ -694,8 +855,8 @@ def regression_cmd(
         help="trajectory: leave one trajectory out (extrapolation); random: test on a random "
         "20 %% of all samples (interpolation, the SARCOS protocol).",
     ),
-    folds: int | None = typer.Option(3, "--folds", min=1, help="The first K folds (0: all)."),
-    seed: int = typer.Option(0, "--seed", help="Seed of every random choice."),
+    folds: int = typer.Option(3, "--folds", min=0, help="The first K folds (0: all)."),
+    seed: int = typer.Option(0, "--seed", min=0, max=MAX_SEED, help="Seed of every random choice."),
     jobs: int = typer.Option(1, "--jobs", min=1, help="Worker processes (or Ray CPUs)."),
     engine: EngineChoice = typer.Option(EngineChoice.local, "--engine"),
     address: str | None = typer.Option(None, "--address", help="Ray cluster address."),
@@ -703,10 +864,24 @@ def regression_cmd(
     quiet: bool = typer.Option(False, "--quiet", help="No progress bar."),
 ) -> None:
     from robomodel.bench.engine import run
-    from robomodel.bench.regression import RegressionSpec, RegressionStudy, load_data
+    from robomodel.bench.regression import (
+        LEARNERS,
+        PHYSICS,
+        RegressionSpec,
+        RegressionStudy,
+        check_learner_name,
+        load_data,
+    )
     from robomodel.bench.runner import machine_info
 
     try:
+        chosen = _names(
+            learners,
+            "--learners",
+            (*LEARNERS, *PHYSICS, "residual:NAME"),
+            what="learner",
+            check=check_learner_name,
+        )
         sources = [s for s in (dataset, simulate and f"simulate:{simulate}", data) if s]
         if len(sources) > 1:
             raise ConfigError("give one of --dataset, --simulate and --data")
@@ -716,7 +891,7 @@ def regression_cmd(
         spec = RegressionSpec(
             task=task.value,
             datasets=(name,),
-            learners=_split(learners) or base.learners,
+            learners=chosen or base.learners,
             protocol=protocol.value,
             split=split,
             folds=None
@@ -737,6 +912,8 @@ def regression_cmd(
     except RobomodelError as error:
         _fail(error)
     console.print((out / "results.md").read_text(), markup=False, highlight=False)
+    for line in summary.warnings():  # a cell file that was not used, and why
+        err_console.print(f"warning: {line}", style="yellow", markup=False, soft_wrap=True)
     if summary.failed:
         err_console.print(f"[bold red]{len(summary.failed)} cells failed[/]: see {out}/cells")
         raise typer.Exit(code=1)

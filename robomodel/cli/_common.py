@@ -1,20 +1,219 @@
-"""What every command group of the ``robomodel`` command shares: consoles and the exit path."""
+"""What every command group of the ``robomodel`` command shares: consoles, the exit path, and
+the checks on the files and folders a command writes."""
 
 from __future__ import annotations
 
+import functools
+import os
+import re
+from collections.abc import Callable, Sequence
+from pathlib import Path
+from typing import Any, Literal, TypeVar, cast
+
 import typer
 from rich.console import Console
+from rich.markup import escape
+
+from robomodel.bench.specs import SEED_MAX
+from robomodel.errors import ConfigError
 
 console = Console()
 err_console = Console(stderr=True)
 
+F = TypeVar("F", bound=Callable[..., Any])
+OutputKind = Literal["file", "folder"]
+
 
 def fail(error: Exception) -> None:
     """Print a robomodel error in red and exit with code 1 (usage errors are Typer's, code 2)."""
-    err_console.print(f"[bold red]error:[/] {error}")
+    # Escaped: a message may quote data such as "[q, dq]", which is not markup.
+    # One line however wide the terminal (soft_wrap), and "fel:x:" is not an emoji code.
+    err_console.print(f"[bold red]error:[/] {escape(str(error))}", soft_wrap=True, emoji=False)
     raise typer.Exit(code=1)
 
 
 def split(value: str) -> tuple[str, ...]:
-    """A comma-separated option as a tuple of its non-empty, stripped items."""
+    """A comma-separated option as a tuple of its non-empty, stripped items (free-form lists;
+    lists of names go through :func:`names`, of indices through :func:`indices`)."""
     return tuple(v.strip() for v in value.split(",") if v.strip())
+
+
+# -- list options: names and indices, each checked and named in its error ----------------------
+
+MAX_SEED = SEED_MAX  # for ``typer.Option(..., min=0, max=MAX_SEED)`` on every --seed
+
+# A choice such as "residual:NAME" or "fel:LEARNER" stands for its prefix and any name.
+_PLACEHOLDER = re.compile(r"(.*:)[A-Z]+")
+
+
+def _items(value: str, option: str, example: str) -> list[str]:
+    """The stripped items of a non-empty comma list; ConfigError on an empty item or a repeat."""
+    items = [v.strip() for v in value.split(",")]
+    if "" in items:
+        raise ConfigError(
+            f"{option} {value.strip()!r} has an empty item: give comma-separated values, "
+            f"e.g. {option} {example}"
+        )
+    repeated = sorted({i for i in items if items.count(i) > 1})
+    if repeated:
+        raise ConfigError(f"{option} names {', '.join(map(repr, repeated))} more than once")
+    return items
+
+
+def _is_choice(item: str, choices: Sequence[str]) -> bool:
+    for choice in choices:
+        placeholder = _PLACEHOLDER.fullmatch(choice)
+        if item == choice or (
+            placeholder and item.startswith(placeholder[1]) and len(item) > len(placeholder[1])
+        ):
+            return True
+    return False
+
+
+def names(
+    value: str,
+    option: str,
+    choices: Sequence[str] | None = None,
+    *,
+    what: str = "name",
+    check: Callable[[str], None] | None = None,
+) -> tuple[str, ...]:
+    """The names of a comma-separated option, in order; ``()`` when it is empty (the option's
+    default applies).
+
+    Refuses an empty item (``--learners ,`` is a mistake, not "all"), a name given
+    twice, and a name outside ``choices`` (``what`` says what a name is, for the
+    message: "unknown learner 'magic'"); a choice ending in an upper-case
+    placeholder (``residual:NAME``) admits its prefix with any name. ``check``
+    may refuse an item further: its ConfigError comes back prefixed with the option.
+    Every message names the option, and the choices where there are some.
+    """
+    if not value.strip():
+        return ()
+    concrete = [c for c in choices or () if not _PLACEHOLDER.fullmatch(c)]
+    items = _items(value, option, ",".join(concrete[:2]) or "a,b")
+    if choices is not None:
+        unknown = [i for i in items if not _is_choice(i, choices)]
+        if unknown:
+            raise ConfigError(
+                f"{option}: unknown {what} {', '.join(map(repr, unknown))}; choose from "
+                f"{', '.join(choices)}"
+            )
+    if check is not None:
+        for item in items:
+            try:
+                check(item)
+            except ConfigError as error:
+                raise ConfigError(f"{option} {item!r}: {error}") from None
+    return tuple(items)
+
+
+def indices(
+    value: str, option: str, n: int | None = None, what: str = "trajectories"
+) -> tuple[int, ...]:
+    """The indices of a comma-separated option (``--exclude 0,3``); ``()`` when empty.
+
+    Each is a whole number in ``0 .. n - 1`` (``n``: how many ``what`` the data
+    hold, when known), none given twice; otherwise a ConfigError that names the
+    option and says how many there are.
+    """
+    if not value.strip():
+        return ()
+    out = []
+    for item in _items(value, option, "0,2"):
+        try:
+            index = int(item)
+        except ValueError:
+            raise ConfigError(f"{option} {item!r}: not an index (a whole number)") from None
+        if index < 0 or (n is not None and index >= n):
+            span = f"the data have {n} {what} (0 to {n - 1})" if n else "indices count from 0"
+            raise ConfigError(f"{option} {index}: no such index; {span}")
+        if index in out:  # "1,01": the same index twice
+            raise ConfigError(f"{option} gives index {index} more than once")
+        out.append(index)
+    return tuple(out)
+
+
+def _writable_dir(folder: Path) -> bool:
+    # W_OK to create entries, X_OK to reach them. Root passes both on a read-only folder;
+    # writes() then still names the path if the write itself fails.
+    return os.access(folder, os.W_OK | os.X_OK)
+
+
+def check_output(path: Path, kind: OutputKind, option: str = "--out") -> None:
+    """Raise ConfigError now, before any work, if ``path`` cannot be written as ``kind``.
+
+    A file must not be a folder and a folder not a file; what does not exist yet
+    must be creatable: its nearest existing ancestor must be a writable folder (not
+    a file, as in ``notes.txt/sub``). Nothing is created here.
+    """
+    path = Path(path)
+    if path.exists():
+        if kind == "folder" and not path.is_dir():
+            raise ConfigError(f"{option} {path}: is a file, expected a folder")
+        if kind == "file" and path.is_dir():
+            raise ConfigError(f"{option} {path}: is a folder, expected a file")
+        if kind == "folder" and not _writable_dir(path):
+            raise ConfigError(f"{option} {path}: the folder is not writable")
+        if kind == "folder":
+            return
+    ancestor = path.parent
+    while not ancestor.exists() and ancestor != ancestor.parent:
+        ancestor = ancestor.parent
+    if not ancestor.is_dir():
+        raise ConfigError(f"{option} {path}: cannot be created, {ancestor} is a file")
+    if not _writable_dir(ancestor):
+        raise ConfigError(f"{option} {path}: cannot be written, {ancestor} is not writable")
+
+
+def os_error_message(error: OSError, outputs: dict[str, Path]) -> str:
+    """One line for an OSError: what failed, on which path, and the option it came from."""
+    filename = error.filename
+    reason = error.strerror or str(error)
+    if filename is None:  # a broken pipe, a refused connection: no path to name
+        return f"{reason} ({type(error).__name__})"
+    target = Path(os.fsdecode(filename))
+    for option, path in outputs.items():
+        if _belongs_to(target, path):
+            return f"cannot write {target} ({option} {path}): {reason}"
+    return f"cannot use {target}: {reason}"
+
+
+def _belongs_to(target: Path, output: Path) -> bool:
+    """Whether ``target`` is ``output``, inside it, or its temporary sibling (an atomic
+    write goes to ``.NAME.*`` beside NAME, then is renamed)."""
+    try:
+        target, output = target.resolve(), output.resolve()
+    except (OSError, RuntimeError):  # a loop of links: compare the paths as given
+        pass
+    sibling = target.parent == output.parent and target.name.startswith(f".{output.name}.")
+    return target == output or target.is_relative_to(output) or sibling
+
+
+def writes(**outputs: OutputKind) -> Callable[[F], F]:
+    """Decorate a command that writes: ``@writes(out="folder")`` or ``@writes(save="file")``.
+
+    Before the command runs, each named option that was given is checked with
+    :func:`check_output` (so no compute is spent on an output that cannot be
+    written); while it runs, any OSError (a full disk, a folder made read-only
+    meanwhile) becomes a one-line error naming the path, with exit code 1.
+    """
+
+    def decorate(command: F) -> F:
+        @functools.wraps(command)
+        def wrapper(*args: Any, **kwargs: Any) -> Any:
+            given = {name: Path(kwargs[name]) for name in outputs if kwargs.get(name) is not None}
+            options = {f"--{name.replace('_', '-')}": path for name, path in given.items()}
+            try:
+                for (name, path), option in zip(given.items(), options, strict=True):
+                    check_output(path, outputs[name], option)
+            except ConfigError as error:
+                fail(error)
+            try:
+                return command(*args, **kwargs)
+            except OSError as error:
+                fail(ConfigError(os_error_message(error, options)))
+
+        return cast(F, wrapper)
+
+    return decorate

@@ -8,6 +8,8 @@ from typing import Any
 
 import typer
 
+from robomodel.cli._common import MAX_SEED, writes
+
 control_app = typer.Typer(
     help="Control with learned models: learning controllers, RMRC with redundancy, adaptation.",
     no_args_is_help=True,
@@ -64,6 +66,7 @@ _RMRC_HELP = (
 
 
 @control_bench_app.command("rmrc", help=_RMRC_HELP)
+@writes(out="folder")
 def control_bench_rmrc_cmd(
     arm: str = typer.Option(
         "planar-3r", "--arm", help="planar-2r, planar-3r, anthropomorphic-3r or icub-left-arm."
@@ -114,11 +117,13 @@ def control_bench_rmrc_cmd(
         help="Correct the learned Jacobians online within each trial by Broyden's secant "
         "update from the measured hand motion.",
     ),
-    seed: int = typer.Option(0, "--seed", help="Seed of the data, the learners and the goals."),
+    seed: int = typer.Option(
+        0, "--seed", min=0, max=MAX_SEED, help="Seed of the data, the learners and the goals."
+    ),
     quiet: bool = typer.Option(False, "--quiet", help="No progress bar."),
 ) -> None:
-    from robomodel.bench.rmrc import RMRCSettings, run_rmrc_bench
-    from robomodel.cli._common import split
+    from robomodel.bench.rmrc import CONTROLLERS, GOAL_SETS, RMRCSettings, run_rmrc_bench
+    from robomodel.cli._common import names
 
     _run_bench(
         f"rmrc on {arm}",
@@ -126,15 +131,15 @@ def control_bench_rmrc_cmd(
         lambda: RMRCSettings(
             arm,
             seed,
-            split(controllers),
+            names(controllers, "--controllers", CONTROLLERS, what="controller"),
             jacobian,
-            split(dynamics),
+            names(dynamics, "--dynamics"),
             goals,
             redundancy_goals,
             trajectories,
             trajectory_duration,
             duration=duration,
-            goal_sets=split(goal_sets),
+            goal_sets=names(goal_sets, "--goal-sets", GOAL_SETS, what="goal set"),
             practice=practice,
             reference=reference,
             movement_time=movement_time,
@@ -158,6 +163,7 @@ _ADAPTATION_HELP = (
 
 
 @control_bench_app.command("adaptation", help=_ADAPTATION_HELP)
+@writes(out="folder")
 def control_bench_adaptation_cmd(
     out: Path = typer.Option(..., "--out", help="Output folder."),
     arm: str = typer.Option("planar-2r", "--arm", help="planar-2r or planar-3r."),
@@ -168,7 +174,9 @@ def control_bench_adaptation_cmd(
     field: int = typer.Option(48, "--field", min=1, help="Trials with the field on."),
     after: int = typer.Option(24, "--after", min=1, help="Trials after it is switched off."),
     strength: float = typer.Option(13.0, "--strength", help="Curl field strength (N s/m)."),
-    seed: int = typer.Option(0, "--seed", help="Seed of the target order and sensor noise."),
+    seed: int = typer.Option(
+        0, "--seed", min=0, max=MAX_SEED, help="Seed of the target order and sensor noise."
+    ),
     quiet: bool = typer.Option(False, "--quiet", help="No progress bar."),
 ) -> None:
     from robomodel.bench.adaptation import AdaptationSettings, run_adaptation_bench
@@ -183,6 +191,7 @@ def control_bench_adaptation_cmd(
 
 
 @control_bench_app.command("tracking")
+@writes(out="folder")
 def tracking_bench_cmd(
     arm: str = typer.Option(
         "planar-2r", "--arm", help="planar-2r, planar-3r or anthropomorphic-3r."
@@ -202,8 +211,12 @@ def tracking_bench_cmd(
         "evolution 70, evolution-half 70, qlearning 30, qlearning-torque 30, "
         "actor-critic 100, fel 10).",
     ),
-    duration: float = typer.Option(3.0, "--duration", help="Episode length (s) at 1 kHz."),
-    seed: int = typer.Option(0, "--seed", help="Seeds the trajectories and the learners."),
+    duration: float = typer.Option(
+        3.0, "--duration", min=0.01, help="Episode length (s) at 1 kHz."
+    ),
+    seed: int = typer.Option(
+        0, "--seed", min=0, max=MAX_SEED, help="Seeds the trajectories and the learners."
+    ),
     out: Path = typer.Option(Path("out/tracking"), "--out", help="Output folder."),
 ) -> None:
     """Learning controllers against PD on trajectory tracking (intelligent-control study).
@@ -219,20 +232,20 @@ def tracking_bench_cmd(
     """
     from rich.progress import Progress
 
-    from robomodel.bench.tracking import parse_episodes, run_tracking
-    from robomodel.cli._common import console, fail, split
+    from robomodel.bench.tracking import CONTROLLERS, parse_episodes, run_tracking
+    from robomodel.cli._common import console, fail, names
     from robomodel.errors import RobomodelError
 
-    names = split(controllers)
     try:
-        counts = parse_episodes(episodes, names)
+        chosen = names(controllers, "--controllers", CONTROLLERS, what="controller")
+        counts = parse_episodes(episodes, chosen)
         with Progress(console=console, transient=True) as bar:
             task = bar.add_task("tracking", total=sum(counts.values()))
 
             def progress(name: str, episode: int, total: int) -> None:
                 bar.update(task, advance=1, description=f"{name} {episode + 1}/{total}")
 
-            run_tracking(arm, names, counts, seed, out, duration=duration, progress=progress)
+            run_tracking(arm, chosen, counts, seed, out, duration=duration, progress=progress)
     except RobomodelError as err:
         fail(err)
     console.print((Path(out) / "results.md").read_text())

@@ -7,14 +7,17 @@ from pathlib import Path
 import typer
 from rich.progress import Progress, SpinnerColumn, TextColumn, TimeElapsedColumn
 
-from robomodel.cli._common import console, fail, split
+from robomodel.cli._common import MAX_SEED, console, fail, names, writes
 from robomodel.envs.cutting import CONTROL_CLASSES
 from robomodel.errors import RobomodelError
 
 
+@writes(out="folder")
 def cutting_prediction_cmd(
     out: Path = typer.Option(..., "--out", help="Output folder (results.json, results.md, PNG)."),
-    seed: int = typer.Option(0, "--seed", help="Seed of the simulated cuts and of every model."),
+    seed: int = typer.Option(
+        0, "--seed", min=0, max=MAX_SEED, help="Seed of the simulated cuts and of every model."
+    ),
     models: str = typer.Option(
         "persistence,constant-velocity,linear-ss,armax,knn,gmm-linear,gp,mlp,rnn,rnn-elman,"
         "deepmpc,deepmpc-no-recurrence,deepmpc-random-init",
@@ -39,7 +42,7 @@ def cutting_prediction_cmd(
 
     Example: robomodel bench cutting-prediction --out out/cutting --models linear-ss,knn,rnn
     """
-    from robomodel.bench.cutting import run_cutting_prediction
+    from robomodel.bench.cutting import MODELS, run_cutting_prediction
 
     try:
         with Progress(
@@ -49,7 +52,7 @@ def cutting_prediction_cmd(
             run_cutting_prediction(
                 out,
                 seed=seed,
-                models=list(split(models)),
+                models=list(names(models, "--models", tuple(MODELS), what="model")),
                 cuts_per_class=cuts_per_class,
                 data=data,
                 progress=lambda msg: bar.update(task, description=msg),
@@ -59,9 +62,12 @@ def cutting_prediction_cmd(
     console.print((out / "results.md").read_text(), markup=False, highlight=False)
 
 
+@writes(out="folder")
 def cutting_control_cmd(
     out: Path = typer.Option(..., "--out", help="Output folder (results.json, results.md, PNG)."),
-    seed: int = typer.Option(0, "--seed", help="Seed of the tuning and test items."),
+    seed: int = typer.Option(
+        0, "--seed", min=0, max=MAX_SEED, help="Seed of the tuning and test items."
+    ),
     trials: int = typer.Option(5, "--trials", min=1, help="Items cut per class and controller."),
     classes: str = typer.Option(
         ",".join(CONTROL_CLASSES), "--classes", help="Comma-separated material classes (>= 5)."
@@ -69,7 +75,7 @@ def cutting_control_cmd(
     model: Path | None = typer.Option(
         None, "--model", help="A saved DeepMPC (.npz); without it the deepmpc row is skipped."
     ),
-    horizon: int = typer.Option(50, "--horizon", help="MPC horizon in 10 ms steps."),
+    horizon: int = typer.Option(50, "--horizon", min=1, help="MPC horizon in 10 ms steps."),
     iterations: int = typer.Option(
         12, "--iterations-per-step", min=1, help="AdaGrad iterations per 10 ms step."
     ),
@@ -89,6 +95,7 @@ def cutting_control_cmd(
     Example: robomodel bench cutting-control --out out/control --trials 5 --model deepmpc.npz
     """
     from robomodel.bench.cutting_control import run_cutting_control
+    from robomodel.envs.cutting import MATERIALS
 
     if model is None:
         console.print("no --model given: DeepMPC is skipped (stiffness controllers only)")
@@ -101,7 +108,7 @@ def cutting_control_cmd(
                 out,
                 seed=seed,
                 trials=trials,
-                classes=list(split(classes)),
+                classes=list(names(classes, "--classes", tuple(MATERIALS), what="material")),
                 model=model,
                 items_per_class=tuning_items,
                 horizon=horizon,

@@ -14,7 +14,7 @@ import numpy as np
 import typer
 from rich.table import Table
 
-from robomodel.cli._common import console, err_console, fail, split
+from robomodel.cli._common import MAX_SEED, console, err_console, fail, names, split, writes
 from robomodel.errors import ConfigError, DataError, RobomodelError
 
 ik_app = typer.Typer(
@@ -96,6 +96,7 @@ _GENERATE_HELP = (
 
 
 @ik_app.command("generate", help=_GENERATE_HELP)
+@writes(out="file")
 def generate_cmd(
     out: Path = typer.Option(..., "--out", help="The CSV file to write."),
     robot: str = typer.Option("tiago-arm", "--robot", help="A robot of `robomodel robots list`."),
@@ -104,7 +105,7 @@ def generate_cmd(
     min_height: float | None = typer.Option(None, "--min-height", help="Lowest z (m)."),
     max_distance: float | None = typer.Option(None, "--max-distance", help="Farthest reach (m)."),
     distance_from: str | None = typer.Option(None, "--distance-from", help="Frame of the reach."),
-    seed: int = typer.Option(0, "--seed", help="Seed of the samples."),
+    seed: int = typer.Option(0, "--seed", min=0, max=MAX_SEED, help="Seed of the samples."),
 ) -> None:
     import time
 
@@ -143,6 +144,7 @@ _PREPROCESS_HELP = (
 
 
 @ik_app.command("preprocess", help=_PREPROCESS_HELP)
+@writes(out="folder")
 def preprocess_cmd(
     file: Path = typer.Argument(..., exists=True, dir_okay=False, help="A CSV of ik generate."),
     out: Path = typer.Option(..., "--out", help="Output folder."),
@@ -155,7 +157,7 @@ def preprocess_cmd(
         "distance", "--curriculum-mode", help="distance (equal steps) or count (equal counts)."
     ),
     robot: str = typer.Option("tiago-arm", "--robot", help="The robot (for the shoulder)."),
-    seed: int = typer.Option(0, "--seed", help="Seed of the split."),
+    seed: int = typer.Option(0, "--seed", min=0, max=MAX_SEED, help="Seed of the split."),
 ) -> None:
     from robomodel.data import preprocess as pp
     from robomodel.data.encodings import encode
@@ -246,6 +248,7 @@ def _params(value: str | None) -> dict[str, Any]:
 
 
 @ik_app.command("configs")
+@writes(out="folder")
 def ik_configs_cmd(
     out: Path = typer.Option(..., "--out", help="Folder for one YAML file per network."),
 ) -> None:
@@ -287,6 +290,7 @@ _TRAIN_HELP = (
 
 
 @ik_app.command("train", help=_TRAIN_HELP)
+@writes(save="file", log="file")
 def train_cmd(
     save: Path = typer.Option(..., "--save", help="Where to write the trained model (.npz)."),
     data: Path | None = typer.Option(None, "--data", help="A folder of `ik preprocess`."),
@@ -315,7 +319,9 @@ def train_cmd(
     ),
     threads: int = typer.Option(1, "--threads", min=1, help="Torch CPU threads."),
     log: Path | None = typer.Option(None, "--log", help="A CSV of the per-epoch history."),
-    seed: int = typer.Option(0, "--seed", help="Seed of the samples, split and network."),
+    seed: int = typer.Option(
+        0, "--seed", min=0, max=MAX_SEED, help="Seed of the samples, split and network."
+    ),
     quiet: bool = typer.Option(False, "--quiet", help="No progress bar."),
 ) -> None:
     import time
@@ -397,6 +403,7 @@ _BENCH_HELP = (
 
 
 @ik_app.command("bench", help=_BENCH_HELP)
+@writes(out="folder")
 def bench_cmd(
     out: Path = typer.Option(..., "--out", help="Output folder."),
     robot: str = typer.Option("tiago-arm", "--robot", help="A robot of `robomodel robots list`."),
@@ -405,12 +412,13 @@ def bench_cmd(
     workers: int = typer.Option(
         1, "--workers", min=1, help="batch and hybrid: processes the poses are split across."
     ),
-    seed: int = typer.Option(0, "--seed", help="Seed of the poses."),
+    seed: int = typer.Option(0, "--seed", min=0, max=MAX_SEED, help="Seed of the poses."),
 ) -> None:
-    from robomodel.bench.ik import run_ik_bench
+    from robomodel.bench.ik import SOLVERS, run_ik_bench
 
     try:
-        run_ik_bench(robot, poses, seed, list(split(solvers)), out, workers=workers)
+        chosen = names(solvers, "--solvers", SOLVERS, what="solver")
+        run_ik_bench(robot, poses, seed, list(chosen), out, workers=workers)
     except RobomodelError as error:
         fail(error)
     console.print((out / "results.md").read_text(), markup=False, highlight=False)
@@ -426,7 +434,23 @@ _SOLVE_HELP = (
 )
 
 
+def _check_poses(target: np.ndarray, file: Path | None) -> None:
+    """Refuse a NaN or infinite target pose, naming its column and row (a solver would
+    return some joints for it and the command exit 0)."""
+    bad = ~np.isfinite(target)
+    if bad.any():
+        row, column = (int(i) for i in np.argwhere(bad)[0])
+        where = "" if file is not None else " in --pose"
+        raise DataError(
+            f"pose {POSE_COLUMNS[column]} is {target[row, column]}{where}: poses must be finite",
+            file=file,
+            field=POSE_COLUMNS[column],
+            row=row,
+        )
+
+
 @ik_app.command("solve", help=_SOLVE_HELP)
+@writes(out="file")
 def solve_cmd(
     pose: str | None = typer.Option(None, "--pose", help="x,y,z,qx,qy,qz,qw"),
     poses: Path | None = typer.Option(None, "--poses", exists=True, help="A CSV of poses."),
@@ -454,6 +478,7 @@ def solve_cmd(
                 raise DataError(f"missing pose columns {missing}", file=poses)
             table_data = np.loadtxt(poses, delimiter=",", skiprows=1, ndmin=2)
             target = table_data[:, [header.index(c) for c in POSE_COLUMNS]]
+        _check_poses(target, None if pose is not None else poses)
         norm = np.linalg.norm(target[:, 3:], axis=1)
         if np.any(norm < 1e-9):
             raise DataError("a quaternion of zero norm", row=int(np.argmin(norm)))
@@ -501,6 +526,7 @@ _STUDY_HELP = (
 )
 
 
+@writes(out="folder")
 def ik_study_cmd(
     out: Path = typer.Option(..., "--out", help="Output folder."),
     samples: int = typer.Option(20_000, "--samples", min=100, help="Tables 4-6: FK samples."),
@@ -512,12 +538,14 @@ def ik_study_cmd(
         "encoding,scaler,network,curriculum,classic", "--tables", help="Which tables to run."
     ),
     jobs: int = typer.Option(1, "--jobs", min=1, help="Worker processes."),
-    seed: int = typer.Option(0, "--seed", help="Seed of the samples, splits and networks."),
+    seed: int = typer.Option(
+        0, "--seed", min=0, max=MAX_SEED, help="Seed of the samples, splits and networks."
+    ),
     resume: bool = typer.Option(True, "--resume/--no-resume", help="Skip finished cells."),
     quiet: bool = typer.Option(False, "--quiet", help="No progress bar."),
 ) -> None:
     from robomodel.bench.engine import run
-    from robomodel.bench.ik_study import IkStudy, IkStudySpec
+    from robomodel.bench.ik_study import TABLES, IkStudy, IkStudySpec
     from robomodel.bench.runner import machine_info
 
     try:
@@ -526,7 +554,7 @@ def ik_study_cmd(
             samples_small=samples_small,
             max_epochs=max_epochs,
             seed=seed,
-            tables=split(tables),
+            tables=names(tables, "--tables", TABLES, what="table"),
         )
         summary = run(
             IkStudy(spec),
@@ -539,6 +567,8 @@ def ik_study_cmd(
     except RobomodelError as error:
         fail(error)
     console.print((out / "results.md").read_text(), markup=False, highlight=False)
+    for line in summary.warnings():  # a cell file that was not used, and why
+        err_console.print(f"warning: {line}", style="yellow", markup=False, soft_wrap=True)
     if summary.failed:
         err_console.print(f"[bold red]{len(summary.failed)} cells failed[/]: see {out}/cells")
         raise typer.Exit(code=1)

@@ -24,18 +24,32 @@ less precise one-step prediction from clean states.
 from __future__ import annotations
 
 from collections.abc import Iterable, Sequence
+from dataclasses import replace
 from typing import Any, Literal
 
 import numpy as np
 from sklearn.base import clone
 
 from robomodel.data import Trajectory
-from robomodel.errors import ConfigError, ModelError
+from robomodel.errors import ConfigError, DataError, ModelError
 from robomodel.saving import Saveable
 
-__all__ = ["ForwardDynamics", "Persistence", "is_sequence_learner", "split_state"]
+__all__ = [
+    "RATE_TOLERANCE",
+    "ForwardDynamics",
+    "Persistence",
+    "check_data_record",
+    "data_record",
+    "is_sequence_learner",
+    "sampling_rate",
+    "split_state",
+]
 
 Target = Literal["delta", "absolute"]
+
+# Relative difference of sampling rates beyond which data are not what a model was fitted
+# on: a one-step model learns the increment over one period, so another rate is another map.
+RATE_TOLERANCE = 0.01
 
 
 def is_sequence_learner(learner: Any) -> bool:
@@ -46,6 +60,76 @@ def is_sequence_learner(learner: Any) -> bool:
 def _inputs(traj: Trajectory) -> np.ndarray:
     """x_t = [q_t, dq_t, tau_t] for every sample, (T, 3n)."""
     return np.hstack([traj.q, traj.dq, traj.tau])
+
+
+def sampling_rate(traj: Trajectory) -> float:
+    """The trajectory's rate in Hz: its stated ``rate_hz``, else 1 / median sample interval."""
+    if traj.rate_hz is not None:
+        return float(traj.rate_hz)
+    return float(1.0 / np.median(np.diff(traj.t)))
+
+
+def _where(traj: Trajectory) -> str:
+    """How an error names a trajectory: its name and the file it came from."""
+    where = f"trajectory {traj.name!r}" if traj.name else "the trajectory"
+    return f"{where} (file {traj.source!r})" if traj.source else where
+
+
+def data_record(trajs: Sequence[Trajectory]) -> dict[str, Any]:
+    """What a model records at fit about its data: robot, joint names, rate (Hz).
+
+    Returns ``{"data_robot_": str | None, "joint_names_": tuple, "rate_hz_": float}``;
+    raises ModelError if the trajectories disagree (other joints, robots or rates), since
+    one model cannot be fitted for both.
+    """
+    names = {t.joint_names for t in trajs}
+    if len(names) != 1:
+        raise ModelError(f"trajectories have different joint names: {sorted(names)}")
+    robots = {t.robot for t in trajs}
+    if len(robots) != 1:
+        raise ModelError(
+            f"trajectories of different robots: {sorted(robots, key=str)} (None: not named)"
+        )
+    rates = [sampling_rate(t) for t in trajs]
+    low, high = min(rates), max(rates)
+    if high - low > RATE_TOLERANCE * low:
+        raise ModelError(f"trajectories have different sampling rates: {low:g} to {high:g} Hz")
+    return {"data_robot_": robots.pop(), "joint_names_": names.pop(), "rate_hz_": rates[0]}
+
+
+def check_data_record(model: Any, traj: Trajectory) -> None:
+    """Refuse ``traj`` with ModelError unless it is data of the kind ``model`` was fitted on.
+
+    Compares the trajectory's robot, joint names and sampling rate with what
+    :func:`data_record` stored at fit. Data that name no robot are refused by a
+    model fitted on a named robot (say which, or relabel them); a model that
+    records no robot accepts any. A model loaded from a file that predates these
+    records has nothing to compare and accepts the data.
+    """
+    fitted_names = getattr(model, "joint_names_", None)
+    if fitted_names is None:
+        return
+    kind = type(model).__name__
+    robot = getattr(model, "data_robot_", None)
+    if robot is not None and traj.robot != robot:
+        got = "names no robot" if traj.robot is None else f"is of robot {traj.robot!r}"
+        raise ModelError(
+            f"{_where(traj)} {got}; the {kind} was fitted on {robot!r} data "
+            "(expected the same robot)"
+        )
+    if tuple(traj.joint_names) != tuple(fitted_names):
+        raise ModelError(
+            f"{_where(traj)} has joints {list(traj.joint_names)}; the {kind} was fitted on "
+            f"{list(fitted_names)} (expected the same joints, in the same order)"
+        )
+    fitted_rate = getattr(model, "rate_hz_", None)
+    if fitted_rate is not None:
+        rate = sampling_rate(traj)
+        if abs(rate - fitted_rate) > RATE_TOLERANCE * fitted_rate:
+            raise ModelError(
+                f"{_where(traj)} is sampled at {rate:g} Hz; the {kind} was fitted at "
+                f"{fitted_rate:g} Hz (expected within {RATE_TOLERANCE:.0%})"
+            )
 
 
 def _window(traj: Trajectory, start: int, steps: int | None) -> int:
@@ -96,6 +180,10 @@ class ForwardDynamics(Saveable):
     ----------
     learner_ : the fitted learner.
     n_joints_ : int.
+    data_robot_, joint_names_, rate_hz_ : the robot (or None), joint names and
+        sampling rate (Hz) of the training data; :meth:`predict` and
+        :meth:`rollout` refuse data that do not match them (:meth:`check_data`),
+        and :meth:`relabel` is the deliberate way past that.
     """
 
     def __init__(
@@ -166,6 +254,7 @@ class ForwardDynamics(Saveable):
         if len(widths) != 1:
             raise ModelError(f"trajectories have different joint counts: {sorted(widths)}")
         self.n_joints_ = widths.pop()
+        self._record_data(trajs)
         if np.ndim(self.state_noise) == 0:
             self.state_noise_ = float(self.state_noise)
         else:
@@ -192,13 +281,41 @@ class ForwardDynamics(Saveable):
             self.noise_scores_[sigma] = float(np.mean([_rollout_nmse(self, t) for t in trajs[-k:]]))
         return min(self.noise_scores_, key=self.noise_scores_.get)
 
+    def _record_data(self, trajs: list[Trajectory]) -> None:
+        """Remember the robot, joints and rate of the training data (see data_record)."""
+        for name, value in data_record(trajs).items():
+            setattr(self, name, value)
+
+    def check_data(self, traj: Trajectory) -> None:
+        """Raise ModelError unless ``traj`` has the joint count, robot, joint names and rate
+        this model was fitted on: a model of one arm at one rate predicts nothing else."""
+        if traj.n_joints != self.n_joints_:
+            raise ModelError(
+                f"{_where(traj)} has {traj.n_joints} joints, the model was fitted on "
+                f"{self.n_joints_}"
+            )
+        check_data_record(self, traj)
+
+    def relabel(self, traj: Trajectory) -> Trajectory:
+        """``traj`` labelled with the robot, joint names and rate this model was fitted on.
+
+        The deliberate override of :meth:`check_data` (``robomodel predict
+        --allow-mismatch``): the numbers are unchanged, only what they claim to be.
+        The joint count must still match.
+        """
+        if not hasattr(self, "joint_names_") or traj.n_joints != len(self.joint_names_):
+            return traj  # nothing recorded, or a count no label fixes: check_data says so
+        return replace(
+            traj,
+            robot=self.data_robot_,
+            joint_names=tuple(self.joint_names_),
+            rate_hz=self.rate_hz_,
+        )
+
     def _check_fitted(self, traj: Trajectory) -> None:
         if not hasattr(self, "learner_"):
             raise ModelError("ForwardDynamics is not fitted; call fit(trajectories) first")
-        if traj.n_joints != self.n_joints_:
-            raise ModelError(
-                f"trajectory has {traj.n_joints} joints, the model was fitted on {self.n_joints_}"
-            )
+        self.check_data(traj)
 
     def _nominal(self, x: np.ndarray) -> np.ndarray:
         """The increment a known model predicts from rows x = [s, tau]; the learner fits the
@@ -247,7 +364,14 @@ class ForwardDynamics(Saveable):
 
         for i in range(steps):
             x = np.concatenate([state, tau[start + i]])
-            state = self._to_state(predict_one(x) + self._nominal(x[None, :])[0], state)
+            # Overflow is how a rollout diverges: it is caught below, not warned about. A
+            # learner refuses a state past its arithmetic's range (DataError): the state is
+            # the model's own, so that too is divergence, not bad data.
+            try:
+                with np.errstate(over="ignore", invalid="ignore"):
+                    state = self._to_state(predict_one(x) + self._nominal(x[None, :])[0], state)
+            except DataError:
+                state = np.full_like(state, np.inf)
             if not np.all(np.isfinite(state)):
                 # A diverged rollout stays diverged; mark it rather than overflow.
                 out[i:] = np.inf
@@ -267,12 +391,14 @@ class Persistence(ForwardDynamics):
         if not trajs:
             raise ModelError("Persistence.fit needs at least one trajectory")
         self.n_joints_ = trajs[0].n_joints
+        self._record_data(trajs)
         self.learner_ = None
         return self
 
     def _check_fitted(self, traj: Trajectory) -> None:
         if not hasattr(self, "n_joints_"):
             raise ModelError("Persistence is not fitted; call fit(trajectories) first")
+        self.check_data(traj)
 
     def predict(self, traj: Trajectory) -> np.ndarray:
         self._check_fitted(traj)

@@ -30,6 +30,7 @@ from sklearn.base import clone
 from robomodel.data import Trajectory
 from robomodel.data.filters import acceleration
 from robomodel.errors import ConfigError, ModelError
+from robomodel.models.forward_dynamics import check_data_record
 from robomodel.robots import Robot
 from robomodel.robots import load as load_robot
 from robomodel.saving import Saveable
@@ -57,8 +58,25 @@ class _TorqueModel(Saveable):
     def predict_arrays(self, q: np.ndarray, dq: np.ndarray, ddq: np.ndarray) -> np.ndarray:
         raise NotImplementedError
 
+    def _record_data(self, trajs: list[Trajectory]) -> None:
+        """Remember the training data's joint names and robot; :meth:`predict` checks them.
+
+        No rate: tau = f(q, dq, ddq) does not depend on how often it was sampled.
+        """
+        names = {t.joint_names for t in trajs}
+        robots = {t.robot for t in trajs}
+        if len(names) != 1 or len(robots) != 1:
+            raise ModelError(
+                f"trajectories of different joints or robots: {sorted(names)}, "
+                f"{sorted(robots, key=str)}"
+            )
+        self.joint_names_ = names.pop()
+        self.data_robot_ = robots.pop()
+
     def predict(self, traj: Trajectory) -> np.ndarray:
-        """tau (T, n) for every sample of ``traj``."""
+        """tau (T, n) for every sample of ``traj``; ModelError if ``traj`` is of another
+        robot or other joints than the training data."""
+        check_data_record(self, traj)
         return self.predict_arrays(*self.features(traj))
 
 
@@ -85,7 +103,7 @@ class InverseDynamics(_TorqueModel):
             X.append(np.hstack([q, dq, ddq]))
             Y.append(self._targets(q, dq, ddq, np.asarray(traj.tau)))
         self.n_joints_ = trajs[0].n_joints
-        self.joint_names_ = tuple(trajs[0].joint_names)
+        self._record_data(trajs)
         self.learner_ = clone(self.learner).fit(np.vstack(X), np.vstack(Y))
         return self
 
@@ -225,6 +243,7 @@ class RigidBodyDynamics(_NominalRobot, _TorqueModel):
         self.parameters_ = prior + np.linalg.solve(AtA + np.diag(penalty), Atr)
         self.nominal_parameters_ = prior
         self.n_joints_ = self.robot_.n_joints
+        self._record_data(trajs)
         return self
 
     def predict_arrays(self, q: np.ndarray, dq: np.ndarray, ddq: np.ndarray) -> np.ndarray:

@@ -92,6 +92,7 @@ class RigidBodyForwardDynamics(ForwardDynamics):
             raise ModelError("fit needs at least one trajectory")
         self.dt_ = _period(trajs)
         self.n_joints_ = trajs[0].n_joints
+        self._record_data(trajs)
         self.identified_ = RigidBodyDynamics(self.robot, **self.identification).fit(trajs)
         self.learner_ = None
         return self
@@ -99,6 +100,7 @@ class RigidBodyForwardDynamics(ForwardDynamics):
     def _check_fitted(self, traj: Trajectory) -> None:
         if not hasattr(self, "identified_"):
             raise ModelError("RigidBodyForwardDynamics is not fitted")
+        self.check_data(traj)
 
     def _accelerations(self, q: np.ndarray, dq: np.ndarray, tau: np.ndarray) -> np.ndarray:
         model = self.identified_
