@@ -445,60 +445,80 @@ _FIELDS = ("X", "U", "offsets", "material", "setting", "split", "properties", "p
 
 
 def load_cuts(path: str | Path) -> CuttingData:
-    """Read a file of :meth:`CuttingData.save`; DataError naming the file and field if bad."""
+    """Read a file of :meth:`CuttingData.save`; DataError naming the file and field if bad.
+
+    The archive is read by :func:`robomodel.archive.read_npz` (no pickle, bounded
+    inflation); every array is checked for its dtype, shape and finiteness, and the
+    JSON note beside it (optional) must be a JSON object.
+    """
+    from robomodel.archive import read_npz
+
     path = Path(path)
-    try:
-        archive = np.load(path, allow_pickle=False)
-    except FileNotFoundError as err:
-        raise DataError("no such file", file=path) from err
-    except (OSError, ValueError) as err:
-        raise DataError(f"not a readable .npz file: {err}", file=path) from err
-    with archive:
-        for name in _FIELDS:
-            if name not in archive.files:
-                raise DataError("missing array", file=path, field=name)
-        try:
-            a = {name: archive[name] for name in _FIELDS}
-        except ValueError as err:  # object arrays need pickle, which we refuse
-            raise DataError(f"unreadable array: {err}", file=path) from err
-    offsets = a["offsets"]
-    n = len(a["material"])
-    total = len(a["X"])
-    for name in ("X", "U"):
-        if a[name].ndim != 2 or a[name].shape[1] != 2 or len(a[name]) != total:
-            raise DataError(f"expected ({total}, 2), got {a[name].shape}", file=path, field=name)
-        bad = ~np.isfinite(a[name]).all(axis=1)
+    if not path.is_file():
+        raise DataError("no such file", file=path)
+    archive = read_npz(path)
+    for name in _FIELDS:
+        if name not in archive:
+            raise DataError("missing array", file=path, field=name)
+    a = {name: archive[name] for name in _FIELDS}
+
+    def numeric(
+        name: str, kinds: str, shape: tuple[int | None, ...], finite: bool = True
+    ) -> np.ndarray:
+        v = a[name]
+        if v.dtype.kind not in kinds or v.ndim != len(shape):
+            raise DataError(
+                f"expected {shape} of kind {kinds!r}, got {v.dtype} {v.shape}",
+                file=path,
+                field=name,
+            )
+        pairs = zip(v.shape, shape, strict=True)
+        if any(want is not None and got != want for got, want in pairs):
+            raise DataError(f"expected shape {shape}, got {v.shape}", file=path, field=name)
+        if not (finite and v.size):
+            return v
+        bad = ~np.isfinite(v).reshape(len(v), -1).all(axis=1)
         if bad.any():
             raise DataError("non-finite value", file=path, field=name, row=int(np.argmax(bad)))
-    if (
-        offsets.shape != (n + 1,)
-        or offsets[0] != 0
-        or offsets[-1] != total
-        or np.any(np.diff(offsets) < 1)
-    ):
+        return v
+
+    offsets = numeric("offsets", "i", (None,))  # signed: a falling uint diff wraps round
+    n = len(offsets) - 1
+    total = len(a["X"]) if a["X"].ndim else 0
+    for name in ("X", "U"):
+        numeric(name, "biuf", (total, 2))
+    if n < 1 or offsets[0] != 0 or offsets[-1] != total or np.any(np.diff(offsets) < 1):
         raise DataError(
             "offsets must rise from 0 to the number of steps", file=path, field="offsets"
         )
+    if a["classes"].dtype.kind != "U" or a["classes"].ndim != 1 or not len(a["classes"]):
+        raise DataError("expected a list of class names", file=path, field="classes")
     classes = tuple(str(c) for c in a["classes"])
     for name, limit in (("material", len(classes)), ("setting", len(SETTINGS)), ("split", 3)):
-        v = a[name]
-        if v.shape != (n,) or not np.issubdtype(v.dtype, np.integer):
-            raise DataError(f"expected ({n},) integers", file=path, field=name)
+        v = numeric(name, "iu", (n,))
         if np.any((v < 0) | (v >= limit)):
             row = int(np.argmax((v < 0) | (v >= limit)))
             raise DataError(f"index outside 0..{limit - 1}", file=path, field=name, row=row)
-    if a["params"].shape != (n, 4):
-        raise DataError(f"expected ({n}, 4)", file=path, field="params")
+    numeric("params", "biuf", (n, 4))
+    numeric("properties", "biuf", (n, None), finite=False)  # +inf: never splits
     note_path = path.with_suffix(".json")
-    note = json.loads(note_path.read_text()) if note_path.exists() else {}
+    note: Any = {}
+    if note_path.exists():
+        try:
+            note = json.loads(note_path.read_bytes())
+        except (ValueError, RecursionError) as err:  # bad JSON or UTF-8, nesting too deep
+            raise DataError(f"the note is not valid JSON: {err}", file=note_path) from err
+        if not isinstance(note, dict):
+            raise DataError("the note is not a JSON object", file=note_path)
+    X, U = (np.asarray(a[name], dtype=np.float64) for name in ("X", "U"))
     return CuttingData(
-        X=[a["X"][offsets[i] : offsets[i + 1]] for i in range(n)],
-        U=[a["U"][offsets[i] : offsets[i + 1]] for i in range(n)],
+        X=[X[offsets[i] : offsets[i + 1]] for i in range(n)],
+        U=[U[offsets[i] : offsets[i + 1]] for i in range(n)],
         material=a["material"],
         setting=a["setting"],
         split=a["split"],
-        properties=a["properties"],
-        params=a["params"],
+        properties=np.asarray(a["properties"], dtype=np.float64),
+        params=np.asarray(a["params"], dtype=np.float64),
         classes=classes,
         note=note,
     )

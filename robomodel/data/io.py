@@ -11,6 +11,7 @@ so a failed write leaves any existing file untouched. No format uses pickle.
 from __future__ import annotations
 
 import csv
+import inspect
 import io
 import json
 import math
@@ -18,7 +19,6 @@ import os
 import re
 import secrets
 import struct
-import zipfile
 import zlib
 from collections.abc import Iterator, Mapping, Sequence
 from contextlib import contextmanager
@@ -28,9 +28,11 @@ from typing import IO, Any
 import numpy as np
 import scipy.io
 
+from robomodel.archive import inflate_limit
+from robomodel.archive import read_npz as read_npz_arrays
 from robomodel.data.rosbag import BAG_SUFFIXES, read_bag
 from robomodel.data.trajectory import Trajectory, TrajectorySet, checked_rate
-from robomodel.errors import DataError
+from robomodel.errors import ConfigError, DataError
 
 __all__ = [
     "read",
@@ -53,17 +55,6 @@ NPZ_FORMAT = "robomodel.TrajectorySet"
 NPZ_VERSION = 1
 _NPZ_REQUIRED = ("t", "q", "dq", "tau")
 _NPZ_OPTIONAL = ("ddq", "pose")
-# What zipfile and np.load raise on a corrupt archive (NotImplementedError: a garbled
-# compression method or version field).
-_ZIP_ERRORS = (
-    ValueError,
-    OSError,
-    EOFError,
-    zipfile.BadZipFile,
-    zlib.error,
-    struct.error,
-    NotImplementedError,
-)
 
 
 # -- shared helpers ----------------------------------------------------------------------
@@ -91,11 +82,18 @@ def _as_set(trajs: TrajectorySet | Trajectory) -> TrajectorySet:
 
 @contextmanager
 def _atomic_open(path: PathLike, *, binary: bool) -> Iterator[IO[Any]]:
-    """Open a temporary file next to ``path``; on success rename it to ``path``."""
+    """Open a temporary file next to ``path``; on success rename it to ``path``.
+
+    An OS error (no such folder, no permission, a folder at ``path``, disk full)
+    is a DataError naming ``path``; the temporary file is removed either way.
+    """
     target = Path(path)
     tmp = target.with_name(f".{target.name}.{secrets.token_hex(6)}.tmp")
-    # os.open with 0o666 lets the umask set the final permissions, as open() would.
-    fd = os.open(tmp, os.O_WRONLY | os.O_CREAT | os.O_EXCL, 0o666)
+    try:
+        # os.open with 0o666 lets the umask set the final permissions, as open() would.
+        fd = os.open(tmp, os.O_WRONLY | os.O_CREAT | os.O_EXCL, 0o666)
+    except OSError as exc:
+        raise DataError(f"cannot write: {exc.strerror or exc}", file=target) from exc
     try:
         if binary:
             fh = os.fdopen(fd, "wb")
@@ -106,6 +104,9 @@ def _atomic_open(path: PathLike, *, binary: bool) -> Iterator[IO[Any]]:
             fh.flush()
             os.fsync(fh.fileno())
         os.replace(tmp, target)
+    except OSError as exc:
+        tmp.unlink(missing_ok=True)
+        raise DataError(f"cannot write: {exc.strerror or exc}", file=target) from exc
     except BaseException:
         tmp.unlink(missing_ok=True)
         raise
@@ -129,6 +130,42 @@ _MX_CLASSES = (
 _MX_DOUBLE, _MX_SINGLE = 6, 7
 
 
+def _mat5_byte_order(data: bytes) -> str | None:
+    """``"<"`` or ``">"`` if scipy would read ``data`` with its compiled MATLAB 5 reader.
+
+    The same test as scipy's (``scipy.io.matlab._miobase._get_matfile_version`` and
+    ``MatFile5Reader.guess_byte_order``), so that nothing reaches that reader
+    unchecked: no zero in the first 4 bytes, a major version of 1 at byte 124 or
+    125, and little-endian only if bytes 126-127 are ``IM``. Any minor version and
+    any other endian mark pass scipy's test too.
+    """
+    if len(data) < 128 or 0 in data[:4]:
+        return None  # too short, or MATLAB 4 (no header), which scipy parses in Python
+    major = data[125] if data[126] == ord("I") else data[124]
+    if major != 1:
+        return None  # v7.3 (HDF5) or not a MAT file: scipy says what it is
+    return "<" if data[126:128] == b"IM" else ">"
+
+
+def _inflate_mat5(compressed: memoryview, budget: int, p: Path) -> bytes:
+    """One miCOMPRESSED element, inflated to at most ``budget`` bytes (a zlib bomb stops)."""
+    inflater = zlib.decompressobj()
+    try:
+        inner = inflater.decompress(compressed, budget + 1)
+    except zlib.error as exc:
+        raise DataError(f"corrupt MATLAB 5 file: {exc}", file=p) from exc
+    if len(inner) > budget:
+        limit = inflate_limit()
+        raise DataError(
+            f"the file's compressed variables inflate past the limit of {limit / 2**20:g} MiB "
+            "(raise it with ROBOMODEL_MAX_INFLATE_MB if the file is trusted)",
+            file=p,
+        )
+    if not inflater.eof:
+        raise DataError("truncated MATLAB 5 file: incomplete compressed data", file=p)
+    return inner
+
+
 def _check_mat5(data: bytes, p: Path) -> None:
     """Check that a MATLAB 5 file holds only well-formed real float matrices.
 
@@ -136,20 +173,22 @@ def _check_mat5(data: bytes, p: Path) -> None:
     files, e.g. one flipped byte in a type code or in the complex flag. So walk the
     file in Python first and let scipy see only what this reader accepts anyway:
     top-level real double or single matrices whose data size matches their
-    dimensions. Files that are not MATLAB 5 are left for scipy to diagnose.
+    dimensions. Compressed variables are inflated here, within
+    :func:`robomodel.archive.inflate_limit` bytes in all, before scipy inflates
+    them again. Files that scipy does not read as MATLAB 5 are left for it to
+    diagnose.
 
     Raises
     ------
     DataError
-        If the file is truncated or corrupt, or a variable (``error.field``) is not
-        a real float matrix.
+        If the file is truncated or corrupt, inflates past the limit, or a
+        variable (``error.field``) is not a real float matrix.
     """
-    if len(data) < 128 or 0 in data[:4]:
-        return  # too short, or MATLAB 4 (no header), which scipy parses in Python
-    order = {b"IM": "<", b"MI": ">"}.get(data[126:128])
-    if order is None or struct.unpack(order + "H", data[124:126])[0] != 0x0100:
-        return  # not MATLAB 5 (v7.3 is HDF5): scipy says what it is
+    order = _mat5_byte_order(data)
+    if order is None:
+        return
     buf = memoryview(data)[128:]
+    budget = inflate_limit()
     off = 0
     while len(buf) - off >= 8:
         mtype, nbytes = struct.unpack_from(order + "II", buf, off)
@@ -157,13 +196,8 @@ def _check_mat5(data: bytes, p: Path) -> None:
         if end > len(buf):
             raise DataError("truncated MATLAB 5 file: a variable runs past the end", file=p)
         if mtype == _MI_COMPRESSED:
-            inflater = zlib.decompressobj()
-            try:
-                inner = inflater.decompress(buf[off + 8 : end])
-            except zlib.error as exc:
-                raise DataError(f"corrupt MATLAB 5 file: {exc}", file=p) from exc
-            if not inflater.eof:
-                raise DataError("truncated MATLAB 5 file: incomplete compressed data", file=p)
+            inner = _inflate_mat5(buf[off + 8 : end], budget, p)
+            budget -= len(inner)
             _check_mat5_matrix(memoryview(inner), order, p)
         else:
             _check_mat5_matrix(buf[off:end], order, p)
@@ -389,6 +423,12 @@ def _csv_layout(
     p: Path,
 ) -> tuple[dict[str, Any], tuple[str, ...]]:
     """Which header column(s) hold each field, and the joint names to use."""
+    if columns is not None and not isinstance(columns, Mapping):
+        raise DataError(
+            f"expected a mapping of field to header names, got {type(columns).__name__}",
+            file=p,
+            field="columns",
+        )
     mapping = dict(columns or {})
     for key in mapping:
         if key not in CSV_FIELDS:
@@ -420,7 +460,11 @@ def _csv_layout(
     for key in (*_JOINT_FIELDS, "pose"):
         if key in mapping:
             names = mapping[key]
-            if isinstance(names, str) or not all(isinstance(n, str) for n in names):
+            if (
+                not isinstance(names, Sequence)
+                or isinstance(names, str)
+                or not all(isinstance(n, str) for n in names)
+            ):
                 raise DataError(
                     f"expected a list of header names, got {names!r}", file=p, field=key
                 )
@@ -698,17 +742,11 @@ def write_npz(trajs: TrajectorySet | Trajectory, path: PathLike) -> None:
         np.savez(fh, allow_pickle=False, **arrays)
 
 
-def _npz_get(archive: Any, key: str, p: Path) -> np.ndarray:
+def _npz_get(archive: Mapping[str, np.ndarray], key: str, p: Path) -> np.ndarray:
     try:
         return archive[key]
     except KeyError as exc:
         raise DataError("array missing from the archive", file=p, field=key) from exc
-    except _ZIP_ERRORS as exc:
-        raise DataError(
-            f"cannot read the array (corrupt archive?): {type(exc).__name__}: {exc}",
-            file=p,
-            field=key,
-        ) from exc
 
 
 def _npz_header(archive: Any, p: Path) -> dict[str, Any]:
@@ -725,6 +763,8 @@ def _npz_header(archive: Any, p: Path) -> dict[str, Any]:
         header = json.loads(str(raw[()]))
     except ValueError as exc:
         raise DataError(f"not valid JSON: {exc}", file=p, field=field) from exc
+    except RecursionError as exc:  # lists nested thousands deep
+        raise DataError("not valid JSON: nested too deeply", file=p, field=field) from exc
 
     def bad(what: str) -> DataError:
         return DataError(f"garbled header: {what}", file=p, field=field)
@@ -759,6 +799,7 @@ def _npz_header(archive: Any, p: Path) -> dict[str, Any]:
         stored = entry.get("arrays")
         if not (
             isinstance(stored, list)
+            and all(isinstance(name, str) for name in stored)
             and set(_NPZ_REQUIRED) <= set(stored) <= {*_NPZ_REQUIRED, *_NPZ_OPTIONAL}
         ):
             raise bad(f"trajectory entry {i}: 'arrays' is not a valid list of array names")
@@ -771,8 +812,9 @@ def read_npz(path: PathLike) -> TrajectorySet:
     Parameters
     ----------
     path : str or path-like
-        The .npz file. It is loaded with ``allow_pickle=False``: loading cannot run
-        code.
+        The .npz file. It is read by :func:`robomodel.archive.read_npz`: no
+        pickle (loading cannot run code), and at most ``ROBOMODEL_MAX_INFLATE_MB``
+        (512 MiB by default) inflated.
 
     Returns
     -------
@@ -783,34 +825,24 @@ def read_npz(path: PathLike) -> TrajectorySet:
     Raises
     ------
     DataError
-        If the file is missing, empty, truncated or not a zip archive; if the
+        If the file is missing, empty, truncated, not a zip archive or would
+        inflate past the limit; if the
         ``__header__`` is missing or garbled; if an array it lists is missing or
         unreadable (``error.field`` is the array name); or if a trajectory fails
         validation (``error.field`` is ``traj{i}/<field>``).
     """
     p = _existing_file(path)
-    # Our own handle: np.load leaks the one it opens when the zip is truncated.
     with p.open("rb") as fh:
         magic = fh.read(6)
-        if magic == b"\x93NUMPY":
-            raise DataError("holds a single .npy array, not a .npz archive", file=p)
-        # Anything but a zip would make np.load try (and refuse) pickle: say what it is.
-        if not magic.startswith(b"PK"):
-            raise DataError("not a .npz archive (no zip signature)", file=p)
-        fh.seek(0)
-        try:
-            archive = np.load(fh, allow_pickle=False)
-        except _ZIP_ERRORS as exc:
-            raise DataError(
-                f"not a readable .npz archive (truncated or corrupt?): {type(exc).__name__}: {exc}",
-                file=p,
-            ) from exc
-        with archive:
-            header = _npz_header(archive, p)
-            trajectories = [
-                _npz_trajectory(archive, i, entry, p)
-                for i, entry in enumerate(header["trajectories"])
-            ]
+    if magic == b"\x93NUMPY":
+        raise DataError("holds a single .npy array, not a .npz archive", file=p)
+    if not magic.startswith(b"PK"):
+        raise DataError("not a .npz archive (no zip signature)", file=p)
+    archive = read_npz_arrays(p)  # bounded: no pickle, no zip bomb, no forged shapes
+    header = _npz_header(archive, p)
+    trajectories = [
+        _npz_trajectory(archive, i, entry, p) for i, entry in enumerate(header["trajectories"])
+    ]
     try:
         return TrajectorySet(
             trajectories, name=header.get("name"), provenance=header.get("provenance", "")
@@ -869,6 +901,9 @@ def read(path: PathLike, **kwargs: Any) -> TrajectorySet:
     ------
     DataError
         If the suffix is unknown, or as the reader raises.
+    ConfigError
+        If ``kwargs`` holds an option (not None) that the reader does not take,
+        e.g. ``rate_hz`` for a .npz, which stores its own time.
     """
     p = Path(path)
     if (p.is_dir() and (p / "metadata.yaml").is_file()) or (
@@ -884,6 +919,15 @@ def read(path: PathLike, **kwargs: Any) -> TrajectorySet:
         )
     if reader is read_mat_transitions and kwargs.get("rate_hz") is None:
         raise DataError("a .mat transition file stores no time: give its rate_hz", file=p)
+    takes = inspect.signature(reader).parameters
+    # An option left at None is one not given; any other this reader lacks is an error.
+    kwargs = {key: value for key, value in kwargs.items() if key in takes or value is not None}
+    unknown = sorted(set(kwargs) - set(takes))
+    if unknown:
+        raise ConfigError(
+            f"option(s) {unknown} do not apply to {p.suffix} files (file {str(p)!r}); "
+            f"{reader.__name__} takes {[k for k in takes if k != 'path']}"
+        )
     return reader(p, **kwargs)
 
 
@@ -921,5 +965,8 @@ def write(trajs: TrajectorySet | Trajectory, path: PathLike) -> None:
     if writer is None:
         raise DataError(f"cannot write {p.suffix!r} files; use one of {sorted(_WRITERS)}", file=p)
     if not p.parent.exists():
-        p.parent.mkdir(parents=True)
+        try:
+            p.parent.mkdir(parents=True)
+        except OSError as exc:  # a file where a folder should be, no permission
+            raise DataError(f"cannot make its folder: {exc.strerror or exc}", file=p) from exc
     writer(trajs, p)

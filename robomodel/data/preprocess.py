@@ -20,8 +20,10 @@ shoulder) and cuts them into K nested parts, easy (near) to hard (far):
 
 from __future__ import annotations
 
+import math
 import os
 import tempfile
+import tokenize
 from collections.abc import Sequence
 from pathlib import Path
 from typing import Any
@@ -256,23 +258,57 @@ def save_split(parts: Split, folder: str | Path) -> Path:
     return folder
 
 
+def _read_split_array(path: Path) -> np.ndarray:
+    """One (N, k) float64 array of a split file: no pickle, no forged shape, finite.
+
+    The ``.npy`` header is read first and its claim (shape times item size) is
+    checked against the bytes the file holds, so a 100-byte file claiming 10^12
+    rows is refused before numpy would allocate for it.
+    """
+    try:
+        with path.open("rb") as fh:
+            version = np.lib.format.read_magic(fh)
+            if version not in ((1, 0), (2, 0)):
+                raise ValueError(f".npy format version {version} is not supported")
+            read_header = {
+                (1, 0): np.lib.format.read_array_header_1_0,
+                (2, 0): np.lib.format.read_array_header_2_0,
+            }[version]
+            shape, _, dtype = read_header(fh)
+            if dtype.kind not in "biuf" or len(shape) != 2:
+                raise DataError(
+                    f"expected a 2-D array of real numbers, got {dtype} of shape {shape}",
+                    file=path,
+                )
+            held = path.stat().st_size - fh.tell()
+            if min(shape) < 0 or math.prod(shape) * dtype.itemsize > held:
+                raise DataError(
+                    f"the array claims shape {shape} of {dtype}, more than the file's "
+                    f"{held} data bytes hold",
+                    file=path,
+                )
+            fh.seek(0)
+            array = np.lib.format.read_array(fh, allow_pickle=False)
+    except FileNotFoundError:
+        raise DataError("split file not found", file=path) from None
+    except (ValueError, OSError, EOFError, SyntaxError, tokenize.TokenError) as error:
+        # TokenError, SyntaxError: numpy's tokenizer on a garbled header.
+        raise DataError(f"not a plain .npy array: {error}", file=path) from None
+    bad = ~np.isfinite(array).all(axis=1)
+    if bad.any():
+        raise DataError("non-finite value", file=path, row=int(np.argmax(bad)))
+    return np.asarray(array, dtype=np.float64)
+
+
 def load_split(folder: str | Path) -> Split:
-    """Read the six ``.npy`` files of :func:`save_split` (no pickles)."""
+    """Read the six ``.npy`` files of :func:`save_split` (no pickles, shapes checked)."""
     folder = Path(folder)
     parts: Split = {}
     for name in PARTS:
-        arrays = []
-        for letter in "XY":
-            path = folder / f"{letter}_{name}.npy"
-            try:
-                arrays.append(np.load(path, allow_pickle=False))
-            except FileNotFoundError:
-                raise DataError("split file not found", file=path) from None
-            except ValueError as error:
-                raise DataError(f"not a plain .npy array: {error}", file=path) from None
-        if len(arrays[0]) != len(arrays[1]):
+        X, Y = (_read_split_array(folder / f"{letter}_{name}.npy") for letter in "XY")
+        if len(X) != len(Y):
             raise DataError(f"X and Y of {name!r} have different lengths", file=folder)
-        parts[name] = (arrays[0], arrays[1])
+        parts[name] = (X, Y)
     return parts
 
 

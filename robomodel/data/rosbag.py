@@ -30,17 +30,20 @@ on first use.
 from __future__ import annotations
 
 import functools
+import io
 import math
 import os
 import shutil
 import tempfile
-from collections.abc import Sequence
+import types
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 from pathlib import Path
 from typing import TYPE_CHECKING, Any, Literal
 
 import numpy as np
 
+from robomodel.archive import inflate_limit
 from robomodel.data.trajectory import Trajectory, TrajectorySet, checked_rate
 from robomodel.errors import DataError
 
@@ -78,6 +81,111 @@ def _typestore(ros_version: int) -> Typestore:
     from rosbags.typesys import Stores, get_typestore
 
     return get_typestore(Stores.ROS1_NOETIC if ros_version == 1 else Stores.ROS2_HUMBLE)
+
+
+class _InflateLimit(DataError):
+    """A compressed chunk, message or file of a bag inflates past :func:`inflate_limit`."""
+
+
+def _inflate_limit_error() -> _InflateLimit:
+    return _InflateLimit(
+        "a compressed chunk, message or storage file of the bag inflates past the limit of "
+        f"{inflate_limit() / 2**20:g} MiB (raise it with ROBOMODEL_MAX_INFLATE_MB if the "
+        "file is trusted)"
+    )
+
+
+def _bounded(factory: Callable[[], Any], *, multi: bool) -> Callable[[bytes], bytes]:
+    """A one-shot decompressor like ``bz2.decompress`` that stops at the inflate limit.
+
+    ``factory`` makes a streaming decompressor (``decompress(data, max_length)``,
+    ``eof``, ``unused_data``, ``needs_input``); ``multi``: concatenated streams are
+    read on, as ``bz2.decompress`` and ``zstd.decompress`` do (``lz4.frame`` reads
+    one frame).
+    """
+
+    def inflate(data: bytes) -> bytes:
+        limit = inflate_limit()
+        out: list[bytes] = []
+        total = 0
+        rest = bytes(data)
+        while True:
+            stream = factory()
+            piece = stream.decompress(rest, max_length=limit + 1 - total)
+            total += len(piece)
+            if total > limit:
+                raise _inflate_limit_error()
+            out.append(piece)
+            if not stream.eof:
+                # Input used up before the end of the stream: what the one-shot
+                # functions call truncated data.
+                raise EOFError("compressed data ended before the end-of-stream marker")
+            rest = stream.unused_data
+            if not (multi and rest):
+                return b"".join(out)
+
+    return inflate
+
+
+class _BoundedReader(io.RawIOBase):
+    """A readable stream that fails once more than the inflate limit has been read from it."""
+
+    def __init__(self, inner: Any) -> None:
+        self.inner = inner
+        self.limit = inflate_limit()
+        self.total = 0
+
+    def readable(self) -> bool:
+        return True
+
+    def readinto(self, buffer: Any) -> int:
+        view = memoryview(buffer).cast("B")
+        piece = self.inner.read(min(len(view), self.limit + 1 - self.total))
+        self.total += len(piece)
+        if self.total > self.limit:
+            raise _inflate_limit_error()
+        view[: len(piece)] = piece
+        return len(piece)
+
+    def close(self) -> None:
+        self.inner.close()
+        super().close()
+
+
+@functools.cache
+def _bound_rosbags() -> None:
+    """Make every decompression that rosbags does stop at :func:`inflate_limit` bytes.
+
+    rosbags inflates ROS 1 chunks (bz2, lz4), MCAP chunks (lz4, zstd) and ROS 2
+    compressed messages and storage files (zstd) with one-shot calls that trust the
+    data: a few kilobytes can inflate to gigabytes (or, for a compressed storage
+    file, fill the temporary folder). Its decompressor tables are swapped, once per
+    process, for bounded ones that behave the same below the limit; the limit is
+    read at each call, per chunk, message or file (what is held in memory at once).
+    """
+    import bz2
+
+    import lz4.frame
+    import rosbags.rosbag1.reader as rosbag1_reader
+    import rosbags.rosbag2.reader as rosbag2_reader
+    import rosbags.rosbag2.storage_mcap as storage_mcap
+
+    zstd = rosbag2_reader.zstd
+    tables = (rosbag1_reader.decompressors, storage_mcap.DECOMPRESSORS)
+    if not all(isinstance(table, dict) for table in tables) or not hasattr(zstd, "open"):
+        raise ImportError("this rosbags version's decompressors cannot be bounded; pin rosbags")
+    bz2_inflate = _bounded(bz2.BZ2Decompressor, multi=True)
+    lz4_inflate = _bounded(lz4.frame.LZ4FrameDecompressor, multi=False)
+    zstd_inflate = _bounded(zstd.ZstdDecompressor, multi=True)
+    rosbag1_reader.decompressors.update({"bz2": bz2_inflate, "lz4": lz4_inflate})
+    storage_mcap.DECOMPRESSORS.update(
+        {"lz4": lambda data, _: lz4_inflate(data), "zstd": lambda data, _: zstd_inflate(data)}
+    )
+
+    def zstd_open(fileobj: Any, mode: str = "rb") -> io.BufferedReader:
+        return io.BufferedReader(_BoundedReader(zstd.open(fileobj, mode)))
+
+    rosbag2_reader.zstd = types.SimpleNamespace(open=zstd_open, decompress=zstd_inflate)
 
 
 def _rosbags_failure(exc: BaseException, p: Path, doing: str) -> DataError:
@@ -324,6 +432,7 @@ def _read_messages(
     qs: list[np.ndarray] = []
     dqs: list[np.ndarray] = []
     taus: list[np.ndarray] = []
+    _bound_rosbags()
     doing = "opening it"
     try:
         with AnyReader([p], default_typestore=_typestore(ros_version)) as reader:
@@ -342,6 +451,8 @@ def _read_messages(
                 if dq is not None:
                     dqs.append(dq)
                 taus.append(tau)
+    except _InflateLimit as exc:
+        raise DataError(exc.reason, file=p) from exc
     except DataError:
         raise
     except Exception as exc:
@@ -511,8 +622,10 @@ def read_bag(
     rate = None if rate_hz is None else checked_rate(rate_hz, p)
     if max_gap_s is not None:
         try:
+            if isinstance(max_gap_s, bool):
+                raise TypeError("a bool is not a duration")
             max_gap = float(max_gap_s)
-        except (TypeError, ValueError) as exc:
+        except (TypeError, ValueError, OverflowError) as exc:  # Overflow: an int past 1e308
             raise DataError(
                 f"expected a number, got {max_gap_s!r}", file=p, field="max_gap_s"
             ) from exc
@@ -574,6 +687,7 @@ def read_bag(
         "dq": "derived" if derive_velocity else "recorded",
     }
     segments: list[dict[str, np.ndarray]] = []
+    grid_bytes = 0.0  # what the resampled arrays will take
     for lo, hi in bounds:
         if hi - lo < 2:
             continue
@@ -585,10 +699,19 @@ def read_bag(
         }
         if rate is not None:
             # The relative slack keeps a last grid point that rounding puts a hair late.
-            n_grid = int(np.floor((ts[-1] - ts[0]) * rate * (1 + 1e-12))) + 1
-            if n_grid < 2:
+            intervals = float(np.floor((ts[-1] - ts[0]) * rate * (1 + 1e-12)))  # may be inf
+            if intervals < 1:
                 continue
-            grid = ts[0] + np.arange(n_grid) / rate
+            grid_bytes += (intervals + 1) * (1 + 3 * msgs.q.shape[1]) * 8
+            if grid_bytes > inflate_limit():
+                raise DataError(
+                    f"resampling {t[-1] - t[0]:.6g} s at {rate:g} Hz would take more than the "
+                    f"limit of {inflate_limit() / 2**20:g} MiB (raise it with "
+                    "ROBOMODEL_MAX_INFLATE_MB, or choose a lower rate)",
+                    file=p,
+                    field="rate_hz",
+                )
+            grid = ts[0] + np.arange(int(intervals) + 1) / rate
             cols = {name: _resample(ts, arr, grid) for name, arr in cols.items()}
             ts = grid
         if derive_velocity:
@@ -643,7 +766,10 @@ def _stamps(
     if gap_s is None:
         gap = 10.0 * max(float(np.diff(traj.t).max()) for traj in tset)
     else:
-        gap = float(gap_s)
+        try:
+            gap = float(gap_s)
+        except (TypeError, ValueError, OverflowError) as exc:
+            raise DataError(f"expected a number, got {gap_s!r}", file=p, field="gap_s") from exc
         if not (math.isfinite(gap) and gap > 0):
             raise DataError(f"must be finite and > 0, got {gap_s!r}", file=p, field="gap_s")
     out = []

@@ -61,9 +61,11 @@ def _as_float_array(value: Any, name: str, source: str | None) -> np.ndarray:
 
 def checked_rate(rate_hz: Any, source: str | os.PathLike[str] | None) -> float:
     """``rate_hz`` as a finite float > 0 (Hz); DataError naming ``source`` otherwise."""
+    if isinstance(rate_hz, bool):  # float(True) is 1.0: a flag passed by mistake
+        raise DataError(f"expected a number, got {rate_hz!r}", file=source, field="rate_hz")
     try:
         rate = float(rate_hz)
-    except (TypeError, ValueError) as exc:
+    except (TypeError, ValueError, OverflowError) as exc:  # Overflow: an int past 1e308
         raise DataError(
             f"expected a number, got {rate_hz!r}", file=source, field="rate_hz"
         ) from exc

@@ -16,6 +16,7 @@ Examples
 from __future__ import annotations
 
 import hashlib
+import re
 from dataclasses import dataclass
 from functools import cache
 from importlib import resources
@@ -105,12 +106,13 @@ def available() -> dict[str, DatasetInfo]:
 
 
 def checksum(name: str) -> str:
-    """The recorded SHA-256 (hex) of the bundled data set ``name``."""
-    if name not in _DATASETS:
+    """The recorded SHA-256 (hex) of the bundled data set ``name`` (case-insensitive)."""
+    key = name.lower() if isinstance(name, str) else None
+    if key not in _DATASETS:
         raise DataError(f"unknown dataset {name!r}; available: {', '.join(_DATASETS)}")
-    digest = _recorded_digests().get(_DATASETS[name].file)
+    digest = _recorded_digests().get(_DATASETS[key].file)
     if digest is None:
-        raise ChecksumError("no recorded SHA-256 in SHA256SUMS", file=_DATASETS[name].file)
+        raise ChecksumError("no recorded SHA-256 in SHA256SUMS", file=_DATASETS[key].file)
     return digest
 
 
@@ -122,12 +124,16 @@ def _files() -> Traversable:
 def _recorded_digests() -> dict[str, str]:
     """File name -> SHA-256 hex digest, from ``files/SHA256SUMS``."""
     sums = _files().joinpath("SHA256SUMS")
+    try:
+        text = sums.read_bytes().decode("utf-8")
+    except (OSError, UnicodeDecodeError) as exc:
+        raise DataError(f"cannot read the checksum file: {exc}", file=str(sums)) from exc
     digests = {}
-    for i, line in enumerate(sums.read_text(encoding="utf-8").splitlines()):
+    for i, line in enumerate(text.splitlines()):
         if not line.strip():
             continue
         parts = line.split(maxsplit=1)
-        if len(parts) != 2 or len(parts[0]) != 64:
+        if len(parts) != 2 or not re.fullmatch(r"[0-9a-fA-F]{64}", parts[0]):
             raise DataError("malformed checksum line", file=str(sums), row=i)
         digests[parts[1].strip().lstrip("*")] = parts[0].lower()  # '*' marks binary mode
     return digests
@@ -163,6 +169,8 @@ def _verify_checksum(path: PathLike, expected: str) -> str:
                 sha.update(chunk)
     except FileNotFoundError as exc:
         raise DataError("no such file", file=p) from exc
+    except OSError as exc:  # a folder in its place, no permission
+        raise DataError(f"cannot read: {exc}", file=p) from exc
     actual = sha.hexdigest()
     if actual != expected.lower():
         raise ChecksumError(f"SHA-256 mismatch: expected {expected.lower()}, got {actual}", file=p)
