@@ -383,6 +383,10 @@ def test_rate_is_refused_for_a_file_with_its_own_timing(tmp_path):
         app, ["predict", "--model", str(model), "--dataset", "kuka", "--rate", "1"]
     )
     assert bundled.exit_code == 1 and "'kuka' has its own rate" in bundled.output
+    args = ["bench", "forward-dynamics", "--dataset", "kuka", "--rate", "50"]
+    bench = runner.invoke(app, [*args, "--out", str(tmp_path / "b")], terminal_width=300)
+    assert bench.exit_code == 1 and "own rates" in bench.output
+    assert not (tmp_path / "b").exists()
 
 
 def test_rate_gives_the_timing_of_a_csv_without_a_time_column(tmp_path):

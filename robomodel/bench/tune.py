@@ -217,7 +217,7 @@ def _run_workers(args: list[tuple], engine: str, jobs: int, address: str | None)
             return
         from concurrent.futures import ProcessPoolExecutor
 
-        with ProcessPoolExecutor(max_workers=jobs) as pool:
+        with ProcessPoolExecutor(max_workers=min(jobs, len(args))) as pool:
             for future in [pool.submit(_optimise, *a) for a in args]:
                 future.result()
     else:

@@ -186,6 +186,11 @@ def forward_dynamics_cmd(
         )
         chosen_protocols = _names(protocols, "--protocols", PROTOCOLS, what="protocol")
         base = StudySpec.from_yaml(spec_file) if spec_file else StudySpec()
+        if rate is not None and not data:
+            raise ConfigError(
+                "--rate applies to a --data file that carries no timing (a .mat); the "
+                "bundled data sets have their own rates"
+            )
         if data:
             names: tuple[str, ...] = (str(data),)
         elif spec_file and dataset is DatasetChoice.all:

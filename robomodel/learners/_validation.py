@@ -47,6 +47,7 @@ __all__ = [
     "checked_predictions",
     "checked_xy",
     "in_range",
+    "is_ready_query",
     "validated_x",
     "validated_xy",
 ]
@@ -121,14 +122,14 @@ def validated_xy(est: Any, X: Any, y: Any, *, reset: bool) -> tuple[np.ndarray, 
     return Xc, yc
 
 
-def validated_x(est: Any, X: Any) -> np.ndarray:
-    """X for ``predict`` of the fitted ``est``: float64 (N, n_features_in_), values checked.
+def is_ready_query(est: Any, X: Any) -> bool:
+    """True when X is already what validation would return for the fitted ``est``.
 
-    An X that already is such an array (a one-row query in a control loop) skips sklearn's
-    validation, which costs about 100 us; anything else takes it, with sklearn's errors for
-    a wrong shape or width.
+    A float64 (N, n_features_in_) array in range, fitted without feature names: a one-row
+    query in a control loop, for which sklearn's validation (about 100 us) would cost more
+    than the update it guards.
     """
-    if (
+    return (
         type(X) is np.ndarray
         and X.dtype == np.float64
         and X.ndim == 2
@@ -136,7 +137,17 @@ def validated_x(est: Any, X: Any) -> np.ndarray:
         and X.shape[1] == getattr(est, "n_features_in_", -1)
         and not hasattr(est, "feature_names_in_")
         and in_range(X)
-    ):
+    )
+
+
+def validated_x(est: Any, X: Any) -> np.ndarray:
+    """X for ``predict`` of the fitted ``est``: float64 (N, n_features_in_), values checked.
+
+    An X that already is such an array (a one-row query in a control loop) skips sklearn's
+    validation, which costs about 100 us; anything else takes it, with sklearn's errors for
+    a wrong shape or width.
+    """
+    if is_ready_query(est, X):
         return X
     X = validate_data(est, X, reset=False, dtype=np.float64, ensure_all_finite=False)
     return check_values(X, "X")

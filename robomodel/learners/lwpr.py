@@ -33,7 +33,13 @@ from sklearn.base import BaseEstimator, MultiOutputMixin, RegressorMixin
 from sklearn.utils.validation import check_is_fitted, validate_data
 
 from robomodel.errors import ConfigError, DataError, ModelError
-from robomodel.learners._validation import checked_predictions, checked_xy, in_range, validated_x
+from robomodel.learners._validation import (
+    checked_predictions,
+    checked_xy,
+    in_range,
+    is_ready_query,
+    validated_x,
+)
 from robomodel.learners.unified import UnifiedModel
 from robomodel.saving import Saveable, register
 
@@ -199,15 +205,7 @@ def _fast_valid(est: BaseEstimator, X: Any, y: Any = None) -> bool:
     ``partial_fit`` and ``predict`` with one float64 row at control rate. Anything else takes
     the full path (sklearn's, then robomodel.learners._validation's value check).
     """
-    ok = (
-        type(X) is np.ndarray
-        and X.dtype == np.float64
-        and X.ndim == 2
-        and X.shape[0] > 0
-        and X.shape[1] == getattr(est, "n_features_in_", -1)
-        and not hasattr(est, "feature_names_in_")
-        and in_range(X)
-    )
+    ok = is_ready_query(est, X)
     if ok and y is not None:
         m = est.n_outputs_
         ok = (
