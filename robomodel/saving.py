@@ -40,6 +40,7 @@ from __future__ import annotations
 import hashlib
 import hmac
 import importlib
+import inspect
 import json
 import math
 import os
@@ -347,7 +348,9 @@ class _Decoder:
         name = value["__sparse__"]
         if name not in _SPARSE:
             raise ModelError(f"unknown sparse type {name!r}")
-        parts = {k: self.array(v) for k, v in self.dict_({"__dict__": value["parts"]}).items()}
+        if not isinstance(value["parts"], dict):
+            raise ModelError("the parts of a saved sparse matrix are not an object")
+        parts = {k: self.array(v) for k, v in value["parts"].items()}
         shape = tuple(int(n) for n in value["shape"])
         cls = getattr(sparse, name)
         if name.startswith("coo"):
@@ -361,11 +364,21 @@ class _Decoder:
             _ATTRIBUTE.match(k) and not k.startswith("__") for k in state
         ):
             raise ModelError(f"the saved state of {value['__object__']} is not a set of attributes")
+        shadowed = [k for k in state if _is_behaviour(inspect.getattr_static(cls, k, None))]
+        if shadowed:  # saved state is data: it may not replace a method or a property
+            raise ModelError(
+                f"the saved state of {value['__object__']} would replace its {shadowed[0]!r}"
+            )
         obj = cls.__new__(cls)
         obj.__dict__.update({k: self.decode(v) for k, v in state.items()})
         if hasattr(obj, "_after_load"):
             obj._after_load()
         return obj
+
+
+def _is_behaviour(attribute: Any) -> bool:
+    """Whether a class attribute is code (a method, property, class), not a default value."""
+    return callable(attribute) or hasattr(type(attribute), "__get__")
 
 
 _FORMS = {
@@ -526,7 +539,8 @@ def load(
         raise ModelError(f"{p} is corrupted or was modified after it was saved (SHA-256 mismatch)")
     secret = _key(key)
     if secret is not None and not (
-        isinstance(signature, str) and hmac.compare_digest(signature, _signature(secret, digest))
+        isinstance(signature, str)
+        and hmac.compare_digest(signature.encode(), _signature(secret, digest).encode())
     ):
         what = "is not signed" if signature is None else "is signed with another key"
         raise ModelError(f"{p} {what}: refused (the key is set by {_KEY_ENV} or key=)")

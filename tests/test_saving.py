@@ -102,6 +102,7 @@ def _forge(src, dst, change):
     header.pop("sha256")
     signature = header.pop("hmac", None)  # kept: without the key it cannot be remade
     change(header)
+    signature = header.pop("hmac", signature)  # unless the change forges one
     header["sha256"] = _digest(header, arrays)  # a forger can recompute the hash ...
     if signature is not None:
         header["hmac"] = signature
@@ -526,3 +527,53 @@ def test_fuzz_loader_damaged_bytes_give_a_model_or_a_model_error(tmp_path, valid
     target = tmp_path / "damaged.npz"
     target.write_bytes(blob)
     _load_safely(target, tmp_path)
+
+
+def test_saved_state_cannot_replace_a_method_or_a_property(tmp_path, small):
+    def change(header):
+        header["tree"]["state"]["predict"] = 1
+
+    with pytest.raises(ModelError, match="would replace its 'predict'"):
+        robomodel.load(_forge(small, tmp_path / "forged.npz", change))
+
+
+def test_a_signature_of_any_text_is_a_model_error(tmp_path):
+    from robomodel.learners import LeastSquares
+
+    X = np.arange(12.0).reshape(6, 2)
+    save(LeastSquares().fit(X, X[:, 0]), tmp_path / "signed.npz", key="k")
+
+    def change(header):
+        header["hmac"] = "é"
+
+    forged = _forge(tmp_path / "signed.npz", tmp_path / "forged.npz", change)
+    with pytest.raises(ModelError, match="another key"):
+        robomodel.load(forged, key="k")
+
+
+def test_a_sparse_matrix_round_trips(tmp_path):
+    from scipy import sparse
+
+    from robomodel.learners import LeastSquares
+
+    X = np.arange(12.0).reshape(6, 2)
+    model = LeastSquares().fit(X, X[:, 0])
+    model.extra_ = sparse.csr_matrix(np.eye(3))
+    save(model, tmp_path / "m.npz")
+    back = robomodel.load(tmp_path / "m.npz")
+    assert (back.extra_ != model.extra_).nnz == 0
+
+
+def test_a_forged_data_record_is_a_model_error_at_predict(tmp_path, kuka):
+    from robomodel.learners import LeastSquares
+    from robomodel.models import ForwardDynamics
+
+    model = ForwardDynamics(LeastSquares()).fit(kuka.subset([1]))
+    model.save(tmp_path / "fd.npz")
+
+    def change(header):
+        header["tree"]["state"]["rate_hz_"] = "abc"
+
+    forged = robomodel.load(_forge(tmp_path / "fd.npz", tmp_path / "forged.npz", change))
+    with pytest.raises(ModelError, match="malformed"):
+        forged.predict(kuka[0])

@@ -217,17 +217,31 @@ def preprocess_cmd(
 
 def _load_prepared(folder: Path) -> tuple[dict[str, tuple[np.ndarray, np.ndarray]], list, dict]:
     """The split (q, pose) of a preprocess folder, its curriculum parts and settings."""
+    from robomodel.data import preprocess as pp
+
     settings_file = folder / "preprocess.json"
     if not settings_file.exists():
         raise DataError("not a folder of `robomodel ik preprocess`", file=settings_file)
-    settings = json.loads(settings_file.read_text())
+    try:
+        settings = json.loads(settings_file.read_text(encoding="utf-8"))
+    except (OSError, UnicodeDecodeError, ValueError, RecursionError) as error:
+        raise DataError(f"not readable JSON: {error}", file=settings_file) from None
+    n_parts = settings.get("curriculum") if isinstance(settings, dict) else None
+    if not (isinstance(n_parts, int) and not isinstance(n_parts, bool) and 0 <= n_parts <= 1000):
+        raise DataError("expected an object with 'curriculum': 0 to 1000", file=settings_file)
+    for key in ("encoding", "scaler"):
+        if not isinstance(settings.get(key), str):
+            raise DataError("expected a string", file=settings_file, field=key)
     parts = {}
     for name in ("train", "validation", "test"):
-        try:
-            parts[name] = (np.load(folder / f"Y_{name}.npy"), np.load(folder / f"pose_{name}.npy"))
-        except FileNotFoundError as error:
-            raise DataError("split file not found", file=Path(error.filename)) from None
-    curricula = [np.load(folder / f"curriculum_{i}.npy") for i in range(settings["curriculum"])]
+        parts[name] = (
+            pp.read_split_array(folder / f"Y_{name}.npy"),
+            pp.read_split_array(folder / f"pose_{name}.npy"),
+        )
+    n_train = len(parts["train"][0])
+    curricula = [
+        pp.read_index_array(folder / f"curriculum_{i}.npy", n_train) for i in range(n_parts)
+    ]
     return parts, curricula, settings
 
 

@@ -49,6 +49,8 @@ __all__ = [
     "curriculum",
     "load_split",
     "make_scaler",
+    "read_index_array",
+    "read_split_array",
     "read_statistics",
     "remove_input_duplicates",
     "save_split",
@@ -258,7 +260,15 @@ def save_split(parts: Split, folder: str | Path) -> Path:
     return folder
 
 
-def _read_split_array(path: Path) -> np.ndarray:
+def read_index_array(path: Path, size: int) -> np.ndarray:
+    """One 1-D array of row indices below ``size`` (a curriculum part), read like a split file."""
+    array = read_split_array(path, ndim=1)
+    if not np.all((array >= 0) & (array < size) & (array == np.floor(array))):
+        raise DataError(f"expected row indices from 0 to {size - 1}", file=path)
+    return array.astype(np.int64)
+
+
+def read_split_array(path: Path, ndim: int = 2) -> np.ndarray:
     """One (N, k) float64 array of a split file: no pickle, no forged shape, finite.
 
     The ``.npy`` header is read first and its claim (shape times item size) is
@@ -275,9 +285,9 @@ def _read_split_array(path: Path) -> np.ndarray:
                 (2, 0): np.lib.format.read_array_header_2_0,
             }[version]
             shape, _, dtype = read_header(fh)
-            if dtype.kind not in "biuf" or len(shape) != 2:
+            if dtype.kind not in "biuf" or len(shape) != ndim:
                 raise DataError(
-                    f"expected a 2-D array of real numbers, got {dtype} of shape {shape}",
+                    f"expected a {ndim}-D array of real numbers, got {dtype} of shape {shape}",
                     file=path,
                 )
             held = path.stat().st_size - fh.tell()
@@ -294,7 +304,7 @@ def _read_split_array(path: Path) -> np.ndarray:
     except (ValueError, OSError, EOFError, SyntaxError, tokenize.TokenError) as error:
         # TokenError, SyntaxError: numpy's tokenizer on a garbled header.
         raise DataError(f"not a plain .npy array: {error}", file=path) from None
-    bad = ~np.isfinite(array).all(axis=1)
+    bad = ~np.isfinite(array).all(axis=tuple(range(1, array.ndim)))
     if bad.any():
         raise DataError("non-finite value", file=path, row=int(np.argmax(bad)))
     return np.asarray(array, dtype=np.float64)
@@ -305,7 +315,7 @@ def load_split(folder: str | Path) -> Split:
     folder = Path(folder)
     parts: Split = {}
     for name in PARTS:
-        X, Y = (_read_split_array(folder / f"{letter}_{name}.npy") for letter in "XY")
+        X, Y = (read_split_array(folder / f"{letter}_{name}.npy") for letter in "XY")
         if len(X) != len(Y):
             raise DataError(f"X and Y of {name!r} have different lengths", file=folder)
         parts[name] = (X, Y)

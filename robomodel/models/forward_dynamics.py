@@ -23,6 +23,7 @@ less precise one-step prediction from clean states.
 
 from __future__ import annotations
 
+import math
 from collections.abc import Iterable, Sequence
 from dataclasses import replace
 from typing import Any, Literal
@@ -111,6 +112,26 @@ def check_data_record(model: Any, traj: Trajectory) -> None:
         return
     kind = type(model).__name__
     robot = getattr(model, "data_robot_", None)
+    fitted_rate = getattr(model, "rate_hz_", None)
+    # A loaded model's record comes from its file: check its types before comparing.
+    if not (
+        isinstance(fitted_names, tuple | list)
+        and all(isinstance(n, str) for n in fitted_names)
+        and (robot is None or isinstance(robot, str))
+        and (
+            fitted_rate is None
+            or (
+                isinstance(fitted_rate, int | float)
+                and not isinstance(fitted_rate, bool)
+                and math.isfinite(fitted_rate)
+                and fitted_rate > 0
+            )
+        )
+    ):
+        raise ModelError(
+            f"the {kind}'s record of its training data (robot, joint names, rate) is malformed: "
+            "a damaged or forged model file"
+        )
     if robot is not None and traj.robot != robot:
         got = "names no robot" if traj.robot is None else f"is of robot {traj.robot!r}"
         raise ModelError(
@@ -122,7 +143,6 @@ def check_data_record(model: Any, traj: Trajectory) -> None:
             f"{_where(traj)} has joints {list(traj.joint_names)}; the {kind} was fitted on "
             f"{list(fitted_names)} (expected the same joints, in the same order)"
         )
-    fitted_rate = getattr(model, "rate_hz_", None)
     if fitted_rate is not None:
         rate = sampling_rate(traj)
         if abs(rate - fitted_rate) > RATE_TOLERANCE * fitted_rate:

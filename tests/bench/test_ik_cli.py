@@ -109,3 +109,29 @@ def test_ikpy_runs_beside_ours_on_the_same_poses(tmp_path):
     records = run_ik_bench("tiago-arm", 10, 3, ["batch", "ikpy"], tmp_path, ikpy_poses=6)
     loose = {r["solver"]: r for r in records if r["metric"] == "success_rate_1mm"}
     assert loose["ikpy"]["n_poses"] == 6 and loose["ikpy"]["value"] >= 0.5
+
+
+@pytest.mark.parametrize("damage", ["settings-not-json", "settings-list", "object-array", "index"])
+def test_train_on_a_damaged_preprocess_folder_is_one_named_error(tmp_path, damage):
+    folder = tmp_path / "prep"
+    folder.mkdir()
+    settings = {"curriculum": 1, "encoding": "quaternion", "scaler": "none"}
+    for name in ("train", "validation", "test"):
+        np.save(folder / f"Y_{name}.npy", np.zeros((4, 7)))
+        np.save(folder / f"pose_{name}.npy", np.zeros((4, 7)))
+    np.save(folder / "curriculum_0.npy", np.arange(4))
+    text = json.dumps(settings)
+    if damage == "settings-not-json":
+        text = "not json"
+    elif damage == "settings-list":
+        text = "[1, 2]"
+    elif damage == "object-array":
+        np.save(folder / "Y_train.npy", np.array([{"a": 1}] * 4, dtype=object), allow_pickle=True)
+    else:
+        np.save(folder / "curriculum_0.npy", np.array([0, 99]))
+    (folder / "preprocess.json").write_text(text)
+    args = ["ik", "train", "--data", str(folder), "--save", str(tmp_path / "m.npz")]
+    result = runner.invoke(app, args, terminal_width=300)
+    assert result.exit_code == 1, result.output
+    assert "error:" in result.output and "Traceback" not in result.output
+    assert not (tmp_path / "m.npz").exists()
