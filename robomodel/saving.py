@@ -45,7 +45,6 @@ import json
 import math
 import os
 import re
-import tempfile
 from pathlib import Path
 from typing import Any, TypeVar
 
@@ -54,6 +53,7 @@ import numpy as np
 import robomodel
 from robomodel.archive import read_npz
 from robomodel.errors import DataError, ModelError, RobomodelError
+from robomodel.files import atomic_write
 
 __all__ = [
     "FORMAT",
@@ -450,20 +450,9 @@ def save(
     secret = _key(key)
     if secret is not None:
         header["hmac"] = _signature(secret, digest)
-    p = Path(path)
-    p.parent.mkdir(parents=True, exist_ok=True)
     blob = np.frombuffer(json.dumps(header).encode(), dtype=np.uint8)
-    fd, tmp = tempfile.mkstemp(dir=p.parent, prefix=f".{p.name}.", suffix=".tmp")
-    umask = os.umask(0)
-    os.umask(umask)
-    os.chmod(tmp, 0o666 & ~umask)  # as any file the user writes, not mkstemp's 0600
-    try:
-        with os.fdopen(fd, "wb") as fh:
-            np.savez(fh, **{_HEADER: blob}, **encoder.arrays)
-        os.replace(tmp, p)
-    except BaseException:
-        Path(tmp).unlink(missing_ok=True)
-        raise
+    with atomic_write(path) as fh:
+        np.savez(fh, **{_HEADER: blob}, **encoder.arrays)
 
 
 def read_header(path: str | os.PathLike[str]) -> dict[str, Any]:

@@ -30,8 +30,6 @@ from __future__ import annotations
 
 import hashlib
 import json
-import os
-import tempfile
 import time
 import traceback
 from collections.abc import Callable, Hashable, Iterator, Sequence
@@ -56,6 +54,7 @@ from robomodel.bench.store import (
     write_json_atomic,
 )
 from robomodel.errors import ConfigError, RobomodelError
+from robomodel.files import atomic_write
 
 __all__ = [
     "CellResult",
@@ -426,11 +425,5 @@ def write_records(records: list[dict[str, Any]], out: Path) -> None:
     for r in rows:
         names.update(dict.fromkeys(r))
     table = pa.table({str(n): [r.get(n) for r in rows] for n in names})
-    fd, tmp = tempfile.mkstemp(dir=out, prefix=".results.parquet.", suffix=".tmp")
-    os.close(fd)
-    try:
-        pq.write_table(table, tmp)
-        os.replace(tmp, out / "results.parquet")
-    except BaseException:
-        Path(tmp).unlink(missing_ok=True)
-        raise
+    with atomic_write(out / "results.parquet") as fh:
+        pq.write_table(table, fh)

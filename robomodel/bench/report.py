@@ -33,7 +33,6 @@ import math
 import os
 import re
 import stat
-import tempfile
 from collections.abc import Callable
 from datetime import UTC, datetime
 from functools import cache
@@ -42,6 +41,7 @@ from typing import Any
 
 import robomodel
 from robomodel.errors import ConfigError
+from robomodel.files import atomic_write
 
 __all__ = [
     "MAX_FIGURE_BYTES",
@@ -371,24 +371,11 @@ def _write_atomic(out: Path, text: str) -> None:
     never what a symlink at ``out`` points to.
     """
     try:
-        out.parent.mkdir(parents=True, exist_ok=True)
-        fd, tmp = tempfile.mkstemp(dir=out.parent, prefix=f".{out.name}.", suffix=".tmp")
-    except OSError as err:
-        raise ConfigError(f"cannot write the report to {out}: {err.strerror or err}") from err
-    try:
-        umask = os.umask(0)
-        os.umask(umask)
-        os.chmod(tmp, 0o666 & ~umask)  # mkstemp's 0600 would hide the page from other users
-        with os.fdopen(fd, "wb") as fh:
+        with atomic_write(out) as fh:
             # errors="replace": a file name that is not valid UTF-8 must not stop the page
             fh.write(text.encode("utf-8", errors="replace"))
-        os.replace(tmp, out)
     except OSError as err:
-        Path(tmp).unlink(missing_ok=True)
         raise ConfigError(f"cannot write the report to {out}: {err.strerror or err}") from err
-    except BaseException:
-        Path(tmp).unlink(missing_ok=True)
-        raise
 
 
 def build_report(

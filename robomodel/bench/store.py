@@ -31,7 +31,6 @@ import math
 import os
 import re
 import stat
-import tempfile
 from collections.abc import Iterator
 from contextlib import contextmanager
 from dataclasses import dataclass
@@ -39,6 +38,7 @@ from pathlib import Path
 from typing import Any, Literal
 
 from robomodel.errors import ConfigError
+from robomodel.files import atomic_write
 
 __all__ = [
     "CELL_FORMAT",
@@ -85,19 +85,9 @@ def canonical_json(payload: Any) -> bytes:
 
 def write_json_atomic(path: Path, payload: Any) -> None:
     """Write JSON to a temporary file beside ``path``, then rename it into place."""
-    path.parent.mkdir(parents=True, exist_ok=True)
-    fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=".tmp")
-    umask = os.umask(0)
-    os.umask(umask)
-    os.chmod(tmp, 0o666 & ~umask)  # mkstemp's 0600 would hide results from other users
-    try:
-        with os.fdopen(fd, "w") as fh:
-            json.dump(payload, fh, indent=1, allow_nan=False)
-            fh.write("\n")
-        os.replace(tmp, path)
-    except BaseException:
-        Path(tmp).unlink(missing_ok=True)
-        raise
+    with atomic_write(path, binary=False) as fh:
+        json.dump(payload, fh, indent=1, allow_nan=False)
+        fh.write("\n")
 
 
 def jsonable(record: dict[str, Any]) -> dict[str, Any]:

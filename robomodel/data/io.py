@@ -17,7 +17,6 @@ import json
 import math
 import os
 import re
-import secrets
 import struct
 import zlib
 from collections.abc import Iterator, Mapping, Sequence
@@ -33,6 +32,7 @@ from robomodel.archive import read_npz as read_npz_arrays
 from robomodel.data.rosbag import BAG_SUFFIXES, read_bag
 from robomodel.data.trajectory import Trajectory, TrajectorySet, checked_rate
 from robomodel.errors import ConfigError, DataError
+from robomodel.files import atomic_write
 
 __all__ = [
     "read",
@@ -82,34 +82,13 @@ def _as_set(trajs: TrajectorySet | Trajectory) -> TrajectorySet:
 
 @contextmanager
 def _atomic_open(path: PathLike, *, binary: bool) -> Iterator[IO[Any]]:
-    """Open a temporary file next to ``path``; on success rename it to ``path``.
-
-    An OS error (no such folder, no permission, a folder at ``path``, disk full)
-    is a DataError naming ``path``; the temporary file is removed either way.
-    """
-    target = Path(path)
-    tmp = target.with_name(f".{target.name}.{secrets.token_hex(6)}.tmp")
+    """:func:`robomodel.files.atomic_write`, with an OS error (a folder at ``path``, no
+    permission, disk full) as a DataError naming ``path``."""
     try:
-        # os.open with 0o666 lets the umask set the final permissions, as open() would.
-        fd = os.open(tmp, os.O_WRONLY | os.O_CREAT | os.O_EXCL, 0o666)
-    except OSError as exc:
-        raise DataError(f"cannot write: {exc.strerror or exc}", file=target) from exc
-    try:
-        if binary:
-            fh = os.fdopen(fd, "wb")
-        else:
-            fh = os.fdopen(fd, "w", encoding="utf-8", newline="")
-        with fh:
+        with atomic_write(path, binary=binary) as fh:
             yield fh
-            fh.flush()
-            os.fsync(fh.fileno())
-        os.replace(tmp, target)
     except OSError as exc:
-        tmp.unlink(missing_ok=True)
-        raise DataError(f"cannot write: {exc.strerror or exc}", file=target) from exc
-    except BaseException:
-        tmp.unlink(missing_ok=True)
-        raise
+        raise DataError(f"cannot write: {exc.strerror or exc}", file=Path(path)) from exc
 
 
 def _natural_key(name: str) -> tuple[tuple[Any, ...], str]:

@@ -21,8 +21,6 @@ shoulder) and cuts them into K nested parts, easy (near) to hard (far):
 from __future__ import annotations
 
 import math
-import os
-import tempfile
 import tokenize
 from collections.abc import Sequence
 from pathlib import Path
@@ -39,6 +37,7 @@ from sklearn.preprocessing import (
 )
 
 from robomodel.errors import ConfigError, DataError
+from robomodel.files import atomic_write
 
 __all__ = [
     "PARTS",
@@ -102,19 +101,6 @@ def column_statistics(array: np.ndarray, names: Sequence[str]) -> dict[str, dict
     }
 
 
-def _atomic_write(path: Path, write: Any) -> None:
-    # A temp file in the same folder, then os.replace: readers never see half a file.
-    path.parent.mkdir(parents=True, exist_ok=True)
-    fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=".tmp")
-    try:
-        with os.fdopen(fd, "wb") as handle:
-            write(handle)
-        os.replace(tmp, path)
-    except BaseException:
-        Path(tmp).unlink(missing_ok=True)
-        raise
-
-
 def write_statistics(stats: dict[str, dict[str, float]], path: str | Path) -> Path:
     """Write :func:`column_statistics` output as YAML, atomically; returns the path.
 
@@ -124,7 +110,8 @@ def write_statistics(stats: dict[str, dict[str, float]], path: str | Path) -> Pa
     path = Path(path)
     plain = {str(name): {k: float(v) for k, v in col.items()} for name, col in stats.items()}
     text = yaml.safe_dump(plain, sort_keys=False, default_flow_style=False)
-    _atomic_write(path, lambda handle: handle.write(text.encode("utf-8")))
+    with atomic_write(path) as handle:
+        handle.write(text.encode("utf-8"))
     return path
 
 
@@ -256,7 +243,8 @@ def save_split(parts: Split, folder: str | Path) -> Path:
     for name in PARTS:
         for letter, array in zip("XY", parts[name], strict=True):
             data = np.asarray(array, dtype=np.float64)
-            _atomic_write(folder / f"{letter}_{name}.npy", lambda h, a=data: np.save(h, a))
+            with atomic_write(folder / f"{letter}_{name}.npy") as handle:
+                np.save(handle, data)
     return folder
 
 
