@@ -35,23 +35,45 @@ import matplotlib.pyplot as plt
 import numpy as np
 
 from robomodel.bench.engine import write_json_atomic
+from robomodel.bench.report import select, write_markdown
 from robomodel.bench.rmrc import Progress, run_trial
 from robomodel.bench.specs import SEED, check, integer, number, record, string
 from robomodel.control.rmrc import RMRC, AdaptiveRMRC, MinimumJerkReference, RobotKinematics
 from robomodel.envs import ReachingEnv
 from robomodel.errors import ConfigError
+from robomodel.learners import registry
 from robomodel.robots import ViscousForceField
 
-__all__ = ["ADAPTATION_LEARNERS", "AdaptationSettings", "residual_learner", "run_adaptation_bench"]
+__all__ = [
+    "RESIDUAL_SETTINGS",
+    "AdaptationSettings",
+    "adaptation_learners",
+    "residual_learner",
+    "run_adaptation_bench",
+]
 
-ADAPTATION_LEARNERS = ("issgpr", "lwpr", "rls")
+# The study's settings of its online residual learners on [q, dq] (rad, rad/s), over the
+# registry's defaults: raw units (no input normalisation for LWPR), a forgetting RLS, a
+# small ISSGPR. Every other online learner runs at its registry defaults.
+RESIDUAL_SETTINGS: dict[str, dict[str, Any]] = {
+    "issgpr": {"n_frequencies": 100, "length_scale": 1.0, "signal_std": 1.0, "noise_std": 0.2},
+    "lwpr": {"init_D": 1.0, "norm_in": 1.0, "norm_out": 1.0},
+    "rls": {"forgetting": 0.999, "delta": 100.0},
+}
+
+
+def adaptation_learners() -> tuple[str, ...]:
+    """The learners the study can adapt with: registered online static regressors."""
+    return registry.names(online=True, sequence=False)
+
+
 _GAIN = number(0)
 # The arguments of AdaptationSettings, their types and ranges.
 SCHEMA = record(
     {
         "arm": string(),
         "seed": SEED,
-        "learner": string(ADAPTATION_LEARNERS),
+        "learner": string(),
         "baseline": integer(1),
         "field": integer(1),
         "after": integer(1),
@@ -92,9 +114,10 @@ class AdaptationSettings:
         check({k: v for k, v in locals().items() if k != "self"}, SCHEMA, "AdaptationSettings")
         if not arm.startswith("planar"):
             raise ConfigError(f"the adaptation study runs on a planar arm, not {arm!r}")
-        if learner not in ADAPTATION_LEARNERS:
+        if learner not in adaptation_learners():
             raise ConfigError(
-                f"unknown learner {learner!r}; choose from {', '.join(ADAPTATION_LEARNERS)}"
+                f"unknown learner {learner!r}; choose an online learner from "
+                f"{', '.join(adaptation_learners())}"
             )
         if min(baseline, field, after) < 1:
             raise ConfigError("baseline, field and after need at least one trial each")
@@ -113,22 +136,14 @@ class AdaptationSettings:
 
 
 def residual_learner(name: str, n_joints: int, seed: int) -> Any:
-    """The online residual-torque learner on [q, dq] (rad, rad/s)."""
-    if name == "issgpr":
-        from robomodel.learners.basis import ISSGPR
-
-        return ISSGPR(
-            n_frequencies=100, length_scale=1.0, signal_std=1.0, noise_std=0.2, random_state=seed
+    """The online residual-torque learner on [q, dq] (rad, rad/s): the registry's defaults,
+    then :data:`RESIDUAL_SETTINGS`."""
+    if name not in adaptation_learners():
+        raise ConfigError(
+            f"unknown learner {name!r}; choose an online learner from "
+            f"{', '.join(adaptation_learners())}"
         )
-    if name == "lwpr":
-        from robomodel.learners.lwpr import LWPR
-
-        return LWPR(init_D=1.0, norm_in=1.0, norm_out=1.0, random_state=seed)
-    if name == "rls":
-        from robomodel.learners.linear import RecursiveLeastSquares
-
-        return RecursiveLeastSquares(forgetting=0.999, delta=100.0)
-    raise ConfigError(f"unknown learner {name!r}; choose from {', '.join(ADAPTATION_LEARNERS)}")
+    return registry.make(name, seed, **RESIDUAL_SETTINGS.get(name, {}))
 
 
 def _signed_deviation(path: np.ndarray, start: np.ndarray, goal: np.ndarray) -> float:
@@ -241,7 +256,7 @@ def run_adaptation_bench(
     write_json_atomic(out / "results.json", records)
     write_json_atomic(out / "spec.json", {"study": "adaptation", **s.to_dict()})
     figures = _figures(out, s, records, paths)
-    _write_markdown(out / "results.md", s, records, figures)
+    write_markdown(out / "results.md", _results_md(s, records), figures)
     return records
 
 
@@ -256,7 +271,7 @@ def _shown_trials(s: AdaptationSettings) -> dict[int, str]:
 
 
 def _curve(records, name: str, metric: str = "peak_deviation_m") -> tuple[np.ndarray, np.ndarray]:
-    rows = [r for r in records if r["controller"] == name and r["metric"] == metric]
+    rows = select(records, controller=name, metric=metric)
     return np.array([r["trial"] for r in rows]), np.array([r["value"] for r in rows])
 
 
@@ -306,7 +321,8 @@ def _figures(out: Path, s: AdaptationSettings, records, paths) -> list[str]:
     return ["adaptation.png", "adaptation_paths.png"]
 
 
-def _write_markdown(path: Path, s: AdaptationSettings, records, figures: list[str]) -> None:
+def _results_md(s: AdaptationSettings, records) -> list[str]:
+    """The lines of results.md (the figures' links follow them)."""
     lines = [
         f"# Force-field adaptation on {s.arm} (seed {s.seed})",
         "",
@@ -328,5 +344,4 @@ def _write_markdown(path: Path, s: AdaptationSettings, records, figures: list[st
     for r in records:
         if r["trial"] is None:
             lines.append(f"| {r['controller']} | {r['metric']} | {r['value']:.3g} |")
-    lines += ["", *[f"![{f}]({f})" for f in figures], ""]
-    path.write_text("\n".join(lines) + "\n")
+    return lines

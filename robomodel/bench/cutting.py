@@ -17,6 +17,7 @@ from __future__ import annotations
 import inspect
 import time
 from collections.abc import Callable, Sequence
+from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
@@ -45,41 +46,51 @@ def _deepmpc(**options: Any) -> Callable[[int], Any]:
     return make
 
 
+@dataclass(frozen=True)
+class OneStep:
+    """A one-step model: registry learner ``learner`` (``params`` over its defaults) rolled out
+    step by step on ``n_vel`` past velocities and ``n_force`` past forces, fitted on at most
+    ``max_rows`` windows; ``standardise`` puts it behind a StandardScaler."""
+
+    learner: str
+    params: dict[str, Any]
+    n_vel: int
+    n_force: int
+    max_rows: int
+    standardise: bool = False
+
+
+ONE_STEP = {
+    # kNN measures distances between columns of different units: standardise them.
+    "knn": OneStep("knn", {}, 3, 3, 100_000, standardise=True),
+    "gmm-linear": OneStep("gmr", {"n_components": 20, "reg_covar": 1e-4}, 2, 2, 40_000),
+    "gp": OneStep(
+        "gp", {"method": "sparse", "n_inducing": 256, "max_opt_samples": 2000}, 2, 2, 20_000
+    ),
+}
+
+
 def _one_step(kind: str) -> Callable[[int], Any]:
     def make(seed: int) -> Any:
+        from robomodel.learners import registry
         from robomodel.models.sequence_baselines import OneStepRollout
 
-        if kind == "knn":
-            from sklearn.neighbors import KNeighborsRegressor
+        setting = ONE_STEP[kind]
+
+        def learner() -> Any:
+            core = registry.make(setting.learner, seed, **setting.params)
+            if not setting.standardise:
+                return core
             from sklearn.pipeline import make_pipeline
             from sklearn.preprocessing import StandardScaler
 
-            return OneStepRollout(
-                lambda: make_pipeline(StandardScaler(), KNeighborsRegressor(n_neighbors=5)),
-                n_vel=3,
-                n_force=3,
-                max_rows=100_000,
-                random_state=seed,
-            )
-        if kind == "gmm-linear":
-            from robomodel.learners.mixture import GMR
-
-            return OneStepRollout(
-                lambda: GMR(n_components=20, reg_covar=1e-4, random_state=seed),
-                n_vel=2,
-                n_force=2,
-                max_rows=40_000,
-                random_state=seed,
-            )
-        from robomodel.learners.gp import GaussianProcess
+            return make_pipeline(StandardScaler(), core)
 
         return OneStepRollout(
-            lambda: GaussianProcess(
-                method="sparse", n_inducing=256, max_opt_samples=2000, random_state=seed
-            ),
-            n_vel=2,
-            n_force=2,
-            max_rows=20_000,
+            learner,
+            n_vel=setting.n_vel,
+            n_force=setting.n_force,
+            max_rows=setting.max_rows,
             random_state=seed,
         )
 

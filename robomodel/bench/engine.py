@@ -30,6 +30,9 @@ from __future__ import annotations
 
 import hashlib
 import json
+import os
+import platform
+import sys
 import time
 import traceback
 from collections.abc import Callable, Hashable, Iterator, Sequence
@@ -37,9 +40,11 @@ from concurrent.futures import ProcessPoolExecutor, as_completed
 from contextlib import contextmanager
 from dataclasses import dataclass, field
 from functools import cache
+from importlib import metadata
 from pathlib import Path
 from typing import Any, Literal, Protocol
 
+import numpy as np
 from rich.markup import escape
 from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, TimeElapsedColumn
 
@@ -48,6 +53,7 @@ from robomodel.bench.store import (
     CellResult,
     Rejected,
     ResultStore,
+    check_arrays,
     check_records,
     jsonable,
     output_lock,
@@ -55,8 +61,10 @@ from robomodel.bench.store import (
 )
 from robomodel.errors import ConfigError, RobomodelError
 from robomodel.files import atomic_write
+from robomodel.threads import torch_threads
 
 __all__ = [
+    "CellOutput",
     "CellResult",
     "Engine",
     "Rejected",
@@ -64,6 +72,7 @@ __all__ = [
     "RunSummary",
     "Study",
     "cell_key",
+    "machine_info",
     "run",
     "write_json_atomic",
 ]
@@ -76,9 +85,11 @@ class Study(Protocol):
 
     ``cells()`` lists the grid; ``groups(cells)`` batches cells that share
     work (one fit for several protocols); ``run_cell(cell)`` returns the
-    cell's records; ``cell_inputs(cell)`` is everything besides the cell that
-    its result depends on (JSON-able); ``data_checksum(cell)`` identifies its
-    data; ``write_outputs(records, out)`` writes tables and figures.
+    cell's records, or a :class:`CellOutput` with the arrays its figures need
+    besides; ``cell_inputs(cell)`` is everything besides the cell that its
+    result depends on (JSON-able); ``data_checksum(cell)`` identifies its data;
+    ``write_outputs(records, out, arrays)`` writes tables and figures, with
+    ``arrays`` the cells' arrays by cell label (only cells that have any).
     """
 
     name: str
@@ -95,9 +106,28 @@ class Study(Protocol):
 
     def data_checksum(self, cell: Any) -> str: ...
 
-    def run_cell(self, cell: Any) -> list[dict[str, Any]]: ...
+    def run_cell(self, cell: Any) -> list[dict[str, Any]] | CellOutput: ...
 
-    def write_outputs(self, records: list[dict[str, Any]], out: Path) -> None: ...
+    def write_outputs(
+        self,
+        records: list[dict[str, Any]],
+        out: Path,
+        arrays: dict[str, dict[str, np.ndarray]],
+    ) -> None: ...
+
+
+@dataclass
+class CellOutput:
+    """What a cell gives besides its records: named arrays for the study's figures.
+
+    The records are the results (``results.json``); ``arrays`` are what a figure
+    draws and a table does not hold (a path, a learning curve, an error
+    distribution): float, integer or bool arrays by name, kept in the cell's file
+    to the last bit so a resumed run draws the same figures.
+    """
+
+    records: list[dict[str, Any]]
+    arrays: dict[str, np.ndarray] = field(default_factory=dict)
 
 
 @cache
@@ -125,6 +155,32 @@ def cell_key(study: Study, cell: Any) -> str:
     return hashlib.sha256(blob).hexdigest()[:24]
 
 
+def machine_info() -> dict[str, Any]:
+    """What runs a study: CPU, cores, Python and the versions of the packages that matter."""
+    versions = {}
+    packages = "robomodel numpy scipy numba scikit-learn torch gpytorch pin ray".split()
+    for pkg in packages:
+        try:
+            versions[pkg] = metadata.version(pkg)
+        except metadata.PackageNotFoundError:
+            versions[pkg] = None
+    cpu = platform.processor() or platform.machine()
+    try:
+        for line in Path("/proc/cpuinfo").read_text().splitlines():
+            if line.startswith("model name"):
+                cpu = line.split(":", 1)[1].strip()
+                break
+    except OSError:
+        pass
+    return {
+        "cpu": cpu,
+        "cores": os.cpu_count(),
+        "python": sys.version.split()[0],
+        "platform": platform.platform(),
+        "versions": versions,
+    }
+
+
 def _one_thread_per_worker() -> None:
     """Workers share the cores: BLAS and torch get one thread each."""
     from threadpoolctl import threadpool_limits
@@ -138,21 +194,6 @@ def _one_thread_per_worker() -> None:
         pass
 
 
-@contextmanager
-def _torch_threads(n: int) -> Iterator[None]:
-    try:
-        import torch
-    except ImportError:  # pragma: no cover - torch is a dependency
-        yield
-        return
-    before = torch.get_num_threads()
-    torch.set_num_threads(n)
-    try:
-        yield
-    finally:
-        torch.set_num_threads(before)
-
-
 def run_group(study: Study, group: list[Any], keys: list[str]) -> list[CellResult]:
     """Run the cells of a group in order; a failing cell records its traceback."""
     out = []
@@ -160,10 +201,15 @@ def run_group(study: Study, group: list[Any], keys: list[str]) -> list[CellResul
         start = time.perf_counter()
         label = study.cell_label(cell)
         try:
-            records = study.run_cell(cell)
+            output = study.run_cell(cell)
+            records, arrays = (
+                (output.records, check_arrays(output.arrays))
+                if isinstance(output, CellOutput)
+                else (output, {})
+            )
             check_records(records)  # here, so a record the store cannot hold fails its cell
             seconds = time.perf_counter() - start
-            out.append(CellResult(key, label, records, seconds, study=study.name))
+            out.append(CellResult(key, label, records, seconds, study=study.name, arrays=arrays))
         except Exception:  # a cell's failure is data: it must not stop the others
             seconds = time.perf_counter() - start
             error = traceback.format_exc()
@@ -209,6 +255,7 @@ class RunSummary:
     """
 
     records: list[dict[str, Any]]
+    arrays: dict[str, dict[str, np.ndarray]] = field(default_factory=dict)
     ran: list[str] = field(default_factory=list)
     skipped: list[str] = field(default_factory=list)
     failed: dict[str, str] = field(default_factory=dict)
@@ -252,7 +299,7 @@ def _execute(
 
         # One BLAS thread, as in every worker: a sum's order, hence its last bit, must not
         # depend on the engine.
-        with threadpool_limits(limits=1), _torch_threads(1):
+        with threadpool_limits(limits=1), torch_threads(1):
             for group, keys in pending:
                 for result in run_group(study, group, keys):
                     on_result(result)
@@ -390,12 +437,14 @@ def _run_locked(
             pass
     summary.wall_seconds = time.perf_counter() - started
 
-    cell_seconds, records = {}, []
+    cell_seconds, records, arrays = {}, [], {}
     for label in keys:  # the study's order, whatever order the cells finished in
         if label in done:
             records.extend(done[label].records)
             cell_seconds[label] = done[label].seconds
-    summary.records = records
+            if done[label].arrays:
+                arrays[label] = done[label].arrays
+    summary.records, summary.arrays = records, arrays
     write_records(records, out)
     cells = {"ran": len(summary.ran), "skipped": len(summary.skipped)}
     cells |= {"failed": sorted(summary.failed), "rejected": dict(sorted(summary.rejected.items()))}
@@ -408,7 +457,7 @@ def _run_locked(
             "cell_seconds": cell_seconds,
         },
     )
-    study.write_outputs(records, out)
+    study.write_outputs(records, out, arrays)
     return summary
 
 

@@ -2,32 +2,26 @@
 
 from __future__ import annotations
 
-import re
+from collections.abc import Mapping
 from pathlib import Path
 from typing import Any
 
-import matplotlib
-
-matplotlib.use("Agg")
-import matplotlib.pyplot as plt
 import numpy as np
 
-from robomodel.bench.forward_dynamics import LEARNER_TITLES
+from robomodel.bench.report import file_stem, pyplot, save_figure, select
 
 __all__ = ["write_figures"]
+
+plt = pyplot()
 
 
 def _series(records, dataset, protocol, metric, target, x_field):
     """{learner: (x, mean over folds, std over folds)} of joint-averaged records."""
     acc: dict[str, dict[float, list[float]]] = {}
-    for r in records:
-        if (r["dataset"], r["protocol"], r["metric"], r["target"]) != (
-            dataset,
-            protocol,
-            metric,
-            target,
-        ) or r.get("joint") is not None:
-            continue
+    rows = select(
+        records, dataset=dataset, protocol=protocol, metric=metric, target=target, joint=None
+    )
+    for r in rows:
         value = np.inf if r["value"] is None else r["value"]
         acc.setdefault(r["learner"], {}).setdefault(r[x_field], []).append(value)
     out = {}
@@ -47,9 +41,9 @@ def _series(records, dataset, protocol, metric, target, x_field):
 _CEILING = 1e4
 
 
-def _plot(ax, series, scale=1.0):
+def _plot(ax, series, titles, scale=1.0):
     for learner, (x, mean, std) in series.items():
-        label = LEARNER_TITLES.get(learner, learner)
+        label = titles.get(learner, learner)
         y = np.minimum(np.nan_to_num(mean * scale, nan=_CEILING, posinf=_CEILING), _CEILING)
         if np.any(y >= _CEILING):
             label += " (capped: diverged)"
@@ -61,10 +55,10 @@ def _plot(ax, series, scale=1.0):
         ax.fill_between(x[ok], low[ok], high[ok], alpha=0.15)
 
 
-def _line_figure(series, path, title, xlabel, ylabel, scale=1.0, logx=False) -> Path:
+def _line_figure(series, path, titles, title, xlabel, ylabel, scale=1.0, logx=False) -> Path:
     """One log-y panel of learner curves, saved as PNG."""
     fig, ax = plt.subplots(figsize=(6, 4))
-    _plot(ax, series, scale=scale)
+    _plot(ax, series, titles, scale=scale)
     if logx:
         ax.set_xscale("log")
     ax.set_yscale("log")
@@ -74,23 +68,17 @@ def _line_figure(series, path, title, xlabel, ylabel, scale=1.0, logx=False) -> 
     ax.legend(fontsize=8)
     ax.set_title(title)
     fig.tight_layout()
-    fig.savefig(path, dpi=120)
-    plt.close(fig)
-    return path
+    return save_figure(fig, path, dpi=120)
 
 
-def _file_stem(dataset: str) -> str:
-    """A file-name part for a data set: its name, or the stem of a --data file's path.
+def write_figures(
+    records: list[dict[str, Any]], out: Path, titles: Mapping[str, str] | None = None
+) -> list[Path]:
+    """Write every figure the records allow into ``out``; return their paths.
 
-    A path used as is would put the figure beside the data (an absolute path
-    replaces the folder it is joined to).
+    ``titles`` maps a learner's name to its legend entry (the name itself if absent).
     """
-    stem = Path(dataset).stem if ("/" in dataset or "." in dataset) else dataset
-    return re.sub(r"[^A-Za-z0-9_.-]+", "-", stem) or "data"
-
-
-def write_figures(records: list[dict[str, Any]], out: Path) -> list[Path]:
-    """Write every figure the records allow into ``out``; return their paths."""
+    titles = titles or {}
     written = []
     datasets = sorted({r["dataset"] for r in records})
     for dataset in datasets:
@@ -104,7 +92,7 @@ def write_figures(records: list[dict[str, Any]], out: Path) -> list[Path]:
         if any(conv.values()):
             fig, axes = plt.subplots(2, 2, figsize=(10, 7), sharex=True)
             for ax, ((kind, target), series) in zip(axes.flat, conv.items(), strict=True):
-                _plot(ax, series)
+                _plot(ax, series, titles)
                 ax.set_yscale("log")
                 ax.set_title(f"{kind}, {target}")
                 ax.set_ylabel("nMSE")
@@ -114,16 +102,15 @@ def write_figures(records: list[dict[str, Any]], out: Path) -> list[Path]:
             axes[0, 0].legend(fontsize=8)
             fig.suptitle(f"{dataset}: convergence on one fixed test trajectory")
             fig.tight_layout()
-            path = out / f"{_file_stem(dataset)}_convergence.png"
-            fig.savefig(path, dpi=120)
-            plt.close(fig)
-            written.append(path)
+            path = out / f"{file_stem(dataset)}_convergence.png"
+            written.append(save_figure(fig, path, dpi=120))
         hor = _series(records, dataset, "horizons", "error_m", "operational", "horizon")
         if hor:
             written.append(
                 _line_figure(
                     hor,
-                    out / f"{_file_stem(dataset)}_horizons.png",
+                    out / f"{file_stem(dataset)}_horizons.png",
+                    titles,
                     title=f"{dataset}: operational-space error against horizon",
                     xlabel="prediction horizon (steps)",
                     ylabel="end-effector position error (mm)",
@@ -135,7 +122,8 @@ def write_figures(records: list[dict[str, Any]], out: Path) -> list[Path]:
             written.append(
                 _line_figure(
                     tim,
-                    out / f"{_file_stem(dataset)}_timing.png",
+                    out / f"{file_stem(dataset)}_timing.png",
+                    titles,
                     title=f"{dataset}: cost of one update",
                     xlabel="training samples seen",
                     ylabel="seconds per model update",

@@ -23,7 +23,6 @@ from typing import Any
 
 import numpy as np
 from sklearn.base import clone
-from sklearn.linear_model import LinearRegression
 
 from robomodel import datasets
 from robomodel.bench.specs import (
@@ -41,18 +40,20 @@ from robomodel.data import TrajectorySet, read
 from robomodel.data.rosbag import BAG_SUFFIXES
 from robomodel.errors import ConfigError
 from robomodel.eval import protocols
-from robomodel.learners.reservoir import PCESN
+from robomodel.learners import registry
 from robomodel.models import ForwardDynamics, Persistence
 
 __all__ = [
     "DEFAULT_LEARNERS",
-    "LEARNERS",
+    "LEARNER_TITLES",
     "PROTOCOLS",
+    "VARIANTS",
     "Cell",
     "ForwardDynamicsStudy",
     "StudySpec",
     "available_learners",
     "cells",
+    "learners",
     "make_model",
     "run_cell",
 ]
@@ -76,119 +77,121 @@ def _torque_columns(n_joints: int) -> list[int]:
     return list(range(2 * n_joints, 3 * n_joints))
 
 
-def _pcesn(seed: int, n_joints: int, **params: Any) -> ForwardDynamics:
-    return ForwardDynamics(PCESN(**{**params, "random_state": seed}))
+@dataclass(frozen=True)
+class Variant:
+    """A study variant of a registry learner: the learner with some parameters set, in a
+    ForwardDynamics with some model options (``params`` and ``model`` may depend on the
+    number of joints; a spec's ``learner_params`` override them)."""
+
+    learner: str
+    title: str
+    params: Callable[[int], dict[str, Any]] = lambda n: {}
+    simulator: bool = False  # state-noise injection, chosen by inner validation
 
 
-def _pcesn_lags(seed: int, n_joints: int, **params: Any) -> ForwardDynamics:
+# The variants of the study, on registry learners. Any registry learner is also a learner of
+# the study under its own name (static regressors and sequence learners alike: ForwardDynamics
+# takes both).
+VARIANTS: dict[str, Variant] = {
     # Ours: the readout also sees the last READOUT_LAGS inputs, whose differences are the
     # velocities and accelerations a linear readout can use.
-    params = {"readout_lags": READOUT_LAGS, **params, "random_state": seed}
-    return ForwardDynamics(PCESN(**params))
-
-
-def _esn(seed: int, n_joints: int, **params: Any) -> ForwardDynamics:
+    "pcesn-lags": Variant(
+        "pcesn", "PC-ESN++, lagged readout (ours)", lambda n: {"readout_lags": READOUT_LAGS}
+    ),
     # The ablation of PC-ESN++'s Hebbian layer: a plain leaky ESN with the same readout.
-    return ForwardDynamics(PCESN(**{"hebbian_rate": 0.0, **params, "random_state": seed}))
-
-
-def _pcesn_sim(seed: int, n_joints: int, **params: Any) -> ForwardDynamics:
+    "esn": Variant("pcesn", "ESN (no Hebbian layer)", lambda n: {"hebbian_rate": 0.0}),
     # Trained to be rolled out: the reservoir hears only the torques, which a rollout
     # knows exactly, and state-noise injection teaches the readout to steer back.
-    learner = PCESN(
-        **{"reservoir_inputs": _torque_columns(n_joints), **params, "random_state": seed}
-    )
-    return ForwardDynamics(learner, state_noise=SIM_STATE_NOISE, random_state=seed)
-
-
-def _linear(seed: int, n_joints: int, **params: Any) -> ForwardDynamics:
-    return ForwardDynamics(LinearRegression(**params))
-
-
-def _linear_sim(seed: int, n_joints: int, **params: Any) -> ForwardDynamics:
-    return ForwardDynamics(
-        LinearRegression(**params), state_noise=SIM_STATE_NOISE, random_state=seed
-    )
-
-
-def _persistence(seed: int, n_joints: int, **params: Any) -> ForwardDynamics:
-    return Persistence()
-
-
-def _gp(seed: int, n_joints: int, **params: Any) -> ForwardDynamics:
-    from robomodel.learners.gp import GaussianProcess
-
-    return ForwardDynamics(GaussianProcess(**{**params, "random_state": seed}))
-
-
-def _lwbr(seed: int, n_joints: int, **params: Any) -> ForwardDynamics:
-    from robomodel.learners.local import LWBR
-
-    return ForwardDynamics(LWBR(**params))
-
-
-def _reservoirpy(seed: int, n_joints: int, **params: Any) -> ForwardDynamics:
-    from robomodel.learners.peers import ReservoirPyESN
-
-    # ReservoirPyESN's defaults are PC-ESN++'s reservoir settings.
-    return ForwardDynamics(ReservoirPyESN(**{**params, "random_state": seed}))
-
-
-LEARNERS: dict[str, Callable[..., ForwardDynamics]] = {
-    "pcesn": _pcesn,
-    "pcesn-sim": _pcesn_sim,
-    "pcesn-lags": _pcesn_lags,
-    "esn": _esn,
-    "gp": _gp,
-    "lwbr": _lwbr,
-    "persistence": _persistence,
-    "linear": _linear,
-    "linear-sim": _linear_sim,
-    "reservoirpy": _reservoirpy,
+    "pcesn-sim": Variant(
+        "pcesn",
+        "PC-ESN++ simulator",
+        lambda n: {"reservoir_inputs": _torque_columns(n)},
+        simulator=True,
+    ),
+    "linear-sim": Variant("linear", "linear LS simulator", simulator=True),
 }
+MODELS = ("persistence",)  # models that learn nothing; and rbd, residual:NAME with a robot
+# The study's comparison (PC-ESN++ against GP, LWBR and the trivial baselines), in its order.
+STUDY_LEARNERS = (
+    "pcesn",
+    "pcesn-sim",
+    "pcesn-lags",
+    "esn",
+    "gp",
+    "lwbr",
+    "persistence",
+    "linear",
+    "linear-sim",
+    "reservoirpy",
+)
 
-LEARNER_TITLES = {
-    "pcesn": "PC-ESN++",
-    "pcesn-sim": "PC-ESN++ simulator",
-    "pcesn-lags": "PC-ESN++, lagged readout (ours)",
-    "esn": "ESN (no Hebbian layer)",
-    "linear-sim": "linear LS simulator",
-    "gp": "GP",
-    "lwbr": "LWBR",
-    "persistence": "persistence",
-    "linear": "linear LS",
-    "reservoirpy": "ReservoirPy ESN",
-}
+
+def learners() -> tuple[str, ...]:
+    """Every learner name of the study: its variants, its models and every registry learner."""
+    return (*dict.fromkeys([*STUDY_LEARNERS, *VARIANTS, *MODELS, *registry.names()]),)
 
 
-_OPTIONAL = {
-    "gp": "robomodel.learners.gp",
-    "lwbr": "robomodel.learners.local",
-    "reservoirpy": "reservoirpy",
-}
+def _base(name: str) -> str | None:
+    """The registry learner under ``name`` (None for a model that learns nothing)."""
+    if name in VARIANTS:
+        return VARIANTS[name].learner
+    return None if name in MODELS else name
 
 
 def available_learners() -> tuple[str, ...]:
     """Learner names whose code and dependencies are installed."""
-    from importlib.util import find_spec
-
     return tuple(
-        name for name in LEARNERS if name not in _OPTIONAL or find_spec(_OPTIONAL[name]) is not None
+        name for name in learners() if _base(name) is None or registry.available(_base(name))
     )
 
 
-DEFAULT_LEARNERS = available_learners()
+def _titles() -> dict[str, str]:
+    titles = {name: registry.get(name).title for name in registry.names()}
+    titles.update({name: v.title for name, v in VARIANTS.items()})
+    return {**titles, "persistence": "persistence"}
+
+
+class _Titles(Mapping[str, str]):
+    """Display names of the study's learners, read from the registry when asked (so a learner
+    registered later has its title)."""
+
+    def __getitem__(self, name: str) -> str:
+        return _titles()[name]
+
+    def __iter__(self) -> Iterator[str]:
+        return iter(_titles())
+
+    def __len__(self) -> int:
+        return len(_titles())
+
+
+LEARNER_TITLES: Mapping[str, str] = _Titles()
+DEFAULT_LEARNERS = tuple(n for n in STUDY_LEARNERS if n in available_learners())
 
 
 def check_learner(name: str) -> None:
     """ConfigError unless ``name`` is a learner, ``rbd`` or ``residual:LEARNER``."""
     base = name.split(":", 1)[1] if name.startswith("residual:") else name
-    if name != "rbd" and base not in LEARNERS:
+    if name != "rbd" and base not in learners():
         raise ConfigError(
-            f"unknown learner {name!r}; choose from {', '.join(LEARNERS)}, rbd or residual:NAME"
+            f"unknown learner {name!r}; choose from {', '.join(learners())}, rbd or residual:NAME"
         )
     if base != "rbd" and base not in available_learners():
-        raise ConfigError(f"learner {base!r} is not installed here (pip install reservoirpy)")
+        requires = registry.get(_base(base)).tags.requires or "its dependencies"
+        raise ConfigError(f"learner {base!r} is not installed here (pip install {requires})")
+
+
+def _learned(name: str, seed: int, n_joints: int, params: dict[str, Any]) -> ForwardDynamics:
+    """The ForwardDynamics of learner or variant ``name``."""
+    if name in MODELS:
+        return Persistence()
+    variant = VARIANTS.get(name)
+    if variant is None:
+        return ForwardDynamics(registry.make(name, seed, **params))
+    learner = registry.make(variant.learner, seed, **{**variant.params(n_joints), **params})
+    if variant.simulator:
+        return ForwardDynamics(learner, state_noise=SIM_STATE_NOISE, random_state=seed)
+    return ForwardDynamics(learner)
 
 
 def make_model(
@@ -218,7 +221,7 @@ def make_model(
             state_noise=inner.state_noise,
             random_state=inner.random_state,
         )
-    return LEARNERS[name](seed, n_joints, **(params or {}))
+    return _learned(name, seed, n_joints, dict(params or {}))
 
 
 # ---------------------------------------------------------------------- the grid
@@ -278,10 +281,10 @@ class StudySpec:
                 raise ConfigError(f"{source}: field 'learners[{i}]': {err}") from None
         for name in self.learner_params:
             base = name.split(":", 1)[1] if name.startswith("residual:") else name
-            if name != "rbd" and base not in LEARNERS:
+            if name != "rbd" and base not in learners():
                 raise ConfigError(
                     f"{source}: field 'learner_params': no learner {name!r}; "
-                    f"choose from {', '.join(LEARNERS)}, rbd or residual:NAME"
+                    f"choose from {', '.join(learners())}, rbd or residual:NAME"
                 )
 
     def to_dict(self) -> dict[str, Any]:
@@ -607,12 +610,16 @@ class ForwardDynamicsStudy:
     def run_cell(self, cell: Cell) -> list[dict[str, Any]]:
         return run_cell(cell, self.spec)
 
-    def write_outputs(self, records: list[dict[str, Any]], out: Path) -> None:
+    def write_outputs(
+        self, records: list[dict[str, Any]], out: Path, arrays: dict[str, Any]
+    ) -> None:
         from robomodel.bench.figures import write_figures
         from robomodel.bench.tables import write_tables
 
-        write_tables(records, self.spec, out / "results.md")
-        write_figures(records, out)
+        # The report modules take the titles: they never import this module (no cycle).
+        titles = dict(LEARNER_TITLES)
+        write_tables(records, self.spec, out / "results.md", titles)
+        write_figures(records, out, titles)
 
 
 def iter_groups(all_cells: Iterable[Cell]) -> Iterator[list[Cell]]:

@@ -36,9 +36,10 @@ from scipy.spatial.transform import Rotation
 
 from robomodel import ik
 from robomodel.bench.engine import write_json_atomic
+from robomodel.bench.report import pyplot, save_figure, write_markdown
 from robomodel.errors import ConfigError
 from robomodel.robots import Robot
-from robomodel.robots import load as load_robot
+from robomodel.robots import resolve as load_robot  # a registry name or a URDF path
 
 __all__ = ["SOLVERS", "make_solver", "run_ik_bench"]
 
@@ -345,18 +346,14 @@ def run_ik_bench(
         "solves_per_second: wall clock; solves_per_cpu_second: per second of this process's "
         "CPU time (in-process solvers only), which a loaded machine does not inflate.",
     ]
-    (out / "results.md").write_text("\n".join(lines) + "\n")
+    write_markdown(out / "results.md", lines)
     _error_figure(errors, out / "ik_errors.png", robot_name)
     return records
 
 
 def _error_figure(errors: dict[str, np.ndarray], path: Path, robot_name: str) -> None:
     """Fraction of poses solved against the tolerance (max of m and rad), per solver."""
-    import matplotlib
-
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-
+    plt = pyplot()
     fig, ax = plt.subplots(figsize=(6.4, 4.0))
     grid = np.logspace(-9, 0, 200)
     for name, err in errors.items():
@@ -369,5 +366,4 @@ def _error_figure(errors: dict[str, np.ndarray], path: Path, robot_name: str) ->
     ax.set_title(f"IK solvers on random reachable {robot_name} poses")
     ax.legend(fontsize=7)
     fig.tight_layout()
-    fig.savefig(path, dpi=120)
-    plt.close(fig)
+    save_figure(fig, path, dpi=120)

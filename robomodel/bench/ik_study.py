@@ -29,13 +29,14 @@ from __future__ import annotations
 
 import time
 from dataclasses import asdict, dataclass, field
-from functools import cache
+from functools import cache, partial
 from pathlib import Path
 from typing import Any
 
 import numpy as np
 from scipy.spatial.transform import Rotation
 
+from robomodel.bench.report import first, fmt, pyplot, save_figure, write_markdown
 from robomodel.bench.reported import IK_STUDY_REPORTED, IK_STUDY_SOURCE
 from robomodel.bench.specs import SEED, array, check, integer, mapping, number, record, string
 from robomodel.errors import ConfigError
@@ -333,7 +334,9 @@ class IkStudy:
 
     # -- outputs ----------------------------------------------------------------------------
 
-    def write_outputs(self, records: list[dict[str, Any]], out: Path) -> None:
+    def write_outputs(
+        self, records: list[dict[str, Any]], out: Path, arrays: dict[str, Any]
+    ) -> None:
         write_tables(records, self.spec, out / "results.md")
         write_figure(records, out / "ik_study.png")
 
@@ -346,21 +349,8 @@ _TITLES = {
 }
 
 
-def _value(records: list[dict], table: str, variant: str, metric: str, **match: Any) -> Any:
-    for r in records:
-        if (r["table"], r["variant"], r["metric"]) == (table, variant, metric) and all(
-            r.get(k) == v for k, v in match.items()
-        ):
-            return r
-    return None
-
-
-def _fmt(value: Any) -> str:
-    if value is None:
-        return "-"
-    if isinstance(value, int):
-        return str(value)
-    return f"{value:.4g}"
+# Four significant digits in g notation (0.008888, 2.756e+04), as the study's tables print.
+_g4 = partial(fmt, digits=4, fixed_range=None)
 
 
 def write_tables(records: list[dict], spec: IkStudySpec, path: Path) -> None:
@@ -396,20 +386,20 @@ def write_tables(records: list[dict], spec: IkStudySpec, path: Path) -> None:
             "|---|---|---|---|---|---|---|---|---|---|",
         ]
         for v in names:
-            ours = {m: _value(records, table, v, m) for m in ("mse", "position_error_m")}
-            ours |= {
-                m: _value(records, table, v, m) for m in ("orientation", "orientation_error_rad")
+            ours = {
+                m: first(records, table=table, variant=v, metric=m)
+                for m in ("mse", "position_error_m", "orientation", "orientation_error_rad")
             }
             if ours["mse"] is None:
                 continue
             study = IK_STUDY_REPORTED.get((table, v), {})
             r = ours["mse"]
             lines.append(
-                f"| {v} | {_fmt(r['value'])} | {_fmt(study.get('mse'))} "
-                f"| {_fmt(ours['position_error_m']['value'])} "
-                f"| {_fmt(study.get('position_error_m'))} "
-                f"| {_fmt(ours['orientation']['value'])} | {_fmt(study.get('orientation'))} "
-                f"| {_fmt(ours['orientation_error_rad']['value'])} | {r['epochs']} "
+                f"| {v} | {_g4(r['value'])} | {_g4(study.get('mse'))} "
+                f"| {_g4(ours['position_error_m']['value'])} "
+                f"| {_g4(study.get('position_error_m'))} "
+                f"| {_g4(ours['orientation']['value'])} | {_g4(study.get('orientation'))} "
+                f"| {_g4(ours['orientation_error_rad']['value'])} | {r['epochs']} "
                 f"| {r['train_seconds']:.0f} |"
             )
         lines.append("")
@@ -431,23 +421,19 @@ def write_tables(records: list[dict], spec: IkStudySpec, path: Path) -> None:
             row = {r["metric"]: r for r in records if r["table"] == "classic" and r["method"] == m}
             study = IK_STUDY_REPORTED.get(("classic", m), {})
             lines.append(
-                f"| {m} | {_fmt(row['joint_mse']['value'])} | {_fmt(study.get('joint_mse'))} "
-                f"| {row['failures']['value']} | {_fmt(study.get('failures'))} "
-                f"| {row['failures']['n_poses']} | {_fmt(row['success_rate_1mm']['value'])} "
-                f"| {_fmt(row['position_error_m']['value'])} "
-                f"| {_fmt(row['seconds_total']['value'])} | {_fmt(study.get('seconds_total'))} |"
+                f"| {m} | {_g4(row['joint_mse']['value'])} | {_g4(study.get('joint_mse'))} "
+                f"| {row['failures']['value']} | {_g4(study.get('failures'))} "
+                f"| {row['failures']['n_poses']} | {_g4(row['success_rate_1mm']['value'])} "
+                f"| {_g4(row['position_error_m']['value'])} "
+                f"| {_g4(row['seconds_total']['value'])} | {_g4(study.get('seconds_total'))} |"
             )
         lines.append("")
-    path.write_text("\n".join(lines) + "\n")
+    write_markdown(path, lines)
 
 
 def write_figure(records: list[dict], path: Path) -> None:
     """Mean position error per variant of Tables 2-5, ours beside the study's."""
-    import matplotlib
-
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-
+    plt = pyplot()
     tables = [
         t
         for t in ("encoding", "scaler", "network", "curriculum")
@@ -470,5 +456,4 @@ def write_figure(records: list[dict], path: Path) -> None:
         ax.set_ylabel("mean position error (m)")
     axes[0][0].legend()
     fig.tight_layout()
-    fig.savefig(path, dpi=120)
-    plt.close(fig)
+    save_figure(fig, path, dpi=120)

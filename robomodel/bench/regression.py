@@ -21,8 +21,9 @@ Records: dataset, learner, task, protocol, fold, metric (``nmse``,
 
 from __future__ import annotations
 
+import hashlib
 import time
-from collections.abc import Callable, Sequence
+from collections.abc import Sequence
 from dataclasses import asdict, dataclass, field, replace
 from functools import lru_cache
 from pathlib import Path
@@ -34,178 +35,47 @@ from sklearn.compose import TransformedTargetRegressor
 from sklearn.pipeline import make_pipeline
 from sklearn.preprocessing import StandardScaler
 
-from robomodel import datasets
+from robomodel import datasets, robots
 from robomodel.bench.specs import SEED, array, check, integer, mapping, number, record, string
 from robomodel.data import TrajectorySet, read
 from robomodel.errors import ConfigError
 from robomodel.eval.metrics import nmse
+from robomodel.learners import registry
 
-__all__ = ["LEARNERS", "TASKS", "RegressionSpec", "RegressionStudy", "make_learner"]
+__all__ = ["TASKS", "RegressionSpec", "RegressionStudy", "learners", "make_learner"]
 
 TASKS = ("inverse-dynamics", "forward-kinematics", "velocity-kinematics")
 PROTOCOLS = ("batch", "online")
 
 
-def _ls(seed: int, **p: Any) -> Any:
-    from robomodel.learners.linear import LeastSquares
-
-    return LeastSquares(**p)
-
-
-def _ridge(seed: int, **p: Any) -> Any:
-    from robomodel.learners.linear import Ridge
-
-    return Ridge(**{"alpha": 1e-3, **p})
-
-
-def _rls(seed: int, **p: Any) -> Any:
-    from robomodel.learners.linear import RecursiveLeastSquares
-
-    return RecursiveLeastSquares(**p)
-
-
-def _rbfn(seed: int, **p: Any) -> Any:
-    from robomodel.learners.basis import RBFN
-
-    return RBFN(
-        **{"centres": "kmeans", "n_centres": 200, "overlap": 2.0, "random_state": seed, **p}
-    )
-
-
-def _krr(seed: int, **p: Any) -> Any:
-    from robomodel.learners.basis import KernelRidge
-
-    return KernelRidge(**{"length_scale": 4.0, "alpha": 0.1, **p})
-
-
-def _gp(seed: int, **p: Any) -> Any:
-    from robomodel.learners.gp import GaussianProcess
-
-    return GaussianProcess(**{"random_state": seed, **p})
-
-
-def _irfrls(seed: int, **p: Any) -> Any:
-    from robomodel.learners.basis import IRFRLS
-
-    return IRFRLS(
-        **{"n_features": 1000, "length_scale": 4.0, "alpha": 0.1, "random_state": seed, **p}
-    )
-
-
-def _issgpr(seed: int, **p: Any) -> Any:
-    from robomodel.learners.basis import ISSGPR
-
-    return ISSGPR(**{"n_frequencies": 500, "length_scale": 4.0, "random_state": seed, **p})
-
-
-def _lwr(seed: int, **p: Any) -> Any:
-    from robomodel.learners.local import LWR
-
-    return LWR(
-        **{
-            "centres": "kmeans",
-            "n_fields": 100,
-            "overlap": 0.8,
-            "ridge": 0.1,
-            "random_state": seed,
-            **p,
-        }
-    )
-
-
-def _lwpr(seed: int, **p: Any) -> Any:
-    from robomodel.learners.lwpr import LWPR
-
-    return LWPR(**{"init_D": 1.0, "random_state": seed, **p})
-
-
-def _xcsf(seed: int, **p: Any) -> Any:
-    from robomodel.learners.xcsf import XCSF
-
-    # delta_rls: the prior variance of each local model's weights (P0 = delta I, targets and
-    # inputs standardised). The learner's 1000 is almost flat, and a 21-input local model of
-    # a 7-DoF arm fitted on the few samples its field holds then extrapolates wildly. On the
-    # validation trajectories (fit 3-6, score 7) 0.1 against 1000: planar-3r 0.065 / 0.066,
-    # Baxter 0.40 / 73, KUKA 3.6 / 82 (1: 0.11, 0.27, 4.6), so 0.1 serves all three.
-    return XCSF(
-        **{
-            "n_iterations": 60000,
-            "population_size": 800,
-            "epsilon0": 0.2,
-            "cover_width_range": (0.5, 2.0),
-            "delta_rls": 0.1,
-            "random_state": seed,
-            **p,
-        }
-    )
-
-
-def _gmr(seed: int, **p: Any) -> Any:
-    from robomodel.learners.mixture import GMR
-
-    # reg_covar: added to every component's covariance diagonal (standardised units). At
-    # scikit-learn's 1e-6 a component's conditional slope Sigma_yx Sigma_xx^-1 follows the
-    # few samples it holds and extrapolates. On the validation trajectories (fit 3-6, score
-    # 7), 10 components, reg_covar 1e-6 / 1e-3 / 1e-2 / 1e-1: planar-3r 1.44 / 1.05 / 0.41 /
-    # 0.66, Baxter 40 / 0.59 / 0.57 / 0.56, KUKA 2023 / 6.0 / 2.6 / 2.1; 1e-2 serves all.
-    return GMR(**{"n_components": 10, "reg_covar": 1e-2, "random_state": seed, **p})
-
-
-def _mlp(seed: int, **p: Any) -> Any:
-    from robomodel.learners.neural import MLP
-
-    return MLP(**{"random_state": seed, **p})
-
-
-# Default settings: chosen on validation trajectories 3-6 -> 7 of simulate:planar-3r, never on
-# a test fold (benchmarks/validate_regression.py); the same on every data set.
-LEARNERS: dict[str, Callable[..., Any]] = {
-    "ls": _ls,
-    "ridge": _ridge,
-    "rls": _rls,
-    "rbfn": _rbfn,
-    "krr": _krr,
-    "gp": _gp,
-    "irfrls": _irfrls,
-    "issgpr": _issgpr,
-    "lwr": _lwr,
-    "lwpr": _lwpr,
-    "xcsf": _xcsf,
-    "gmr": _gmr,
-    "mlp": _mlp,
-}
-
-# Local learners whose receptive fields see the joint positions only. Every task's inputs start
-# with q, and given q the targets are (nearly) linear in the rest: tau in ddq, the hand's
-# velocity in dq. On validation it won for both: 0.14 against 0.35 for LWR, 0.066 against 0.23
-# for XCSF (each against its best setting on all columns).
-_FIELDS_ON_Q = {"lwr": "field_columns", "xcsf": "condition_columns"}
-# Memory-based learners keep (and invert) their training set: they see at most this many
-# samples, drawn evenly from the training trajectories, and the records say so.
-MAX_TRAIN = {"krr": 3000, "gp": 5000, "gmr": 10000}
 PHYSICS = ("rbd",)  # and residual:NAME, on inverse dynamics with a robot
 
 
+def learners() -> tuple[str, ...]:
+    """The learners this study runs: every registered static regressor (the reservoirs, which
+    take sequences, are the forward-dynamics study's)."""
+    return registry.names(sequence=False)
+
+
 def make_learner(name: str, seed: int = 0, params: dict[str, Any] | None = None) -> Any:
-    """A fresh learner ``name`` behind input and target standardisation."""
-    if name not in LEARNERS:
-        raise ConfigError(f"unknown learner {name!r}; choose from {', '.join(LEARNERS)}")
-    core = LEARNERS[name](seed, **(params or {}))
+    """A fresh learner ``name`` (registry defaults, then ``params``) behind input and target
+    standardisation."""
+    check_learner_name(name, physics=False)
+    core = registry.make(name, seed, **(params or {}))
     return TransformedTargetRegressor(
         regressor=make_pipeline(StandardScaler(), core), transformer=StandardScaler()
     )
 
 
-def check_learner_name(name: str) -> None:
-    """ConfigError unless ``name`` is a learner, a physics model or ``residual:LEARNER``."""
-    base = name.split(":", 1)[1] if name.startswith("residual:") else name
-    if name in PHYSICS:
+def check_learner_name(name: str, physics: bool = True) -> None:
+    """ConfigError unless ``name`` is a learner of :func:`learners` or, with ``physics``, a
+    physics model (``rbd``) or ``residual:LEARNER``."""
+    base = name.split(":", 1)[1] if physics and name.startswith("residual:") else name
+    if physics and name in PHYSICS:
         return
-    if base not in LEARNERS:
-        raise ConfigError(
-            f"unknown learner {name!r}; choose from {', '.join([*LEARNERS, *PHYSICS])} "
-            "or residual:NAME"
-        )
+    if base not in learners():
+        extra = f", {', '.join(PHYSICS)} or residual:NAME" if physics else ""
+        raise ConfigError(f"unknown learner {name!r}; choose from {', '.join(learners())}{extra}")
 
 
 # The settings of a regression run, their types and ranges (learner names by name, below).
@@ -222,6 +92,7 @@ SCHEMA = record(
         "simulate_trajectories": integer(2),  # leave-one-out needs two
         "simulate_duration": number(exclusive_minimum=0),
         "learner_params": mapping(mapping()),
+        "robot": string(),
     }
 )
 
@@ -241,9 +112,14 @@ class RegressionSpec:
     simulate_trajectories: int = 8
     simulate_duration: float = 20.0
     learner_params: dict[str, dict[str, Any]] = field(default_factory=dict)
+    # The nominal robot of rbd and residual:NAME (a registry name or a URDF path), in place
+    # of the robot the data name; None: the data's.
+    robot: str | None = None
 
     def __post_init__(self) -> None:
         check(self.to_dict(), SCHEMA, "RegressionSpec")
+        if self.robot is not None and not self.robot:
+            raise ConfigError("RegressionSpec: robot must be a registry name or a URDF path")
         for name in self.learner_params:
             check_learner_name(name)
         if self.task not in TASKS:
@@ -260,7 +136,10 @@ class RegressionSpec:
                 raise ConfigError(f"{name} is a physics model of inverse dynamics only")
 
     def to_dict(self) -> dict[str, Any]:
-        return asdict(self)
+        out = asdict(self)
+        if out["robot"] is None:  # the data's robot: the spec (and cell keys) as before
+            del out["robot"]
+        return out
 
 
 @lru_cache(maxsize=8)
@@ -301,10 +180,14 @@ def _content_digest(data: TrajectorySet) -> str:
     return sha.hexdigest()
 
 
-def _robot_of(data: TrajectorySet) -> str:
-    robot = data.robot
+def _robot_of(data: TrajectorySet, override: str | None = None) -> str:
+    """The nominal robot of rbd and residual models: ``override`` (the spec's), else the
+    data's (a registry name or a URDF path)."""
+    robot = override or data.robot
     if not robot:
-        raise ConfigError("this data set names no robot: rbd and residual models need one")
+        raise ConfigError(
+            "this data set names no robot: rbd and residual models need one (give --robot)"
+        )
     return robot
 
 
@@ -320,12 +203,18 @@ def _model(spec: RegressionSpec, learner: str, data: TrajectorySet) -> Any:
 
     params = spec.learner_params.get(learner, {})
     if learner == "rbd":
-        return RigidBodyDynamics(_robot_of(data), **params)
+        return RigidBodyDynamics(_robot_of(data, spec.robot), **params)
     base = learner.removeprefix("residual:")
-    if base in _FIELDS_ON_Q:
-        params = {_FIELDS_ON_Q[base]: tuple(range(data[0].q.shape[1])), **params}
+    # A local learner's receptive fields see the joint positions only (registry tag
+    # field_columns): every task's inputs start with q, and given q the targets are (nearly)
+    # linear in the rest; its own setting, if given, wins.
+    on_q = registry.get(base).tags.field_columns
+    if on_q:
+        params = {on_q: tuple(range(data[0].q.shape[1])), **params}
     if base != learner:
-        return ResidualInverseDynamics(_robot_of(data), make_learner(base, spec.seed, params))
+        return ResidualInverseDynamics(
+            _robot_of(data, spec.robot), make_learner(base, spec.seed, params)
+        )
     est = make_learner(learner, spec.seed, params)
     robot = data.robot if data.robot else None
     if spec.task == "inverse-dynamics":
@@ -333,6 +222,10 @@ def _model(spec: RegressionSpec, learner: str, data: TrajectorySet) -> Any:
     if spec.task == "forward-kinematics":
         return ForwardKinematics(est, robot=robot)
     return VelocityKinematics(est, robot=robot)
+
+
+def _max_train(name: str) -> int | None:
+    return registry.get(name).tags.max_train
 
 
 def _targets(model: Any, traj: Any) -> np.ndarray:
@@ -461,6 +354,12 @@ class RegressionStudy:
             if k not in ("datasets", "learners", "folds")
         }
         settings["learner_params"] = self.spec.learner_params.get(cell.learner, {})
+        robot = self.spec.robot
+        if robot and not robots.is_registered(robot) and Path(robot).is_file():
+            # A URDF file's cells are those of its content, not of its path.
+            with open(robot, "rb") as f:
+                text = f.read(robots.MAX_URDF_BYTES + 1)
+            settings["robot_sha256"] = hashlib.sha256(text).hexdigest()
         return settings
 
     def data_checksum(self, cell: Cell) -> str:
@@ -488,7 +387,8 @@ class RegressionStudy:
             "fold": cell.fold,
         }
         model = _model(self.spec, cell.learner, data)
-        limit = MAX_TRAIN.get(cell.learner.split(":")[-1])
+        # Memory-based learners (registry tag max_train) see at most that many samples.
+        limit = None if cell.learner in PHYSICS else _max_train(cell.learner.split(":")[-1])
         if self.spec.protocol == "online":
             return self._online(model, train, test, base, limit)
         fit_on = _subsample(train, limit)
@@ -563,7 +463,9 @@ class RegressionStudy:
             )
         return records
 
-    def write_outputs(self, records: list[dict[str, Any]], out: Path) -> None:
+    def write_outputs(
+        self, records: list[dict[str, Any]], out: Path, arrays: dict[str, Any]
+    ) -> None:
         from robomodel.bench.regression_report import write_figures, write_tables
 
         write_tables(records, self.spec, out / "results.md")

@@ -2,36 +2,26 @@
 
 from __future__ import annotations
 
-from collections import defaultdict
 from pathlib import Path
 from typing import Any
 
-import matplotlib
-
-matplotlib.use("Agg")
-import matplotlib.pyplot as plt
 import numpy as np
 
-from robomodel.bench.figures import _file_stem
+from robomodel.bench.report import (
+    file_stem,
+    fmt,
+    markdown_row,
+    markdown_table,
+    pyplot,
+    save_figure,
+    select,
+    values,
+    write_markdown,
+)
 
 __all__ = ["unified_view_figure", "write_figures", "write_tables"]
 
-
-def _fmt(value: float | None) -> str:
-    if value is None or not np.isfinite(value):
-        return "-"
-    if abs(value) < 1e-2 or abs(value) >= 1e4:
-        return f"{value:.2e}"
-    return f"{value:.3g}"
-
-
-def _collect(records: list[dict[str, Any]], metric: str, **match: Any) -> dict[tuple, list]:
-    out: dict[tuple, list] = defaultdict(list)
-    for r in records:
-        if r.get("metric") != metric or any(r.get(k) != v for k, v in match.items()):
-            continue
-        out[(r["dataset"], r["learner"], r.get("joint"), r.get("n_train"))].append(r["value"])
-    return out
+plt = pyplot()
 
 
 def write_tables(records: list[dict[str, Any]], spec: Any, path: Path) -> None:
@@ -41,7 +31,7 @@ def write_tables(records: list[dict[str, Any]], spec: Any, path: Path) -> None:
     datasets = sorted({r["dataset"] for r in records})
     for dataset in datasets:
         lines += [f"## {dataset}", ""]
-        rows = [r for r in records if r["dataset"] == dataset]
+        rows = select(records, dataset=dataset)
         learners = [name for name in spec.learners if any(r["learner"] == name for r in rows)]
         if spec.protocol == "online":
             sizes = sorted({r["n_train"] for r in rows if r.get("n_train") is not None})
@@ -49,79 +39,44 @@ def write_tables(records: list[dict[str, Any]], spec: Any, path: Path) -> None:
             lines.append("|---" * (len(sizes) + 2) + "|")
             for name in learners:
                 curve = {
-                    r["n_train"]: r["value"]
-                    for r in rows
-                    if r["learner"] == name and r["metric"] == "nmse"
+                    r["n_train"]: r["value"] for r in select(rows, learner=name, metric="nmse")
                 }
-                upd = [
-                    r["value"]
-                    for r in rows
-                    if r["learner"] == name and r["metric"] == "update_seconds"
-                ]
-                cells = [_fmt(curve.get(n)) for n in sizes]
-                lines.append(f"| {name} | " + " | ".join(cells) + f" | {_fmt(np.median(upd))} |")
+                upd = values(rows, learner=name, metric="update_seconds")
+                cells = [fmt(curve.get(n)) for n in sizes]
+                lines.append(f"| {name} | " + " | ".join(cells) + f" | {fmt(np.median(upd))} |")
             lines.append("")
             continue
         joints = sorted(
             {r["joint"] for r in rows if r.get("joint") is not None},
             key=lambda j: [r.get("joint") for r in rows].index(j),
         )
-        mean = {
-            name: [
-                r["value"]
-                for r in rows
-                if r["learner"] == name and r["metric"] == "nmse" and r.get("joint") is None
-            ]
-            for name in learners
-        }
+        mean = {name: values(rows, learner=name, metric="nmse", joint=None) for name in learners}
         ls = np.mean(mean["ls"]) if mean.get("ls") else None
         header = ["learner", "nMSE mean", "std", "/ LS", *joints]
         header += ["fit (s)", "predict (us/sample)", "units"]
-        lines.append("| " + " | ".join(header) + " |")
-        lines.append("|---" * len(header) + "|")
+        lines += markdown_table(header, [])
         for name in learners:
-            values = mean[name]
+            nmses = mean[name]
             per_joint = [
-                _fmt(
-                    np.mean(
-                        [
-                            r["value"]
-                            for r in rows
-                            if r["learner"] == name
-                            and r["metric"] == "nmse"
-                            and r.get("joint") == j
-                        ]
-                    )
-                )
-                for j in joints
+                fmt(np.mean(values(rows, learner=name, metric="nmse", joint=j))) for j in joints
             ]
-            fit = [
-                r["value"] for r in rows if r["learner"] == name and r["metric"] == "fit_seconds"
-            ]
-            pred = [
-                r["value"]
-                for r in rows
-                if r["learner"] == name and r["metric"] == "predict_seconds_per_sample"
-            ]
-            size = [
-                r["value"] for r in rows if r["learner"] == name and r["metric"] == "model_size"
-            ]
-            ratio = np.mean(values) / ls if ls else None
+            fit = values(rows, learner=name, metric="fit_seconds")
+            pred = values(rows, learner=name, metric="predict_seconds_per_sample")
+            size = values(rows, learner=name, metric="model_size")
+            ratio = np.mean(nmses) / ls if ls else None
             lines.append(
-                "| "
-                + " | ".join(
+                markdown_row(
                     [
                         name,
-                        _fmt(np.mean(values)),
-                        _fmt(np.std(values)),
-                        _fmt(ratio),
+                        fmt(np.mean(nmses)),
+                        fmt(np.std(nmses)),
+                        fmt(ratio),
                         *per_joint,
-                        _fmt(np.mean(fit)) if fit else "-",
-                        _fmt(1e6 * np.mean(pred)) if pred else "-",
+                        fmt(np.mean(fit)) if fit else "-",
+                        fmt(1e6 * np.mean(pred)) if pred else "-",
                         f"{np.mean(size):.0f}" if size else "-",
                     ]
                 )
-                + " |"
             )
         lines.append("")
     folds = (
@@ -135,14 +90,14 @@ def write_tables(records: list[dict[str, Any]], spec: Any, path: Path) -> None:
         "on validation trajectories of the simulated planar 3R (XCSF's local prior and GMR's "
         "covariance floor also on Baxter's and KUKA's), never on a test fold."
     )
-    path.write_text("\n".join(lines) + "\n")
+    write_markdown(path, lines)
 
 
 def write_figures(records: list[dict[str, Any]], spec: Any, out: Path) -> list[Path]:
     """Per data set: nMSE per output (batch), or learning curves (online)."""
     written = []
     for dataset in sorted({r["dataset"] for r in records}):
-        rows = [r for r in records if r["dataset"] == dataset and r["metric"] == "nmse"]
+        rows = select(records, dataset=dataset, metric="nmse")
         learners = [n for n in spec.learners if any(r["learner"] == n for r in rows)]
         fig, ax = plt.subplots(figsize=(10, 4.5))
         if spec.protocol == "online":
@@ -165,14 +120,9 @@ def write_figures(records: list[dict[str, Any]], spec: Any, out: Path) -> list[P
                     joints.append(r["joint"])
             width = 0.8 / max(1, len(learners))
             for k, name in enumerate(learners):
-                values = [
-                    np.mean(
-                        [r["value"] for r in rows if r["learner"] == name and r.get("joint") == j]
-                    )
-                    for j in joints
-                ]
+                heights = [np.mean(values(rows, learner=name, joint=j)) for j in joints]
                 colour = plt.cm.tab20(k % 20)  # 16 learners: the default cycle repeats at 10
-                ax.bar(np.arange(len(joints)) + k * width, values, width, label=name, color=colour)
+                ax.bar(np.arange(len(joints)) + k * width, heights, width, label=name, color=colour)
             ax.set_xticks(np.arange(len(joints)) + 0.4 - width / 2, joints, rotation=30)
             ax.set(yscale="log", ylabel="nMSE (mean over folds)")
             title = "nMSE per output"
@@ -181,10 +131,8 @@ def write_figures(records: list[dict[str, Any]], spec: Any, out: Path) -> list[P
         ax.legend(fontsize=8, ncol=2)
         fig.tight_layout()
         split = getattr(spec, "split", "trajectory")
-        path = out / f"{_file_stem(dataset)}_{spec.task}_{spec.protocol}_{split}.png"
-        fig.savefig(path, dpi=110)
-        plt.close(fig)
-        written.append(path)
+        path = out / f"{file_stem(dataset)}_{spec.task}_{spec.protocol}_{split}.png"
+        written.append(save_figure(fig, path, dpi=110))
     return written
 
 
@@ -250,7 +198,4 @@ def unified_view_figure(path: Path, seed: int = 0) -> Path:
         "(bottom), local models (red)"
     )
     fig.tight_layout()
-    path.parent.mkdir(parents=True, exist_ok=True)
-    fig.savefig(path, dpi=110)
-    plt.close(fig)
-    return path
+    return save_figure(fig, path, dpi=110)

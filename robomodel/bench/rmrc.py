@@ -67,8 +67,10 @@ metric, value. Metrics: ``final_error_m`` (hand to goal at the end of the trial)
 
 from __future__ import annotations
 
+import itertools
 import time
 from collections.abc import Callable
+from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
@@ -80,6 +82,7 @@ import numpy as np
 import pinocchio as pin
 
 from robomodel.bench.engine import write_json_atomic
+from robomodel.bench.report import fmt, values, write_markdown
 from robomodel.bench.specs import (
     SEED,
     array,
@@ -104,6 +107,7 @@ from robomodel.control.rmrc import (
 )
 from robomodel.envs import ReachingEnv
 from robomodel.errors import ConfigError
+from robomodel.learners import registry
 from robomodel.models import (
     ForwardKinematics,
     InverseDynamics,
@@ -111,13 +115,15 @@ from robomodel.models import (
     RigidBodyDynamics,
     VelocityKinematics,
 )
-from robomodel.robots import Robot
+from robomodel.robots import Robot, is_registered, require_dynamics, resolve
 
 __all__ = [
     "ARMS",
+    "ARM_CONSTANTS",
     "CONTROLLERS",
     "GOAL_SETS",
     "REFERENCES",
+    "ArmConstants",
     "RMRCSettings",
     "jacobian_learner",
     "perturbed_robot",
@@ -125,22 +131,81 @@ __all__ = [
     "run_trial",
 ]
 
-ARMS = ("planar-2r", "planar-3r", "anthropomorphic-3r", "icub-left-arm")
+
+@dataclass(frozen=True)
+class ArmConstants:
+    """What the study needs to know of an arm: the babbling span (fraction of each joint's
+    range), the spread (rad) of near goals' configurations about the home posture, and
+    the distances (m) of near and far goals from the home hand."""
+
+    span: float
+    goal_spread: float
+    near: tuple[float, float]
+    far: tuple[float, float]
+
+    @classmethod
+    def derived(cls, robot: Robot, home: np.ndarray) -> ArmConstants:
+        """The constants of an arm without its own, from its reach R at ``home``::
+
+            R = sum_i |p_i+1(home) - p_i(home)|  (joint origins p_1..p_n, then the hand)
+            near = (0.05 R, 0.25 R), far = (0.3 R, 0.8 R)
+
+        (the planar arms' distances, whose R is 1-1.2 m), span 0.8 and spread 0.4 rad (the
+        spatial arms').
+        """
+        points = [robot.position(home, frame=j) for j in robot.joint_names]
+        points.append(robot.position(home))
+        reach = float(sum(np.linalg.norm(b - a) for a, b in itertools.pairwise(points)))
+        return cls(0.8, 0.4, (0.05 * reach, 0.25 * reach), (0.3 * reach, 0.8 * reach))
+
+
+# The study's own constants per arm; any other robot (a registry name or a URDF path) gets
+# ArmConstants.derived.
+_PLANAR = ArmConstants(0.5, 0.6, (0.05, 0.25), (0.3, 0.8))
+_SPATIAL = ArmConstants(0.8, 0.4, (0.02, 0.08), (0.08, 0.15))
+ARM_CONSTANTS: dict[str, ArmConstants] = {
+    "planar-2r": _PLANAR,
+    "planar-3r": _PLANAR,
+    "anthropomorphic-3r": _SPATIAL,
+    "icub-left-arm": _SPATIAL,
+}
+# The arms with the study's own constants (every robot can run the study).
+ARMS = tuple(ARM_CONSTANTS)
+# The home posture of an arm without one (envs.reaching.HOME_POSTURES): the most manipulable
+# of this many configurations drawn (seeded) in the central babbling span of its limits.
+HOME_CANDIDATES = 256
 CONTROLLERS = ("true", "constant-J", "learned-J", "learned", "learned-fk")
-JACOBIAN_LEARNERS = ("xcsf", "lwpr")
 GOAL_SETS = ("near", "far")
 REFERENCES = ("minimum-jerk", "step")
-# MLP, GP, LWR and GMR standardise their own columns, LWPR normalises its inputs; the others
-# get the shared Standardised wrapper.
-SELF_SCALING = ("mlp", "gp", "lwr", "gmr", "lwpr")
+# The study's settings of registry learners, over the registry's defaults (every other
+# learner runs at its registry defaults). Jacobian learners on [q, dq], per number of joints:
+# XCSF's conditions on q and linear models on dq (a classifier's slopes are J(q) in its
+# field), at the learner's own delta_rls (1000); LWPR with three passes.
+JACOBIAN_SETTINGS: dict[str, Callable[[int], dict[str, Any]]] = {
+    "xcsf": lambda n: {
+        "epsilon0": 0.01,
+        "cover_width_range": (0.5, 1.5),
+        "delta_rls": 1000.0,
+        "condition_columns": list(range(n)),
+        "prediction_columns": list(range(n, 2 * n)),
+    },
+    "lwpr": lambda n: {"n_passes": 3},
+}
+# Inverse-dynamics learners (frozen or +online); those whose registry tags do not say
+# self_scaling get the shared Standardised wrapper.
+DYNAMICS_SETTINGS: dict[str, dict[str, Any]] = {"lwpr": {"n_passes": 2}}
+# Forward kinematics q -> x of the learned-fk variant.
+FK_SETTINGS: dict[str, Any] = {"init_D": 10.0, "n_passes": 3}
 Progress = Callable[[int, int], None]
 # The arguments of RMRCSettings, their types and ranges (dynamics model names by name).
 SCHEMA = record(
     {
-        "arm": string(ARMS),
+        "arm": string(),
+        "joints": array(string(), nullable=True),
+        "end_effector": {"type": ["string", "null"]},
         "seed": SEED,
         "controllers": array(string(CONTROLLERS)),
-        "jacobian": string(JACOBIAN_LEARNERS),
+        "jacobian": string(),
         "dynamics": array(string()),
         "n_goals": integer(1),
         "n_redundancy_goals": integer(0),
@@ -160,18 +225,32 @@ SCHEMA = record(
 
 def _parse_dynamics(spec: str) -> tuple[str, bool]:
     """(model name, online) of ``NAME`` or ``NAME+online``; ConfigError if unknown."""
-    from robomodel.bench.regression import LEARNERS
-
     name, online = (spec[: -len("+online")], True) if spec.endswith("+online") else (spec, False)
     base = name.split(":", 1)[1] if name.startswith("residual:") else name
-    if name != "rbd" and base not in LEARNERS:
+    if name != "rbd" and base not in dynamics_learners():
         raise ConfigError(
-            f"unknown dynamics model {spec!r}; choose rbd, a learner ({', '.join(LEARNERS)}) "
-            "or residual:LEARNER, optionally with +online"
+            f"unknown dynamics model {spec!r}; choose rbd, a learner "
+            f"({', '.join(dynamics_learners())}) or residual:LEARNER, optionally with +online"
         )
     if online and name == "rbd":
         raise ConfigError("rbd is identified in batch; +online needs a learner with partial_fit")
+    if online and not registry.get(base).tags.online:
+        raise ConfigError(
+            f"{spec}: +online needs a learner with partial_fit; choose from "
+            f"{', '.join(registry.names(online=True, sequence=False))}"
+        )
     return name, online
+
+
+def dynamics_learners() -> tuple[str, ...]:
+    """The inverse-dynamics learners: every registered static regressor."""
+    return registry.names(sequence=False)
+
+
+def jacobian_learners() -> tuple[str, ...]:
+    """The velocity-kinematics learners: every registered static regressor (the Jacobian is
+    read from XCSF's population, else by differences of the learned velocity in dq)."""
+    return registry.names(sequence=False)
 
 
 class RMRCSettings:
@@ -196,20 +275,22 @@ class RMRCSettings:
         reference: str = "minimum-jerk",
         movement_time: float = 1.5,
         broyden: bool = True,
+        *,
+        joints: tuple[str, ...] | None = None,
+        end_effector: str | None = None,
     ) -> None:
         given = {k: v for k, v in locals().items() if k != "self"}  # the arguments, as passed
         for key in ("dynamics", "goal_sets"):  # one bare name is a list of one (the API's)
             if isinstance(given[key], str):
                 given[key] = (given[key],)
         check(given, SCHEMA, "RMRCSettings")
-        if arm not in ARMS:
-            raise ConfigError(f"unknown arm {arm!r}; choose from {', '.join(ARMS)}")
         bad = [c for c in controllers if c not in CONTROLLERS]
         if bad or not controllers:
             raise ConfigError(f"unknown controller(s) {bad}; choose from {', '.join(CONTROLLERS)}")
-        if jacobian not in JACOBIAN_LEARNERS:
+        if jacobian not in jacobian_learners():
             raise ConfigError(
-                f"unknown Jacobian learner {jacobian!r}; choose from {', '.join(JACOBIAN_LEARNERS)}"
+                f"unknown Jacobian learner {jacobian!r}; "
+                f"choose from {', '.join(jacobian_learners())}"
             )
         dynamics = (dynamics,) if isinstance(dynamics, str) else tuple(dynamics)
         goal_sets = (goal_sets,) if isinstance(goal_sets, str) else tuple(goal_sets)
@@ -244,6 +325,40 @@ class RMRCSettings:
         self.goal_sets, self.practice, self.prior_error = goal_sets, practice, prior_error
         self.reference, self.movement_time = reference, float(movement_time)
         self.broyden = bool(broyden)
+        self.joints = None if joints is None else tuple(joints)
+        self.end_effector = end_effector
+        # The arm (a registry name or a URDF path), resolved once: a ConfigError here names a
+        # robot that cannot run the study.
+        self._robot = require_dynamics(resolve(arm, self.joints, end_effector), "RMRCSettings")
+        self._constants = ARM_CONSTANTS.get(arm) or ArmConstants.derived(self._robot, self.home())
+
+    @property
+    def robot(self) -> Robot:
+        """The arm."""
+        return self._robot
+
+    def home(self) -> np.ndarray:
+        """The arm's home posture: :data:`~robomodel.envs.reaching.HOME_POSTURES`, else the
+        most manipulable of :data:`HOME_CANDIDATES` configurations drawn (seed 0) in the
+        central babbling span of the limits, by Yoshikawa's w(q) = sqrt(det(J_p J_p^T)) with
+        J_p the hand's position Jacobian on the task axes."""
+        from robomodel.envs.reaching import HOME_POSTURES, default_axes
+
+        robot = self._robot
+        if robot.name in HOME_POSTURES:
+            return np.asarray(HOME_POSTURES[robot.name], dtype=np.float64)
+        limits = robot.limits
+        centre = np.where(
+            np.isfinite(limits.lower) & np.isfinite(limits.upper),
+            (limits.lower + limits.upper) / 2,
+            0,
+        )
+        rng = np.random.default_rng(0)
+        candidates = centre + 0.8 * (limits.sample(rng, HOME_CANDIDATES, 0.2) - centre)
+        axes = list(default_axes(robot))
+        J = robot.jacobian(candidates)[:, axes]
+        w = np.sqrt(np.maximum(np.linalg.det(J @ np.swapaxes(J, 1, 2)), 0.0))
+        return candidates[int(np.argmax(w))]
 
     def reference_for(
         self, start: np.ndarray, goal: np.ndarray
@@ -259,19 +374,18 @@ class RMRCSettings:
     def planar(self) -> bool:
         return self.arm.startswith("planar")
 
-    # Per arm: babbling span, test-goal sampling spread (rad) and distances (m) per goal set.
+    # Per arm (ARM_CONSTANTS or derived): babbling span, test-goal sampling spread (rad) and
+    # distances (m) per goal set.
     @property
     def span(self) -> float:
-        return 0.5 if self.planar else 0.8
+        return self._constants.span
 
     @property
     def goal_spread(self) -> float:
-        return 0.6 if self.planar else 0.4
+        return self._constants.goal_spread
 
     def goal_distance(self, goal_set: str) -> tuple[float, float]:
-        if goal_set == "far":
-            return (0.3, 0.8) if self.planar else (0.08, 0.15)
-        return (0.05, 0.25) if self.planar else (0.02, 0.08)
+        return self._constants.far if goal_set == "far" else self._constants.near
 
     def controller_names(self) -> list[str]:
         """The controllers run, with ``learned`` expanded to one per dynamics model."""
@@ -292,8 +406,11 @@ class RMRCSettings:
         return (frozen or list(self.dynamics))[0]
 
     def to_dict(self) -> dict[str, Any]:
+        # The robot is named by arm (and joints, end_effector where given): the settings as
+        # before for a registry arm.
+        unset = {k for k in ("joints", "end_effector") if getattr(self, k) is None}
         return {
-            **{k: v for k, v in vars(self).items()},
+            **{k: v for k, v in vars(self).items() if not k.startswith("_") and k not in unset},
             "span": self.span,
             "goal_spread_rad": self.goal_spread,
             "goal_distance_m": {g: self.goal_distance(g) for g in self.goal_sets},
@@ -302,26 +419,17 @@ class RMRCSettings:
 
 
 def jacobian_learner(name: str, n_joints: int, seed: int) -> Any:
-    """The velocity-kinematics learner ``name`` (see the module for its settings)."""
-    from robomodel.learners.lwpr import LWPR
-    from robomodel.learners.xcsf import XCSF
-
-    if name == "xcsf":
-        # Conditions on q, linear models on dq: a classifier's slopes are J(q) in its field.
-        return XCSF(
-            n_iterations=60000,
-            population_size=800,
-            epsilon0=0.01,
-            cover_width_range=(0.5, 1.5),
-            condition_columns=list(range(n_joints)),
-            prediction_columns=list(range(n_joints, 2 * n_joints)),
-            random_state=seed,
+    """The velocity-kinematics learner ``name`` on [q, dq] (:data:`JACOBIAN_SETTINGS` over the
+    registry's defaults; a learner with receptive fields gets them on q)."""
+    if name not in jacobian_learners():
+        raise ConfigError(
+            f"unknown Jacobian learner {name!r}; choose from {', '.join(jacobian_learners())}"
         )
-    if name == "lwpr":
-        return LWPR(init_D=1.0, n_passes=3, random_state=seed)
-    raise ConfigError(
-        f"unknown Jacobian learner {name!r}; choose from {', '.join(JACOBIAN_LEARNERS)}"
-    )
+    on_q = registry.get(name).tags.field_columns
+    params = {on_q: list(range(n_joints))} if on_q else {}
+    if name in JACOBIAN_SETTINGS:
+        params.update(JACOBIAN_SETTINGS[name](n_joints))
+    return registry.make(name, seed, **params)
 
 
 def perturbed_robot(robot: Robot, spread: float, seed: int) -> Robot:
@@ -339,15 +447,10 @@ def perturbed_robot(robot: Robot, spread: float, seed: int) -> Robot:
 
 
 def _learner(name: str, seed: int) -> Any:
-    from robomodel.bench.regression import LEARNERS
     from robomodel.learners import Standardised
 
-    if name == "lwpr":
-        from robomodel.learners.lwpr import LWPR
-
-        return LWPR(init_D=1.0, n_passes=2, random_state=seed)
-    core = LEARNERS[name](seed)
-    return core if name in SELF_SCALING else Standardised(core)
+    core = registry.make(name, seed, **DYNAMICS_SETTINGS.get(name, {}))
+    return core if registry.get(name).tags.self_scaling else Standardised(core)
 
 
 def dynamics_model(spec: str, robot: Robot, settings: RMRCSettings) -> Any:
@@ -360,6 +463,12 @@ def dynamics_model(spec: str, robot: Robot, settings: RMRCSettings) -> Any:
         nominal = perturbed_robot(robot, settings.prior_error, seed)
         return ResidualInverseDynamics(nominal, _learner(name.split(":", 1)[1], seed))
     return InverseDynamics(_learner(name, seed))
+
+
+def _named(robot: Robot) -> Robot | str:
+    """How the kinematics models are told the robot: a registry robot by name, any other
+    as the Robot (its URDF file is read once, with the joints and tool frame chosen)."""
+    return robot.name if is_registered(robot.name) else robot
 
 
 def _nmse(model: Any, traj: Any) -> float:
@@ -386,7 +495,7 @@ class _Models:
         train, self.held_out = data[:-1], data[-1]
         n, s = robot.n_joints, settings.seed
         self.velocity = VelocityKinematics(
-            jacobian_learner(settings.jacobian, n, s), robot=robot.name
+            jacobian_learner(settings.jacobian, n, s), robot=_named(robot)
         ).fit(train)
         needed = set(settings.dynamics) if "learned" in settings.controllers else set()
         if "learned-fk" in settings.controllers:
@@ -407,10 +516,8 @@ class _Models:
         )
         self.forward = None
         if "learned-fk" in settings.controllers:
-            from robomodel.learners.lwpr import LWPR
-
             self.forward = ForwardKinematics(
-                LWPR(init_D=10.0, n_passes=3, random_state=s), robot=robot.name
+                registry.make("lwpr", s, **FK_SETTINGS), robot=_named(robot)
             ).fit(train)
         q = self.held_out.q
         J, Jh = robot.jacobian(q)[:, :3], self.velocity.jacobian(q)
@@ -580,7 +687,7 @@ def run_rmrc_bench(
     """
     out = Path(out)
     out.mkdir(parents=True, exist_ok=True)
-    env = ReachingEnv(settings.arm, duration=settings.duration)
+    env = ReachingEnv(settings.robot, duration=settings.duration, home=settings.home())
     robot, axes = env.robot, env.axes
     names = settings.controller_names()
     learned = any(c.startswith("learned") for c in settings.controllers)
@@ -778,7 +885,7 @@ def run_rmrc_bench(
     )
     write_json_atomic(out / "spec.json", {"study": "rmrc", **settings.to_dict()})
     figures = _figures(out, settings, env, goals, paths, errors_t, red_logs, practice_curves)
-    _write_markdown(out / "results.md", records, settings, figures)
+    write_markdown(out / "results.md", _results_md(records, settings), figures)
     return records
 
 
@@ -864,17 +971,8 @@ def _figures(out, settings, env, goals, paths, errors_t, red_logs, practice_curv
     return written
 
 
-def _stat(records, **match) -> list[float]:
-    return [r["value"] for r in records if all(r.get(k) == v for k, v in match.items())]
-
-
-def _fmt(v: float | None) -> str:
-    if v is None or not np.isfinite(v):
-        return "-"
-    return f"{v:.3g}" if 1e-2 <= abs(v) < 1e4 or v == 0 else f"{v:.2e}"
-
-
-def _write_markdown(path: Path, records, settings: RMRCSettings, figures: list[str]) -> None:
+def _results_md(records, settings: RMRCSettings) -> list[str]:
+    """The lines of results.md (the figures' links follow them)."""
     s = settings
     lines = [
         f"# RMRC on {s.arm} (seed {s.seed})",
@@ -897,13 +995,13 @@ def _write_markdown(path: Path, records, settings: RMRCSettings, figures: list[s
     acc = [r for r in records if r["experiment"] == "models"]
     if acc:
         lines += ["| model | metric (held-out babbling) | value |", "|---|---|---|"]
-        lines += [f"| {r['model']} | {r['metric']} | {_fmt(r['value'])} |" for r in acc]
+        lines += [f"| {r['model']} | {r['metric']} | {fmt(r['value'])} |" for r in acc]
         lines.append("")
     practice = [r for r in records if r["experiment"] == "practice"]
     if practice:
         lines += ["## Practice (online models learning, final error per trial in mm)", ""]
         for name in dict.fromkeys(r["controller"] for r in practice):
-            errs = [_fmt(1e3 * v) for v in _stat(practice, controller=name)]
+            errs = [fmt(1e3 * v) for v in values(practice, controller=name)]
             lines.append(f"- {name}: {', '.join(errs)}")
         lines.append("")
     for goal_set in s.goal_sets:
@@ -916,22 +1014,22 @@ def _write_markdown(path: Path, records, settings: RMRCSettings, figures: list[s
         ]
         for name in s.controller_names():
             m = dict(controller=name, experiment="reaching", goal_set=goal_set)
-            err = np.array(_stat(records, metric="final_error_m", **m)) * 1e3
-            reach = _stat(records, metric="reached_1cm", **m)
+            err = np.array(values(records, metric="final_error_m", **m)) * 1e3
+            reach = values(records, metric="reached_1cm", **m)
             ttr = np.array(
-                [np.nan if v is None else v for v in _stat(records, metric="time_to_1cm_s", **m)]
+                [np.nan if v is None else v for v in values(records, metric="time_to_1cm_s", **m)]
             )
             ttr_med = float(np.median(ttr[np.isfinite(ttr)])) if np.any(np.isfinite(ttr)) else None
             lines.append(
-                f"| {name} | {_fmt(float(np.median(err)))} | {_fmt(float(err.max()))} "
-                f"| {int(sum(reach))}/{len(reach)} | {_fmt(ttr_med)} |"
+                f"| {name} | {fmt(float(np.median(err)))} | {fmt(float(err.max()))} "
+                f"| {int(sum(reach))}/{len(reach)} | {fmt(ttr_med)} |"
             )
-        sv = _stat(records, metric="goal_min_singular_value", controller="true", goal_set=goal_set)
+        sv = values(records, metric="goal_min_singular_value", controller="true", goal_set=goal_set)
         if sv:
             lines += [
                 "",
                 f"Smallest singular value of the task Jacobian at the goals: median "
-                f"{_fmt(float(np.median(sv)))}, min {_fmt(float(np.min(sv)))} (m/rad).",
+                f"{fmt(float(np.median(sv)))}, min {fmt(float(np.min(sv)))} (m/rad).",
             ]
         lines.append("")
     red = [r for r in records if r["experiment"] == "redundancy"]
@@ -951,21 +1049,21 @@ def _write_markdown(path: Path, records, settings: RMRCSettings, figures: list[s
         for name in dict.fromkeys(r["controller"] for r in red):
             for task in ("none", "compatible", "incompatible"):
                 m = dict(controller=name, experiment="redundancy", task=task)
-                err = np.array(_stat(red, metric="final_error_m", **m)) * 1e3
+                err = np.array(values(red, metric="final_error_m", **m)) * 1e3
                 if not err.size:
                     continue
-                sec = np.array(_stat(red, metric="secondary_error", **m))
-                sec0 = np.array(_stat(red, metric="secondary_error_start", **m))
+                sec = np.array(values(red, metric="secondary_error", **m))
+                sec0 = np.array(values(red, metric="secondary_error_start", **m))
                 lines.append(
-                    f"| {name} | {task} | {_fmt(float(np.median(err)))} | {_fmt(float(err.max()))} "
-                    f"| {_fmt(float(np.median(sec0)))} | {_fmt(float(np.median(sec)))} "
-                    f"| {_fmt(float(sec.max()))} |"
+                    f"| {name} | {task} | {fmt(float(np.median(err)))} | {fmt(float(err.max()))} "
+                    f"| {fmt(float(np.median(sec0)))} | {fmt(float(np.median(sec)))} "
+                    f"| {fmt(float(sec.max()))} |"
                 )
                 if task == "incompatible":
-                    po = _stat(red, metric="secondary_error_primary_only", **m)
+                    po = values(red, metric="secondary_error_primary_only", **m)
                     lines.append(
                         f"| {name} | (posture error, primary only) | | | | "
-                        f"{_fmt(float(np.median(po)))} | {_fmt(float(np.max(po)))} |"
+                        f"{fmt(float(np.median(po)))} | {fmt(float(np.max(po)))} |"
                     )
         lines.append("")
     timing = [r for r in records if r["experiment"] == "timing"]
@@ -976,8 +1074,7 @@ def _write_markdown(path: Path, records, settings: RMRCSettings, figures: list[s
         "|---|---|---|",
     ]
     for name in dict.fromkeys(r["controller"] for r in timing):
-        med = _stat(timing, controller=name, metric="step_time_us_median")[0]
-        p95 = _stat(timing, controller=name, metric="step_time_us_p95")[0]
-        lines.append(f"| {name} | {_fmt(med)} | {_fmt(p95)} |")
-    lines += ["", *[f"![{f}]({f})" for f in figures], ""]
-    path.write_text("\n".join(lines) + "\n")
+        med = values(timing, controller=name, metric="step_time_us_median")[0]
+        p95 = values(timing, controller=name, metric="step_time_us_p95")[0]
+        lines.append(f"| {name} | {fmt(med)} | {fmt(p95)} |")
+    return lines

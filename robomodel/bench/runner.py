@@ -8,43 +8,13 @@ a rerun skips the cells it holds).
 
 from __future__ import annotations
 
-import os
-import platform
-import sys
-from importlib import metadata
 from pathlib import Path
-from typing import Any
 
-from robomodel.bench.engine import Engine, RunSummary, run, write_json_atomic
+from robomodel.bench.engine import Engine, RunSummary, machine_info, run, write_json_atomic
 from robomodel.bench.forward_dynamics import ForwardDynamicsStudy, StudySpec
 
+# machine_info lives in the engine (the tables read it too); it stays importable from here.
 __all__ = ["machine_info", "run_study", "write_json_atomic"]
-
-
-def machine_info() -> dict[str, Any]:
-    """What ran the study: CPU, cores, Python and the versions that matter."""
-    versions = {}
-    packages = "robomodel numpy scipy numba scikit-learn torch gpytorch pin ray".split()
-    for pkg in packages:
-        try:
-            versions[pkg] = metadata.version(pkg)
-        except metadata.PackageNotFoundError:
-            versions[pkg] = None
-    cpu = platform.processor() or platform.machine()
-    try:
-        for line in Path("/proc/cpuinfo").read_text().splitlines():
-            if line.startswith("model name"):
-                cpu = line.split(":", 1)[1].strip()
-                break
-    except OSError:
-        pass
-    return {
-        "cpu": cpu,
-        "cores": os.cpu_count(),
-        "python": sys.version.split()[0],
-        "platform": platform.platform(),
-        "versions": versions,
-    }
 
 
 def run_study(

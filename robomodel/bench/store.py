@@ -3,7 +3,8 @@
 A results folder is shared, copied and edited by hand, so a cell file is
 evidence to check, not a result to trust. Each file under ``cells/`` states
 its format, its cell's key, label and study, its status, seconds and error,
-its records, and ``sha256``: the SHA-256 of all the other fields written as
+its records, the named arrays its figures need (``arrays``, only where it has any:
+:class:`CellResult`), and ``sha256``: the SHA-256 of all the other fields written as
 canonical JSON (:func:`canonical_json`; records in their stored form, a
 diverged value as ``null`` with ``"diverged": true``). :meth:`ResultStore.read`
 uses a file only if it is a regular file (not a symbolic link, folder or
@@ -31,11 +32,13 @@ import math
 import os
 import re
 import stat
-from collections.abc import Iterator
+from collections.abc import Iterator, Mapping
 from contextlib import contextmanager
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any, Literal
+
+import numpy as np
 
 from robomodel.errors import ConfigError
 from robomodel.files import atomic_write
@@ -48,6 +51,7 @@ __all__ = [
     "Rejected",
     "ResultStore",
     "canonical_json",
+    "check_arrays",
     "check_records",
     "jsonable",
     "output_lock",
@@ -65,6 +69,10 @@ LOCK_NAME = ".robomodel.lock"
 _FIELDS = frozenset(
     {"format", "key", "label", "study", "status", "seconds", "error", "records", "sha256"}
 )
+# A cell's figure data: named arrays of these dtypes; non-finite floats as these strings.
+_ARRAY_DTYPES = {"float64": np.float64, "int64": np.int64, "bool": np.bool_}
+_NON_FINITE = {"nan": math.nan, "inf": math.inf, "-inf": -math.inf}
+_ARRAY_NAME = re.compile(r"[A-Za-z_][0-9A-Za-z_.-]{0,127}")
 # Keys name files under cells/: no separators, no dots, nothing to escape.
 _KEY = re.compile(r"[0-9A-Za-z_-]{1,128}")
 _SHA256 = re.compile(r"[0-9a-f]{64}")
@@ -105,6 +113,65 @@ def restore(record: dict[str, Any]) -> dict[str, Any]:
     return record
 
 
+def check_arrays(arrays: Mapping[str, Any]) -> dict[str, np.ndarray]:
+    """A cell's figure data as the store keeps it: float64, int64 or bool arrays by name.
+
+    Raises ``ValueError`` (the cell fails with the reason) for a name that is not a
+    plain identifier or an array of another kind (object, complex, text).
+    """
+    out = {}
+    for name, value in arrays.items():
+        if not isinstance(name, str) or not _ARRAY_NAME.fullmatch(name):
+            raise ValueError(f"the cell's array name {name!r} is not a plain identifier")
+        a = np.asarray(value)
+        if a.dtype.kind == "b":
+            out[name] = a.astype(np.bool_)
+        elif a.dtype.kind in "iu":
+            out[name] = a.astype(np.int64)
+        elif a.dtype.kind == "f":
+            out[name] = a.astype(np.float64)
+        else:
+            raise ValueError(f"the cell's array {name!r} has dtype {a.dtype}, not numbers")
+    return out
+
+
+def _array_to_json(a: np.ndarray) -> dict[str, Any]:
+    data = a.ravel().tolist()
+    if a.dtype == np.float64:  # JSON has no NaN or infinity
+        data = [v if math.isfinite(v) else repr(v) for v in data]
+    return {"dtype": str(a.dtype), "shape": list(a.shape), "data": data}
+
+
+def _array_from_json(name: str, form: Any) -> np.ndarray:
+    where = f"field 'arrays' {name!r}"
+    if not isinstance(form, dict) or set(form) != {"dtype", "shape", "data"}:
+        raise _Reject(f"{where} is not an object of dtype, shape and data")
+    dtype = _ARRAY_DTYPES.get(form["dtype"]) if isinstance(form["dtype"], str) else None
+    shape, data = form["shape"], form["data"]
+    if dtype is None:
+        raise _Reject(f"{where} has a dtype that is not {', '.join(_ARRAY_DTYPES)}")
+    if not isinstance(shape, list) or not all(type(n) is int and n >= 0 for n in shape):
+        raise _Reject(f"{where} has a shape that is not a list of sizes")
+    if not isinstance(data, list) or len(data) != math.prod(shape):
+        raise _Reject(f"{where} does not hold as many values as its shape")
+    if dtype is np.bool_:
+        ok = all(type(v) is bool for v in data)
+    elif dtype is np.int64:
+        ok = all(type(v) is int and _INT64[0] <= v <= _INT64[1] for v in data)
+    else:
+        ok = all(
+            type(v) is float
+            or (type(v) is int and _INT64[0] <= v <= _INT64[1])
+            or (type(v) is str and v in _NON_FINITE)
+            for v in data
+        )
+    if not ok:
+        raise _Reject(f"{where} holds a value that is not of its dtype")
+    if dtype is np.float64:
+        data = [_NON_FINITE[v] if type(v) is str else v for v in data]
+    return np.array(data, dtype=dtype).reshape(shape)
+
+
 class _Reject(Exception):
     """Why a cell file is not used (internal: :meth:`ResultStore.read` returns it as data)."""
 
@@ -122,7 +189,9 @@ class CellResult:
     """What one cell produced: records, or the error that stopped it.
 
     ``records`` are the study's own (a diverged value infinite); the file holds
-    them through :func:`jsonable`.
+    them through :func:`jsonable`. ``arrays`` are what its figures need beyond the
+    records (a path, a learning curve), by name (:func:`check_arrays`); the file holds
+    them to the last bit, NaN and infinities included.
     """
 
     key: str
@@ -132,6 +201,7 @@ class CellResult:
     status: Literal["ok", "error"] = "ok"
     error: str | None = None
     study: str = ""
+    arrays: dict[str, np.ndarray] = field(default_factory=dict)
 
     def to_dict(self) -> dict[str, Any]:
         """The cell file's content, its checksum included."""
@@ -145,6 +215,8 @@ class CellResult:
             "error": self.error,
             "records": [jsonable(r) for r in self.records],
         }
+        if self.arrays:  # only where there are any: a cell file without them is as before
+            payload["arrays"] = {n: _array_to_json(a) for n, a in self.arrays.items()}
         return payload | {"sha256": hashlib.sha256(canonical_json(payload)).hexdigest()}
 
 
@@ -189,7 +261,7 @@ def _check_cell(payload: Any) -> CellResult:
     missing = sorted(_FIELDS - payload.keys())
     if missing:
         raise _Reject(f"lacks the field(s) {', '.join(map(repr, missing))}")
-    extra = sorted(payload.keys() - _FIELDS)
+    extra = sorted(payload.keys() - _FIELDS - {"arrays"})
     if extra:
         raise _Reject(f"has unexpected field(s) {', '.join(map(repr, extra))}")
     if type(payload["format"]) is not int or payload["format"] != CELL_FORMAT:
@@ -208,6 +280,11 @@ def _check_cell(payload: Any) -> CellResult:
     if payload["error"] is not None and not isinstance(payload["error"], str):
         raise _Reject("field 'error' is not a string or null")
     _check_records(payload["records"])
+    arrays = payload.get("arrays", {})
+    if not isinstance(arrays, dict) or ("arrays" in payload and not arrays):
+        raise _Reject("field 'arrays' is not an object of arrays")
+    if not all(_ARRAY_NAME.fullmatch(name) for name in arrays):
+        raise _Reject("field 'arrays' has a name that is not a plain identifier")
     checksum = payload["sha256"]
     if not isinstance(checksum, str) or not _SHA256.fullmatch(checksum):
         raise _Reject("field 'sha256' is not a SHA-256 hex digest")
@@ -222,6 +299,7 @@ def _check_cell(payload: Any) -> CellResult:
         status=payload["status"],
         error=payload["error"],
         study=payload["study"],
+        arrays={name: _array_from_json(name, form) for name, form in arrays.items()},
     )
 
 

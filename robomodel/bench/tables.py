@@ -3,38 +3,32 @@
 from __future__ import annotations
 
 from collections import defaultdict
-from collections.abc import Iterable
+from collections.abc import Iterable, Mapping, Sequence
 from pathlib import Path
-from typing import Any
+from typing import Any, Protocol
 
 import numpy as np
 
-from robomodel.bench.forward_dynamics import LEARNER_TITLES, StudySpec
+from robomodel.bench.report import fmt, markdown_row, markdown_table, select, write_markdown
 from robomodel.bench.reported import PCESN_STUDY_REPORTED, PCESN_STUDY_SOURCE
 
 __all__ = ["render_tables", "summarise", "write_tables"]
 
 
-def _fmt(value: float | None) -> str:
-    if value is None:
-        return "-"
-    if not np.isfinite(value):
-        return "inf"  # a rollout that overflowed
-    if value == 0:
-        return "0"
-    if abs(value) < 1e-2 or abs(value) >= 1e4:
-        return f"{value:.2e}"
-    return f"{value:.3g}"
+class TableSpec(Protocol):
+    """What the tables read of a study's spec (a forward-dynamics ``StudySpec``)."""
+
+    @property
+    def datasets(self) -> Sequence[str]: ...
+
+    @property
+    def learners(self) -> Sequence[str]: ...
 
 
 def summarise(records: Iterable[dict[str, Any]], **match: Any) -> dict[tuple, list[float]]:
     """Fold values of the joint-averaged records that match, keyed by the other fields."""
     groups: dict[tuple, list[float]] = defaultdict(list)
-    for r in records:
-        if r.get("joint") is not None:
-            continue
-        if any(r.get(k) != v for k, v in match.items()):
-            continue
+    for r in select(records, **{**match, "joint": None}):
         value = r["value"]
         value = float("inf") if value is None else value
         groups[
@@ -53,7 +47,9 @@ def _mean_std(values: list[float] | None) -> tuple[float | None, float | None]:
         return float(arr.mean()), float(arr.std())
 
 
-def _accuracy_table(records, spec: StudySpec, dataset: str, protocol: str) -> list[str]:
+def _accuracy_table(
+    records, spec: TableSpec, dataset: str, protocol: str, titles: Mapping[str, str]
+) -> list[str]:
     stats = summarise(records, protocol=protocol, dataset=dataset, metric="nmse")
     lines = [
         "| learner | position mean | std | median | velocity mean | std | median "
@@ -72,23 +68,22 @@ def _accuracy_table(records, spec: StudySpec, dataset: str, protocol: str) -> li
         # The study had one PC-ESN++ for both protocols; our simulator variant is compared to it.
         reported = PCESN_STUDY_REPORTED.get((dataset, learner.removesuffix("-sim"), protocol), {})
         lines.append(
-            f"| {LEARNER_TITLES.get(learner, learner)} | {_fmt(pm)} | {_fmt(ps)} | {_fmt(pmed)} "
-            f"| {_fmt(vm)} | {_fmt(vs)} | {_fmt(vmed)} | {len(pos or vel)} "
-            f"| {_fmt(reported.get('position'))} "
-            f"| {_fmt(reported.get('velocity'))} |"
+            f"| {titles.get(learner, learner)} | {fmt(pm)} | {fmt(ps)} | {fmt(pmed)} "
+            f"| {fmt(vm)} | {fmt(vs)} | {fmt(vmed)} | {len(pos or vel)} "
+            f"| {fmt(reported.get('position'))} "
+            f"| {fmt(reported.get('velocity'))} |"
         )
     return lines
 
 
-def _by_column_table(records, spec, dataset, protocol, metric, column, target, scale=1.0):
+def _by_column_table(
+    records, spec, dataset, protocol, metric, column, target, titles, scale=1.0
+) -> list[str]:
     stats = summarise(records, protocol=protocol, dataset=dataset, metric=metric)
     keys = sorted({k[3] if column == "horizon" else k[4] for k in stats if k[2] == target})
     if not keys:
         return []
-    lines = [
-        f"| learner | {' | '.join(str(k) for k in keys)} |",
-        "|---|" + "---|" * len(keys),
-    ]
+    lines = markdown_table(["learner", *map(str, keys)], [])
     for learner in spec.learners:
         row = []
         for k in keys:
@@ -98,21 +93,18 @@ def _by_column_table(records, spec, dataset, protocol, metric, column, target, s
                 else (dataset, learner, target, None, k)
             )
             mean, _ = _mean_std(stats.get(key))
-            row.append(_fmt(None if mean is None else mean * scale))
+            row.append(fmt(None if mean is None else mean * scale))
         if any(v != "-" for v in row):
-            lines.append(f"| {LEARNER_TITLES.get(learner, learner)} | {' | '.join(row)} |")
+            lines.append(markdown_row([titles.get(learner, learner), *row]))
     return lines
 
 
-def _timing_table(records, spec, dataset) -> list[str]:
-    rows = [r for r in records if r["protocol"] == "timing" and r["dataset"] == dataset]
+def _timing_table(records, spec, dataset, titles) -> list[str]:
+    rows = select(records, protocol="timing", dataset=dataset)
     if not rows:
         return []
     sizes = sorted({r["n_train"] for r in rows})
-    lines = [
-        "| learner | update | " + " | ".join(f"n={n}" for n in sizes) + " | max/min |",
-        "|---|---|" + "---|" * (len(sizes) + 1),
-    ]
+    lines = markdown_table(["learner", "update", *(f"n={n}" for n in sizes), "max/min"], [])
     per_learner: dict[str, dict[int, float]] = defaultdict(dict)
     mode: dict[str, str] = {}
     for r in rows:
@@ -122,18 +114,16 @@ def _timing_table(records, spec, dataset) -> list[str]:
         if learner not in per_learner:
             continue
         values = per_learner[learner]
-        cells_ = [_fmt(values[n] * 1e6) if n in values else "-" for n in sizes]
+        cells_ = [fmt(values[n] * 1e6) if n in values else "-" for n in sizes]
         spread = max(values.values()) / min(values.values())
         lines.append(
-            f"| {LEARNER_TITLES.get(learner, learner)} | {mode[learner]} | "
-            + " | ".join(cells_)
-            + f" | {spread:.2f} |"
+            markdown_row([titles.get(learner, learner), mode[learner], *cells_, f"{spread:.2f}"])
         )
     online = {k: v for k, v in per_learner.items() if mode.get(k) == "online"}
     notes = []
     for learner, values in online.items():
         rate = 1.0 / float(np.mean(list(values.values())))
-        notes.append(f"{LEARNER_TITLES.get(learner, learner)}: {rate:,.0f} updates/s")
+        notes.append(f"{titles.get(learner, learner)}: {rate:,.0f} updates/s")
     if "pcesn" in online and "reservoirpy" in online:
         ratio = np.mean(list(online["reservoirpy"].values())) / np.mean(
             list(online["pcesn"].values())
@@ -142,8 +132,17 @@ def _timing_table(records, spec, dataset) -> list[str]:
     return [*lines, "", "Online updates: " + "; ".join(notes) + "." if notes else ""]
 
 
-def render_tables(records: list[dict[str, Any]], spec: StudySpec, machine: str = "") -> str:
-    """The Markdown report of a study."""
+def render_tables(
+    records: list[dict[str, Any]],
+    spec: TableSpec,
+    machine: str = "",
+    titles: Mapping[str, str] | None = None,
+) -> str:
+    """The Markdown report of a study.
+
+    ``titles`` maps a learner's name to the title its rows show (the name itself if absent).
+    """
+    titles = titles or {}
     out = [
         "# Forward dynamics: PC-ESN++ against GP, LWBR and the trivial baselines",
         "",
@@ -162,13 +161,13 @@ def render_tables(records: list[dict[str, Any]], spec: StudySpec, machine: str =
             ("one-step", "One-step prediction (Tables II-III)"),
             ("rollout", "Full-trajectory rollout from the first state (Tables IV-V)"),
         ):
-            table = _accuracy_table(records, spec, dataset, protocol)
+            table = _accuracy_table(records, spec, dataset, protocol, titles)
             if len(table) > 2:
                 out += ["", f"### {title}", "", *table]
         for target in ("position", "velocity"):
             for kind in ("one-step", "rollout"):
                 table = _by_column_table(
-                    records, spec, dataset, "convergence", f"nmse_{kind}", "n_train", target
+                    records, spec, dataset, "convergence", f"nmse_{kind}", "n_train", target, titles
                 )
                 if table:
                     out += [
@@ -179,7 +178,15 @@ def render_tables(records: list[dict[str, Any]], spec: StudySpec, machine: str =
                         *table,
                     ]
         table = _by_column_table(
-            records, spec, dataset, "horizons", "error_m", "horizon", "operational", scale=1e3
+            records,
+            spec,
+            dataset,
+            "horizons",
+            "error_m",
+            "horizon",
+            "operational",
+            titles,
+            scale=1e3,
         )
         if table:
             out += [
@@ -188,7 +195,7 @@ def render_tables(records: list[dict[str, Any]], spec: StudySpec, machine: str =
                 "",
                 *table,
             ]
-        table = _timing_table(records, spec, dataset)
+        table = _timing_table(records, spec, dataset, titles)
         if table:
             out += [
                 "",
@@ -202,9 +209,15 @@ def render_tables(records: list[dict[str, Any]], spec: StudySpec, machine: str =
     return "\n".join(out) + "\n"
 
 
-def write_tables(records: list[dict[str, Any]], spec: StudySpec, path: Path) -> None:
-    from robomodel.bench.runner import machine_info
+def write_tables(
+    records: list[dict[str, Any]],
+    spec: TableSpec,
+    path: Path,
+    titles: Mapping[str, str] | None = None,
+) -> None:
+    """Write :func:`render_tables` of the records, with the machine that runs this, to ``path``."""
+    from robomodel.bench.engine import machine_info
 
     info = machine_info()
     machine = f"{info['cpu']}, {info['cores']} cores, Python {info['python']}"
-    path.write_text(render_tables(records, spec, machine))
+    write_markdown(path, render_tables(records, spec, machine, titles))

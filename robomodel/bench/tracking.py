@@ -46,10 +46,18 @@ from robomodel.control.evolution import NeuroEvolution
 from robomodel.control.feedback_error import FeedbackErrorLearning, FeedbackErrorRegression
 from robomodel.control.learned_computed_torque import LearnedComputedTorque
 from robomodel.control.qlearning import QLearningGains
-from robomodel.envs.tracking import ARMS, Episode, TrackingEnv, desired_trajectory
+from robomodel.envs.tracking import Episode, TrackingEnv, centre, desired_trajectory
 from robomodel.errors import ConfigError
 
-__all__ = ["CONTROLLERS", "GAINS", "TrackingRun", "parse_episodes", "run_episode", "run_tracking"]
+__all__ = [
+    "CONTROLLERS",
+    "GAINS",
+    "TrackingRun",
+    "gains",
+    "parse_episodes",
+    "run_episode",
+    "run_tracking",
+]
 
 CONTROLLERS = (
     "pd",
@@ -73,6 +81,37 @@ GAINS = {
     "planar-3r": ((100.0, 60.0, 25.0), (10.0, 6.0, 2.5)),
     "anthropomorphic-3r": ((60.0, 100.0, 50.0), (6.0, 10.0, 5.0)),
 }
+# PD gains of any other robot (see gains): bandwidth (Hz) and damping ratio, about those of
+# GAINS (1.5-3.9 Hz and 0.5-1.2 on the tuned arms), and the floor on a joint's inertia as a
+# fraction of the largest (a wrist's links weigh little next to its motor's reflected
+# inertia, which a URDF leaves out).
+BANDWIDTH_HZ = 2.0
+DAMPING_RATIO = 0.7
+INERTIA_FLOOR = 0.05
+
+
+def gains(robot: Any) -> tuple[tuple[float, ...], tuple[float, ...]]:
+    """PD gains (Kp N m/rad, Kd N m s/rad) per joint of ``robot`` (a Robot).
+
+    :data:`GAINS` for the study's arms; for any other robot, from the joint-space inertia
+    at the trajectories' centre c (:func:`~robomodel.envs.tracking.centre`)::
+
+        m_j = max(M_jj(c), INERTIA_FLOOR max_k M_kk(c)),
+        Kp_j = (2 pi f)^2 m_j,   Kd_j = 2 zeta (2 pi f) m_j
+
+    with f = BANDWIDTH_HZ and zeta = DAMPING_RATIO: each joint alone on its own inertia is
+    a second-order system of that bandwidth and damping.
+    """
+    if robot.name in GAINS:
+        return GAINS[robot.name]
+    inertia = np.diag(robot.mass_matrix(np.asarray(centre(robot))))
+    inertia = np.maximum(inertia, INERTIA_FLOOR * inertia.max())
+    w = 2 * np.pi * BANDWIDTH_HZ
+    kp = tuple(float(v) for v in w**2 * inertia)
+    kd = tuple(float(v) for v in 2 * DAMPING_RATIO * w * inertia)
+    return kp, kd
+
+
 DEFAULT_EPISODES = {
     "evolution": 70,
     "evolution-half": 70,
@@ -117,6 +156,8 @@ CT_ROUNDS = 3
 # With the feedback torque at 0.3 in the targets, as for ISSGPR, it is stable on the three
 # arms. Chosen on seed 1's train and unseen trajectories (init_D 0.01-2, init_S2 1-1000,
 # gain 0.02-1), never on seed 0's, which the bench reports.
+# These settings override the registry's defaults; any other online learner (fel:NAME, NAME
+# from registry.names(online=True, sequence=False)) runs at its registry defaults and gain 1.
 FEL_LEARNERS: dict[str, dict[str, Any]] = {
     "issgpr": {"n_frequencies": 100, "signal_std": 5.0, "noise_std": 5.0, "length_scale": 10.0},
     "lwpr": {"init_D": 0.02, "init_S2": 100.0},
@@ -124,6 +165,13 @@ FEL_LEARNERS: dict[str, dict[str, Any]] = {
 FEL_GAIN = {"issgpr": 0.3, "lwpr": 0.3}
 # Learners whose input scales are set to the desired motion's spread on the train family.
 FEL_SCALED = ("lwpr",)
+
+
+def fel_learners() -> tuple[str, ...]:
+    """The learners of ``fel:NAME``: registered online static regressors."""
+    from robomodel.learners import registry
+
+    return registry.names(online=True, sequence=False)
 
 
 def parse_episodes(value: str, controllers: Sequence[str]) -> dict[str, int]:
@@ -155,15 +203,13 @@ def parse_episodes(value: str, controllers: Sequence[str]) -> dict[str, int]:
 
 
 def _check(arm: str, controllers: Sequence[str]) -> None:
-    if arm not in ARMS:
-        raise ConfigError(f"--arm must be one of {', '.join(ARMS)}, not {arm!r}")
     if not controllers:
         raise ConfigError("no controller given")
     for name in controllers:
         if name.startswith("fel:"):
-            if name[4:] not in FEL_LEARNERS:
+            if name[4:] not in fel_learners():
                 raise ConfigError(
-                    f"fel:{name[4:]}: choose a learner from {', '.join(FEL_LEARNERS)}"
+                    f"fel:{name[4:]}: choose an online learner from {', '.join(fel_learners())}"
                 )
         elif name not in CONTROLLERS:
             raise ConfigError(f"unknown controller {name!r}; choose from {', '.join(CONTROLLERS)}")
@@ -246,11 +292,11 @@ def _learned_ct(
     hundreds of rad/s^2 at the start error); a GP fitted on PD's episodes falls back to its
     prior mean there, so the feedback vanishes where it is needed.
     """
-    from robomodel.bench.regression import make_learner
+    from robomodel.bench.regression import make_learner  # the regression study's ISSGPR
     from robomodel.data import Trajectory
     from robomodel.models import InverseDynamics
 
-    kp, kd = GAINS[arm]
+    kp, kd = gains(env.robot)
 
     def record(controller: Any, index: int) -> Trajectory:
         ep = run_episode(env, controller, family="train", index=index, seed=seed).episode
@@ -261,7 +307,7 @@ def _learned_ct(
             tau=ep.applied,
             joint_names=env.robot.joint_names,
             rate_hz=1.0 / env.dt,
-            robot=arm,
+            robot=env.robot.name,
         )
 
     trajs = [record(PD(kp, kd), index) for index in IDENTIFICATION]
@@ -277,7 +323,7 @@ def _train_family_spread(env: TrackingEnv) -> np.ndarray:
     """Std of [q_d, dq_d, ddq_d] over the train trajectories the learners train on."""
     rows = [
         desired_trajectory(
-            env.arm, "train", i, duration=env.duration, dt=env.dt, seed=env.trajectory_seed
+            env.robot, "train", i, duration=env.duration, dt=env.dt, seed=env.trajectory_seed
         )
         for i in range(N_TRAIN)
     ]
@@ -286,7 +332,7 @@ def _train_family_spread(env: TrackingEnv) -> np.ndarray:
 
 def make_controller(name: str, env: TrackingEnv, arm: str, seed: int) -> Any:
     """The controller ``name`` for ``arm`` with the study's settings (stated in the docs)."""
-    kp, kd = GAINS[arm]
+    kp, kd = gains(env.robot)
     n = env.n_joints
     limit = env.robot.limits.effort
     if name == "pd":
@@ -309,14 +355,17 @@ def make_controller(name: str, env: TrackingEnv, arm: str, seed: int) -> Any:
     if name == "fel-trig":
         return FeedbackErrorLearning(arm, kp, kd)
     if name.startswith("fel:"):
-        from robomodel.bench.regression import LEARNERS
+        from robomodel.learners import registry
 
         learner_name = name[4:]
-        params = dict(FEL_LEARNERS[learner_name])
+        if learner_name not in fel_learners():
+            raise ConfigError(f"fel:{learner_name}: choose from {', '.join(fel_learners())}")
+        params = dict(FEL_LEARNERS.get(learner_name, {}))
         if learner_name in FEL_SCALED:
             params["norm_in"] = _train_family_spread(env)
-        learner = LEARNERS[learner_name](seed, **params)
-        return FeedbackErrorRegression(learner, kp, kd, n, gain=FEL_GAIN[learner_name])
+        learner = registry.make(learner_name, seed, **params)
+        gain = FEL_GAIN.get(learner_name, 1.0)
+        return FeedbackErrorRegression(learner, kp, kd, n, gain=gain)
     raise ConfigError(f"unknown controller {name!r}")
 
 
@@ -344,11 +393,20 @@ def run_tracking(
     *,
     duration: float = 3.0,
     progress: Any = None,
+    joints: Sequence[str] | None = None,
+    end_effector: str | None = None,
 ) -> TrackingRun:
-    """Run the study on one arm; write results.json, results.md and figures to ``out``."""
+    """Run the study on one arm; write results.json, results.md and figures to ``out``.
+
+    ``arm``: a registry name or a URDF path (``joints``, ``end_effector``: its moving joints
+    and tool frame); arms without the study's constants get :func:`gains` and the
+    environment's derived centre and friction.
+    """
     _check(arm, controllers)
-    env = TrackingEnv(arm, duration=duration, trajectory_seed=seed)
-    kp, kd = GAINS[arm]
+    env = TrackingEnv(
+        arm, duration=duration, trajectory_seed=seed, joints=joints, end_effector=end_effector
+    )
+    kp, kd = gains(env.robot)
     pd = PD(kp, kd)
     # PD on every trajectory the others see: the denominators of every ratio.
     pd_train = {
@@ -453,5 +511,5 @@ def run_tracking(
     from robomodel.bench.tracking_report import write_figures, write_tables
 
     write_tables(run, spec, out / "results.md")
-    write_figures(run, env, out)
+    write_figures(run, env, out, spec["gains"])
     return run

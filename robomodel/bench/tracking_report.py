@@ -2,23 +2,27 @@
 
 from __future__ import annotations
 
+from collections.abc import Mapping, Sequence
 from pathlib import Path
 from typing import Any
 
 import numpy as np
 
-from robomodel.bench.tables import _fmt
+from robomodel.bench.report import (
+    fmt,
+    markdown_row,
+    pyplot,
+    save_figure,
+    values,
+    write_markdown,
+)
 from robomodel.control.evolution import MODES
 
 __all__ = ["write_figures", "write_tables"]
 
 
-def _value(records, **match) -> list[float]:
-    return [r["value"] for r in records if all(r.get(k) == v for k, v in match.items())]
-
-
 def write_tables(run: Any, spec: dict[str, Any], path: Path) -> None:
-    """results.md: one row per controller."""
+    """results.md: one row per controller (``spec`` is the study's spec.json)."""
     records = run.records
     lines = [
         f"# Trajectory tracking on {spec['arm']} (seed {spec['seed']})",
@@ -38,7 +42,7 @@ def write_tables(run: Any, spec: dict[str, Any], path: Path) -> None:
         curve = run.curves[name]
         first = next((i for i, v in enumerate(curve) if v <= 0.5), None)
         frozen = {
-            m: _value(records, controller=name, trajectory="train", frozen=True, metric=m)[0]
+            m: values(records, controller=name, trajectory="train", frozen=True, metric=m)[0]
             for m in (
                 "ratio_to_pd",
                 "integrated_error",
@@ -48,33 +52,33 @@ def write_tables(run: Any, spec: dict[str, Any], path: Path) -> None:
                 "energy",
             )
         }
-        unseen = _value(records, controller=name, trajectory="unseen", metric="ratio_to_pd")
-        median = _value(records, controller=name, metric="step_ms_median")[0]
-        p99 = _value(records, controller=name, metric="step_ms_p99")[0]
+        unseen = values(records, controller=name, trajectory="unseen", metric="ratio_to_pd")
+        median = values(records, controller=name, metric="step_ms_median")[0]
+        p99 = values(records, controller=name, metric="step_ms_p99")[0]
         row = [
             name,
             str(len(curve)),
-            _fmt(curve[-1]),
-            _fmt(min(curve)),
+            fmt(curve[-1]),
+            fmt(min(curve)),
             "-" if first is None else str(first),
-            _fmt(frozen["ratio_to_pd"]),
-            _fmt(float(np.mean(unseen))),
-            _fmt(frozen["integrated_error"]),
-            _fmt(frozen["rms_position_error"]),
-            _fmt(frozen["rms_torque"]),
-            _fmt(frozen["peak_torque"]),
-            _fmt(frozen["energy"]),
+            fmt(frozen["ratio_to_pd"]),
+            fmt(float(np.mean(unseen))),
+            fmt(frozen["integrated_error"]),
+            fmt(frozen["rms_position_error"]),
+            fmt(frozen["rms_torque"]),
+            fmt(frozen["peak_torque"]),
+            fmt(frozen["energy"]),
             f"{median:.3f}",
             f"{p99:.3f}",
         ]
-        lines.append("| " + " | ".join(row) + " |")
+        lines.append(markdown_row(row))
     for name in [n for n in spec["controllers"] if n.startswith("qlearning")]:
-        kp_mean = _value(records, controller=name, metric="kp_mean_over_episode")
+        kp_mean = values(records, controller=name, metric="kp_mean_over_episode")
         if not kp_mean:
             continue
-        kd_mean = _value(records, controller=name, metric="kd_mean_over_episode")[0]
-        kp_end = _value(records, controller=name, metric="final_kp_mean")[0]
-        kd_end = _value(records, controller=name, metric="final_kd_mean")[0]
+        kd_mean = values(records, controller=name, metric="kd_mean_over_episode")[0]
+        kp_end = values(records, controller=name, metric="final_kp_mean")[0]
+        kd_end = values(records, controller=name, metric="final_kd_mean")[0]
         lines += [
             "",
             f"{name}'s greedy gain schedule on the frozen train episode: mean Kp {kp_mean[0]:.1f} "
@@ -85,8 +89,8 @@ def write_tables(run: Any, spec: dict[str, Any], path: Path) -> None:
     for name in [n for n in spec["controllers"] if n.startswith("evolution")]:
         counts = {
             m: (
-                _value(records, controller=name, metric=f"trials_{m}"),
-                _value(records, controller=name, metric=f"accepted_{m}"),
+                values(records, controller=name, metric=f"trials_{m}"),
+                values(records, controller=name, metric=f"accepted_{m}"),
             )
             for m in MODES[1:]
         }
@@ -95,7 +99,7 @@ def write_tables(run: Any, spec: dict[str, Any], path: Path) -> None:
         parts = ", ".join(
             f"{m} {int(a[0])}/{int(t[0])}" for m, (t, a) in counts.items() if t[0] > 0
         )
-        sigma = _value(records, controller=name, metric="final_sigma")[0]
+        sigma = values(records, controller=name, metric="final_sigma")[0]
         lines += [
             "",
             f"{name}'s search (Algorithm 1), trials kept / tried: {parts}; "
@@ -106,16 +110,18 @@ def write_tables(run: Any, spec: dict[str, Any], path: Path) -> None:
         "Step time: the controller's call plus its online update, on every step "
         "(simulation excluded).",
     ]
-    path.write_text("\n".join(lines) + "\n")
+    write_markdown(path, lines)
 
 
-def write_figures(run: Any, env: Any, out: Path) -> list[Path]:
-    """Learning curves, joint trajectories desired vs achieved, torques fb vs ff."""
-    import matplotlib
+def write_figures(
+    run: Any, env: Any, out: Path, gains: Mapping[str, Sequence[float]]
+) -> list[Path]:
+    """Learning curves, joint trajectories desired vs achieved, torques fb vs ff.
 
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-
+    ``gains`` are the fixed PD gains the run used (``{"kp": [...], "kd": [...]}``, as in
+    spec.json), drawn beside Q-learning's schedule.
+    """
+    plt = pyplot()
     arm = env.arm
     paths = []
     fig, ax = plt.subplots(figsize=(6.4, 4))
@@ -131,8 +137,7 @@ def write_figures(run: Any, env: Any, out: Path) -> list[Path]:
     ax.legend(fontsize=8)
     fig.tight_layout()
     paths.append(out / "learning_curves.png")
-    fig.savefig(paths[-1], dpi=110)
-    plt.close(fig)
+    save_figure(fig, paths[-1], dpi=110)
 
     learned = [n for n in run.final if n not in ("pd", "ct-true", "ct-learned")]
     show = [n for n in ("pd", *learned[:2]) if n in run.final]
@@ -153,8 +158,7 @@ def write_figures(run: Any, env: Any, out: Path) -> list[Path]:
         axes[0, 0].legend(fontsize=7)
         fig.tight_layout()
         paths.append(out / "joint_trajectories.png")
-        fig.savefig(paths[-1], dpi=110)
-        plt.close(fig)
+        save_figure(fig, paths[-1], dpi=110)
 
     split = [n for n in run.final if n.startswith("fel")] or learned
     if split:
@@ -173,17 +177,14 @@ def write_figures(run: Any, env: Any, out: Path) -> list[Path]:
         axes[-1, 0].set_xlabel("t (s)")
         fig.tight_layout()
         paths.append(out / "torques.png")
-        fig.savefig(paths[-1], dpi=110)
-        plt.close(fig)
+        save_figure(fig, paths[-1], dpi=110)
     if run.schedules:
         fig, (a1, a2) = plt.subplots(2, 1, figsize=(6.4, 4.4), sharex=True)
         for name, schedule in run.schedules.items():
             t = np.array([s[0] for s in schedule])
             a1.step(t, [np.mean(s[1]) for s in schedule], where="post", label=name)
             a2.step(t, [np.mean(s[2]) for s in schedule], where="post", label=name)
-        from robomodel.bench.tracking import GAINS
-
-        kp0, kd0 = GAINS[arm]
+        kp0, kd0 = gains["kp"], gains["kd"]
         a1.axhline(np.mean(kp0), color="k", lw=1, ls="--", label="fixed PD")
         a2.axhline(np.mean(kd0), color="k", lw=1, ls="--")
         a1.set_ylabel("mean Kp (N m/rad)")
@@ -193,6 +194,5 @@ def write_figures(run: Any, env: Any, out: Path) -> list[Path]:
         a1.legend(fontsize=8)
         fig.tight_layout()
         paths.append(out / "gains_schedule.png")
-        fig.savefig(paths[-1], dpi=110)
-        plt.close(fig)
+        save_figure(fig, paths[-1], dpi=110)
     return paths

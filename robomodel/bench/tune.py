@@ -20,55 +20,57 @@ Optuna's own distributed mode.
 from __future__ import annotations
 
 import math
-from collections.abc import Callable
 from dataclasses import replace
 from typing import Any
 
 import numpy as np
 
-from robomodel.bench.forward_dynamics import StudySpec, load_dataset, make_model
+from robomodel.bench.forward_dynamics import (
+    MODELS,
+    VARIANTS,
+    StudySpec,
+    check_learner,
+    learners,
+    load_dataset,
+    make_model,
+)
 from robomodel.errors import ConfigError
 from robomodel.eval import protocols
+from robomodel.learners import registry
+from robomodel.learners.registry import Dim
 
-__all__ = ["SEARCH_SPACES", "objective_value", "tune"]
-
-
-def _pcesn_space(trial: Any) -> dict[str, Any]:
-    return {
-        "n_reservoir": trial.suggest_int("n_reservoir", 100, 400, step=50),
-        "spectral_radius": trial.suggest_float("spectral_radius", 0.1, 0.99),
-        "leak_rate": trial.suggest_float("leak_rate", 0.05, 1.0, log=True),
-        "input_scaling": trial.suggest_float("input_scaling", 0.005, 0.5, log=True),
-        "prior_scale": trial.suggest_float("prior_scale", 0.1, 30.0, log=True),
-        "hebbian_rate": trial.suggest_float("hebbian_rate", 1e-4, 3e-2, log=True),
-    }
+__all__ = ["objective_value", "search_space", "tunable", "tune"]
 
 
-def _esn_space(trial: Any) -> dict[str, Any]:
-    space = _pcesn_space(trial)
-    space.pop("hebbian_rate")
+def search_space(learner: str) -> dict[str, Dim]:
+    """The search space of a learner of the forward-dynamics study (the registry's), less
+    the parameters a study variant sets itself (an ESN keeps its Hebbian rate at 0)."""
+    check_learner(learner)
+    variant = VARIANTS.get(learner)
+    base = variant.learner if variant else learner
+    if base in MODELS:
+        return {}
+    space = dict(registry.get(base).search_space)
+    for param in variant.params(0) if variant else ():
+        space.pop(param, None)
     return space
 
 
-def _lwbr_space(trial: Any) -> dict[str, Any]:
-    return {
-        "n_neighbors": trial.suggest_int("n_neighbors", 25, 400, log=True),
-        "prior_scale": trial.suggest_float("prior_scale", 0.3, 100.0, log=True),
-    }
+def tunable() -> tuple[str, ...]:
+    """The learners of the forward-dynamics study that have a search space."""
+    return tuple(name for name in learners() if _space_or_none(name))
 
 
-def _gp_space(trial: Any) -> dict[str, Any]:
-    return {"n_inducing": trial.suggest_int("n_inducing", 64, 512, log=True)}
+def _space_or_none(name: str) -> dict[str, Dim] | None:
+    try:
+        return search_space(name)
+    except ConfigError:  # not installed here
+        return None
 
 
-SEARCH_SPACES: dict[str, Callable[[Any], dict[str, Any]]] = {
-    "pcesn": _pcesn_space,
-    "pcesn-sim": _pcesn_space,
-    "pcesn-lags": _pcesn_space,
-    "esn": _esn_space,
-    "lwbr": _lwbr_space,
-    "gp": _gp_space,
-}
+def _suggest(trial: Any, space: dict[str, Dim]) -> dict[str, Any]:
+    """One point of ``space``, drawn by ``trial`` in the space's order."""
+    return {name: dim.suggest(trial, name) for name, dim in space.items()}
 
 
 def objective_value(
@@ -105,10 +107,10 @@ def _optimise(
     study = optuna.load_study(
         study_name=study_name, storage=storage, sampler=optuna.samplers.TPESampler(seed=seed)
     )
-    space = SEARCH_SPACES[learner]
+    space = search_space(learner)
 
     def objective(trial: Any) -> float:
-        return objective_value(spec, dataset, learner, space(trial), pool)
+        return objective_value(spec, dataset, learner, _suggest(trial, space), pool)
 
     study.optimize(objective, n_trials=n_trials)
 
@@ -133,9 +135,9 @@ def tune(
     """
     import optuna
 
-    if learner not in SEARCH_SPACES:
+    if not search_space(learner):
         raise ConfigError(
-            f"no search space for {learner!r}; tunable: {', '.join(sorted(SEARCH_SPACES))}"
+            f"no search space for {learner!r}; tunable: {', '.join(sorted(tunable()))}"
         )
     if len(spec.datasets) != 1:
         raise ConfigError("tune one data set at a time: the spec must name exactly one")
@@ -157,10 +159,10 @@ def tune(
     done_before = len(study.trials)
     if storage is None:  # in memory: this process is the only worker
         study.sampler = optuna.samplers.TPESampler(seed=spec.seed)
-        space = SEARCH_SPACES[learner]
+        space = search_space(learner)
         optuna.logging.set_verbosity(optuna.logging.WARNING)
         study.optimize(
-            lambda trial: objective_value(spec, dataset, learner, space(trial), pool),
+            lambda trial: objective_value(spec, dataset, learner, _suggest(trial, space), pool),
             n_trials=n_trials,
         )
     else:

@@ -15,10 +15,34 @@ import numpy as np
 import typer
 from rich.table import Table
 
-from robomodel.cli._common import MAX_SEED, console, err_console, writes
+from robomodel.cli._common import (
+    EngineChoice,
+    address_option,
+    console,
+    engine_option,
+    err_console,
+    fail_fast_option,
+    folds_option,
+    jobs_option,
+    progress,
+    quiet_option,
+    results_option,
+    resume_option,
+    seed_option,
+    spec_option,
+    status,
+    writes,
+)
 from robomodel.cli._common import fail as _fail
 from robomodel.cli._common import indices as _indices
 from robomodel.cli._common import names as _names
+from robomodel.cli._robot import (
+    ROBOT_HELP,
+    end_effector_option,
+    joints_option,
+    parse_joints,
+    robot_option,
+)
 from robomodel.errors import ConfigError, RobomodelError
 
 app = typer.Typer(
@@ -50,10 +74,29 @@ data_app = typer.Typer(
 )
 app.add_typer(data_app, name="data")
 
+__all__ = ["EngineChoice", "app", "main"]
 
-class EngineChoice(StrEnum):
-    local = "local"
-    ray = "ray"
+
+def _print_version(value: bool) -> None:
+    if value:
+        from importlib.metadata import version
+
+        console.print(f"robomodel {version('robomodel')}", highlight=False)
+        raise typer.Exit()
+
+
+@app.callback()
+def _root(
+    version: bool = typer.Option(
+        False,
+        "--version",
+        is_eager=True,
+        callback=_print_version,
+        help="Print robomodel's version and exit.",
+    ),
+) -> None:
+    # No docstring: the app's help above is what `robomodel --help` shows.
+    pass
 
 
 class DatasetChoice(StrEnum):
@@ -82,6 +125,41 @@ def datasets_cmd() -> None:
     console.print(table)
 
 
+class _LiveHelp(typer.core.TyperCommand):
+    """A command whose help text is rendered when it is shown, so that it lists the learners
+    registered then (a user's own included)."""
+
+    @staticmethod
+    def render() -> str:
+        return ""
+
+    def format_help(self, ctx: Any, formatter: Any) -> None:
+        self.help = self.render()
+        super().format_help(ctx, formatter)
+
+
+def _live_help(render: Any) -> type[_LiveHelp]:
+    """A command class whose help is ``render()`` at the time it is shown."""
+    return type("LiveHelp", (_LiveHelp,), {"render": staticmethod(render)})
+
+
+def _fd_learners() -> str:
+    from robomodel.bench.forward_dynamics import LEARNER_TITLES, VARIANTS
+    from robomodel.learners import registry
+
+    variants = ", ".join(f"{n} ({LEARNER_TITLES[n]})" for n in VARIANTS)
+    return (
+        f"Learners: every registered learner ({', '.join(registry.names())}), the study's "
+        f"variants {variants} and persistence; rbd (rigid-body parameters identified on the "
+        "URDF's regressor) and residual:NAME (NAME learns what the URDF's dynamics miss) use "
+        "the data's robot model. Default: the study's comparison, those installed."
+    )
+
+
+def _fd_help() -> str:
+    return _FD_HELP.replace("\n\nExample:", f"\n\n{_fd_learners()}\n\nExample:")
+
+
 _FD_HELP = (
     "Learn forward dynamics, s(t+1) = f(s(t), tau(t)), and compare learners (the PC-ESN++ "
     "study).\n\n"
@@ -95,7 +173,9 @@ _FD_HELP = (
 )
 
 
-@bench_app.command("forward-dynamics", help=_FD_HELP)
+@bench_app.command(
+    "forward-dynamics", help=_fd_help(), cls=_live_help(_fd_help), no_args_is_help=True
+)
 @writes(out="folder")
 def forward_dynamics_cmd(
     dataset: DatasetChoice = typer.Option(
@@ -118,69 +198,46 @@ def forward_dynamics_cmd(
     learners: str = typer.Option(
         "",
         "--learners",
-        help="Comma-separated: pcesn (PC-ESN++), pcesn-sim (PC-ESN++ trained to be rolled "
-        "out), pcesn-lags (PC-ESN++ whose readout also sees the last 3 inputs; ours), esn "
-        "(PC-ESN++ without its Hebbian layer), gp, lwbr, reservoirpy, linear, "
-        "linear-sim, persistence (default: every one installed); rbd (rigid-body parameters "
-        "identified on the URDF's regressor) and residual:NAME (NAME learns what the URDF's "
-        "dynamics miss) use the data's robot model.",
+        help="Comma-separated learner names (listed above), rbd or residual:NAME "
+        "(default: the study's comparison, those installed).",
     ),
     protocols: str = typer.Option(
         "",
         "--protocols",
         help="Comma-separated: one-step, rollout, convergence, horizons, timing (default: all).",
     ),
-    out: Path = typer.Option(
-        ..., "--out", help="Output folder for results.json, results.md, PNGs."
+    out: Path = results_option("forward-dynamics"),
+    seed: int | None = seed_option(
+        None, "Seed of every random choice (reservoir, GP); default: the spec's, or 0."
     ),
-    seed: int | None = typer.Option(
-        None,
-        "--seed",
-        min=0,
-        max=MAX_SEED,
-        help="Seed of every random choice (reservoir, GP); default 0.",
+    folds: int | None = folds_option(None),
+    jobs: int = jobs_option(),
+    spec_file: Path | None = spec_option(
+        "A YAML spec (e.g. written by `robomodel tune`); the options given here override it."
     ),
-    folds: int | None = typer.Option(
-        None, "--folds", min=1, help="Run only the first K leave-one-out folds (default: all)."
-    ),
-    jobs: int = typer.Option(1, "--jobs", min=1, help="Worker processes (or Ray CPUs)."),
-    spec_file: Path | None = typer.Option(
-        None,
-        "--spec",
-        exists=True,
-        dir_okay=False,
-        help="A YAML spec (e.g. written by `robomodel tune`); the options given here "
-        "override its grid.",
-    ),
-    engine: EngineChoice = typer.Option(
-        EngineChoice.local, "--engine", help="local (in-process or a process pool) or ray."
-    ),
-    address: str | None = typer.Option(
-        None, "--address", help="Ray: join the cluster at this address (default: a local one)."
-    ),
-    resume: bool = typer.Option(
-        True, "--resume/--no-resume", help="Skip the cells --out already holds (default on)."
-    ),
-    fail_fast: bool = typer.Option(False, "--fail-fast", help="Stop at the first failed cell."),
-    quiet: bool = typer.Option(False, "--quiet", help="No progress bar."),
+    engine: EngineChoice = engine_option(),
+    address: str | None = address_option(),
+    resume: bool = resume_option(),
+    fail_fast: bool = fail_fast_option(),
+    quiet: bool = quiet_option(),
 ) -> None:
     from dataclasses import replace
 
     from robomodel.bench.forward_dynamics import (
         DEFAULT_LEARNERS,
-        LEARNERS,
         PROTOCOLS,
         StudySpec,
         check_learner,
         load_dataset,
     )
+    from robomodel.bench.forward_dynamics import learners as fd_learners
     from robomodel.bench.runner import run_study
 
     try:
         chosen = _names(
             learners,
             "--learners",
-            (*LEARNERS, "rbd", "residual:NAME"),
+            (*fd_learners(), "rbd", "residual:NAME"),
             what="learner",
             check=check_learner,
         )
@@ -198,7 +255,9 @@ def forward_dynamics_cmd(
         else:
             names = ("baxter", "kuka") if dataset is DatasetChoice.all else (dataset.value,)
         fold_ids = base.folds
-        if folds is not None:
+        if folds == 0:  # every fold, whatever the spec says
+            fold_ids = None
+        elif folds is not None:
             shortest = min(len(load_dataset(n, rate if data else None)) for n in names)
             fold_ids = tuple(range(min(folds, shortest)))
         spec = replace(
@@ -266,20 +325,23 @@ def robots_list_cmd() -> None:
 
 @robots_app.command("show")
 def robots_show_cmd(
-    name: str = typer.Argument(..., help="A robot of `robomodel robots list`."),
+    name: str = typer.Argument(..., help=ROBOT_HELP),
     frames: bool = typer.Option(False, "--frames", help="Also list every frame of the model."),
+    joints: str | None = joints_option(),
+    end_effector: str | None = end_effector_option(),
 ) -> None:
     """Show a robot: its joints with limits and masses, its frames, where it comes from."""
     from robomodel import robots
 
     try:
-        robot = robots.load(name)
+        robot = robots.resolve(name, parse_joints(joints), end_effector)
     except RobomodelError as error:
         _fail(error)
     limits = robot.limits
-    table = Table(title=f"{name}: {robots.spec(name).description}")
+    about = robots.spec(name).description if robots.is_registered(name) else "a URDF file"
+    table = Table(title=f"{name}: {about}")
+    table.add_column("joint", no_wrap=True)  # a name a user copies into --joints
     for col in (
-        "joint",
         "lower (rad)",
         "upper (rad)",
         "velocity (rad/s)",
@@ -334,7 +396,9 @@ _GENERATE_HELP = (
 @writes(out="file")
 def data_generate_cmd(
     kind: KindChoice = typer.Argument(..., help="What to generate."),
-    robot: str = typer.Option(..., "--robot", help="A robot of `robomodel robots list`."),
+    robot: str = robot_option(required=True),
+    joints: str | None = joints_option(),
+    end_effector: str | None = end_effector_option(),
     out: Path = typer.Option(..., "--out", help="Output file: .npz, .csv or .mat."),
     trajectories: int = typer.Option(10, "--trajectories", min=1, help="How many trajectories."),
     rate: float = typer.Option(100.0, "--rate", min=1.0, help="Sampling rate (Hz)."),
@@ -350,18 +414,17 @@ def data_generate_cmd(
     distance_from: str | None = typer.Option(
         None, "--distance-from", help="fk-samples: the frame of --max-distance."
     ),
-    seed: int = typer.Option(0, "--seed", min=0, max=MAX_SEED, help="Seed of every random choice."),
-    quiet: bool = typer.Option(False, "--quiet", help="No progress bar."),
+    seed: int = seed_option(),
+    quiet: bool = quiet_option(),
 ) -> None:
-    from rich.progress import Progress
-
-    from robomodel import collect
+    from robomodel import collect, robots
     from robomodel.data import write
 
     try:
+        model = robots.resolve(robot, parse_joints(joints), end_effector)
         if kind is KindChoice.fk_samples:
             result = collect.fk_samples(
-                robot,
+                model,
                 samples,
                 seed,
                 margin=margin,
@@ -378,11 +441,11 @@ def data_generate_cmd(
             }
             if kind is not KindChoice.pick_and_place:
                 options["margin"] = margin
-            with Progress(console=err_console, disable=quiet, transient=True) as bar:
+            with progress(quiet) as bar:
                 task = bar.add_task(f"{kind.value} on {robot}", total=trajectories)
                 result = collect.generate(
                     kind.value,
-                    robot,
+                    model,
                     **options,
                     progress=lambda done, total: bar.update(task, completed=done),
                 )
@@ -398,10 +461,10 @@ def data_generate_cmd(
 
 _IMPORT_HELP = (
     "Import a robot's logs into robomodel's format.\n\n"
-    "Reads a CSV with a header (columns t, q_<joint>, dq_<joint>, tau_<joint>; or name them "
-    "with --map) or a ROS 1 / ROS 2 bag (.bag, .mcap, .db3 or a bag folder) whose "
-    "sensor_msgs/JointState topic gives q, dq and effort as tau, resampled onto a uniform "
-    "grid at --rate. Writes --out as .npz, .csv or .mat.\n\n"
+    "Reads a CSV with a header (columns t, q_<joint>, dq_<joint>, tau_<joint>; or map your "
+    "own headers with --column FIELD=HEADER) or a ROS 1 / ROS 2 bag (.bag, .mcap, .db3 or a "
+    "bag folder) whose sensor_msgs/JointState topic gives q, dq and effort as tau, resampled "
+    "onto a uniform grid at --rate. Writes --out as .npz, .csv or .mat.\n\n"
     "Example: robomodel data import run.bag --topic /joint_states --rate 100 --out run.npz"
 )
 
@@ -420,7 +483,12 @@ def data_import_cmd(
         help="Bags: the rate (Hz) to resample to. CSV: the rate of a log without a time "
         "column (refused for one with a time column, which has its own).",
     ),
-    robot: str | None = typer.Option(None, "--robot", help="Which robot the log comes from."),
+    robot: str | None = typer.Option(
+        None,
+        "--robot",
+        help="Which robot the log comes from, recorded in the data (rbd and residual models "
+        "use it): a registry name (robomodel robots list) or a path to a URDF.",
+    ),
     column: list[str] = typer.Option(
         [],
         "--column",
@@ -508,16 +576,9 @@ def fit_cmd(
     exclude: str = typer.Option(
         "", "--exclude", help="Comma-separated trajectory indices to hold out."
     ),
-    spec_file: Path | None = typer.Option(
-        None,
-        "--spec",
-        exists=True,
-        dir_okay=False,
-        help="Take the learner's parameters from this spec.",
-    ),
-    seed: int = typer.Option(
-        0, "--seed", min=0, max=MAX_SEED, help="Seed of the learner's random choices."
-    ),
+    spec_file: Path | None = spec_option("Take the learner's parameters from this spec."),
+    seed: int = seed_option(help="Seed of the learner's random choices."),
+    quiet: bool = quiet_option(),
 ) -> None:
     """Fit a forward-dynamics model, s(t+1) = f(s(t), tau(t)), and save it (no pickle).
 
@@ -533,7 +594,7 @@ def fit_cmd(
         train = [t for i, t in enumerate(trajs) if i not in held]
         if not train:
             raise ConfigError("--exclude leaves no trajectory to fit")
-        with console.status(f"fitting {learner} on {len(train)} trajectories"):
+        with status(quiet, f"fitting {learner} on {len(train)} trajectories"):
             model.fit(train)
         source = str(data) if data else dataset
         model.save(
@@ -756,8 +817,8 @@ _TUNE_HELP = (
     "(log10 nMSE of positions + of velocities, one step). The best parameters are written "
     "to --out as a spec whose test folds are the trajectories outside the pool, for "
     "`robomodel bench forward-dynamics --spec`.\n\n"
-    "Parallel trials share --storage (an RDB URL); with --engine ray they run as Ray tasks, "
-    "and several machines may point at one storage URL.\n\n"
+    "Parallel trials (--jobs above 1) share --storage (an RDB URL); with --engine ray they "
+    "run as Ray tasks, and several machines may point at one storage URL.\n\n"
     "Example: robomodel tune --spec fd.yaml --learner pcesn --trials 40 "
     "--storage sqlite:///study.db --out tuned.yaml"
 )
@@ -768,18 +829,17 @@ _TUNE_HELP = (
 def tune_cmd(
     learner: str = typer.Option(..., "--learner", help="The learner to tune."),
     trials: int = typer.Option(20, "--trials", min=1, help="How many trials to run."),
-    spec_file: Path | None = typer.Option(
-        None, "--spec", exists=True, dir_okay=False, help="The study spec (YAML)."
-    ),
+    spec_file: Path | None = spec_option("The study spec (YAML) whose data set is tuned on."),
     dataset: str | None = typer.Option(None, "--dataset", help="Override the spec's data set."),
     storage: str | None = typer.Option(
         None, "--storage", help="Optuna storage URL, e.g. sqlite:///study.db (resumable)."
     ),
     pool: str = typer.Option("", "--pool", help="Comma-separated tuning trajectories."),
     out: Path = typer.Option(Path("tuned.yaml"), "--out", help="Where to write the tuned spec."),
-    engine: EngineChoice = typer.Option(EngineChoice.local, "--engine", help="local or ray."),
-    jobs: int = typer.Option(1, "--jobs", min=1, help="Parallel workers (need --storage)."),
-    address: str | None = typer.Option(None, "--address", help="Ray cluster address."),
+    engine: EngineChoice = engine_option(),
+    jobs: int = jobs_option(),
+    address: str | None = address_option(),
+    quiet: bool = quiet_option(),
 ) -> None:
     from dataclasses import replace
 
@@ -790,7 +850,7 @@ def tune_cmd(
         spec = StudySpec.from_yaml(spec_file) if spec_file else StudySpec(datasets=("kuka",))
         if dataset:
             spec = replace(spec, datasets=(dataset,))
-        with console.status(f"tuning {learner}: {trials} trials"):
+        with status(quiet, f"tuning {learner}: {trials} trials"):
             tuned, summary = tune(
                 spec,
                 learner,
@@ -827,70 +887,107 @@ class ProtocolChoice(StrEnum):
     online = "online"
 
 
+class SplitChoice(StrEnum):
+    trajectory = "trajectory"
+    random = "random"
+
+
+def _regression_help() -> str:
+    from robomodel.bench.regression import learners
+
+    return _REGRESSION_HELP.replace("Learners: ", f"Learners: {', '.join(learners())}; ", 1)
+
+
 _REGRESSION_HELP = (
     "Compare the regression family on a robot model: inverse dynamics, forward or velocity "
     "kinematics.\n\n"
-    "Learners: ls, ridge, rls, rbfn, krr, gp, irfrls, issgpr, lwr, lwpr, xcsf, gmr, mlp; for "
+    "Learners: for "
     "inverse dynamics also rbd (rigid-body parameters identified on the URDF's regressor) "
     "and residual:NAME (NAME learns what the URDF model misses).\n\n"
-    "Data: --dataset baxter|kuka (real; ddq by a Savitzky-Golay filter), --simulate ROBOT "
-    "(babbling on a Plant with friction), or --data FILE with q, dq, tau (ddq) columns.\n\n"
+    "Data: --dataset baxter|kuka (real; ddq by a Savitzky-Golay filter), --data FILE with q, "
+    "dq, tau (ddq) columns, or else the robot of --robot (a registry name or a URDF path) "
+    "simulated (babbling on a Plant with friction). With --dataset or --data, --robot is the "
+    "nominal model of rbd and residual:NAME in place of the robot the data name.\n\n"
     "batch: leave-one-trajectory-out, fit then score; online: one pass through partial_fit, "
     "a learning curve on the held-out trajectory.\n\n"
-    "Example: robomodel bench regression --simulate planar-3r --learners ls,rbfn,lwpr,rbd "
+    "Example: robomodel bench regression --robot planar-3r --learners ls,rbfn,lwpr,rbd "
     "--out out/reg"
 )
 
 
-@bench_app.command("regression", help=_REGRESSION_HELP)
+@bench_app.command(
+    "regression",
+    help=_regression_help(),
+    cls=_live_help(_regression_help),
+    no_args_is_help=True,
+)
 @writes(out="folder")
 def regression_cmd(
-    out: Path = typer.Option(..., "--out", help="Output folder."),
+    out: Path = results_option("regression"),
     task: TaskChoice = typer.Option(TaskChoice.inverse_dynamics, "--task", help="What to learn."),
     dataset: str | None = typer.Option(None, "--dataset", help="baxter or kuka."),
-    simulate: str | None = typer.Option(None, "--simulate", help="A robot to simulate."),
+    simulate: str | None = typer.Option(
+        None, "--simulate", hidden=True, help="Old name of --robot without --dataset or --data."
+    ),
     data: Path | None = typer.Option(
         None, "--data", exists=True, dir_okay=False, help="Your trajectories (.npz, .csv)."
     ),
-    learners: str = typer.Option("", "--learners", help="Comma-separated learner names."),
-    protocol: ProtocolChoice = typer.Option(ProtocolChoice.batch, "--protocol"),
-    split: str = typer.Option(
-        "trajectory",
+    robot: str | None = robot_option(
+        None,
+        "Without --dataset or --data: the robot simulated (default planar-3r). With them: "
+        "the nominal model of rbd and residual:NAME, in place of the robot the data name "
+        "(with the data's joints, in their order).",
+    ),
+    learners: str = typer.Option(
+        "", "--learners", help="Comma-separated learner names (listed above)."
+    ),
+    protocol: ProtocolChoice = typer.Option(
+        ProtocolChoice.batch,
+        "--protocol",
+        help="batch (fit, then score each held-out fold) or online (one pass of partial_fit).",
+    ),
+    split: SplitChoice = typer.Option(
+        SplitChoice.trajectory,
         "--split",
         help="trajectory: leave one trajectory out (extrapolation); random: test on a random "
-        "20 %% of all samples (interpolation, the SARCOS protocol).",
+        "20 % of all samples (interpolation, the SARCOS protocol).",
     ),
-    folds: int = typer.Option(3, "--folds", min=0, help="The first K folds (0: all)."),
-    seed: int = typer.Option(0, "--seed", min=0, max=MAX_SEED, help="Seed of every random choice."),
-    jobs: int = typer.Option(1, "--jobs", min=1, help="Worker processes (or Ray CPUs)."),
-    engine: EngineChoice = typer.Option(EngineChoice.local, "--engine"),
-    address: str | None = typer.Option(None, "--address", help="Ray cluster address."),
-    resume: bool = typer.Option(True, "--resume/--no-resume", help="Skip finished cells."),
-    quiet: bool = typer.Option(False, "--quiet", help="No progress bar."),
+    folds: int = folds_option(3),
+    seed: int = seed_option(),
+    jobs: int = jobs_option(),
+    engine: EngineChoice = engine_option(),
+    address: str | None = address_option(),
+    resume: bool = resume_option(),
+    fail_fast: bool = fail_fast_option(),
+    quiet: bool = quiet_option(),
 ) -> None:
     from robomodel.bench.engine import run
     from robomodel.bench.regression import (
-        LEARNERS,
         PHYSICS,
         RegressionSpec,
         RegressionStudy,
         check_learner_name,
         load_data,
     )
+    from robomodel.bench.regression import learners as regression_learners
     from robomodel.bench.runner import machine_info
 
     try:
         chosen = _names(
             learners,
             "--learners",
-            (*LEARNERS, *PHYSICS, "residual:NAME"),
+            (*regression_learners(), *PHYSICS, "residual:NAME"),
             what="learner",
             check=check_learner_name,
         )
+        if simulate is not None and robot is not None:
+            raise ConfigError("--simulate is the old name of --robot: give --robot only")
         sources = [s for s in (dataset, simulate and f"simulate:{simulate}", data) if s]
         if len(sources) > 1:
-            raise ConfigError("give one of --dataset, --simulate and --data")
-        name = str(sources[0]) if sources else "simulate:planar-3r"
+            raise ConfigError("give one of --dataset, --data and --robot (--simulate)")
+        if not sources:  # the robot simulated: it names itself, no override
+            sources, robot = [f"simulate:{robot or 'planar-3r'}"], None
+        name = str(sources[0])
         base = RegressionSpec()
         n = len(load_data(name, base.simulate_trajectories, base.simulate_duration, seed))
         spec = RegressionSpec(
@@ -898,11 +995,12 @@ def regression_cmd(
             datasets=(name,),
             learners=chosen or base.learners,
             protocol=protocol.value,
-            split=split,
+            split=split.value,
             folds=None
             if not folds
-            else tuple(range(min(folds, n if split == "trajectory" else 5))),
+            else tuple(range(min(folds, n if split is SplitChoice.trajectory else 5))),
             seed=seed,
+            robot=robot,
         )
         summary = run(
             RegressionStudy(spec),
@@ -911,6 +1009,7 @@ def regression_cmd(
             jobs=jobs,
             address=address,
             resume=resume,
+            fail_fast=fail_fast,
             show_progress=not quiet,
             machine=machine_info(),
         )
@@ -931,9 +1030,11 @@ from robomodel.cli.ik import _STUDY_HELP, ik_app, ik_study_cmd  # noqa: E402
 
 app.add_typer(control_app, name="control")
 app.add_typer(ik_app, name="ik")
-bench_app.command("cutting-prediction")(cutting_prediction_cmd)
-bench_app.command("cutting-control")(cutting_control_cmd)
-bench_app.command("ik-study", help=_STUDY_HELP)(ik_study_cmd)
+# A benchmark run bare prints its help: it would otherwise start hours of work in
+# results/<study>; any option runs it.
+bench_app.command("cutting-prediction", no_args_is_help=True)(cutting_prediction_cmd)
+bench_app.command("cutting-control", no_args_is_help=True)(cutting_control_cmd)
+bench_app.command("ik-study", help=_STUDY_HELP, no_args_is_help=True)(ik_study_cmd)
 
 
 def main() -> None:  # pragma: no cover - console entry point

@@ -1,18 +1,23 @@
-"""What every command group of the ``robomodel`` command shares: consoles, the exit path, and
-the checks on the files and folders a command writes."""
+"""What every command group of the ``robomodel`` command shares: consoles, the exit path, the
+checks on the files and folders a command writes, and the options that mean the same in every
+command (one name, one definition, one help text each)."""
 
 from __future__ import annotations
 
+import contextlib
 import functools
 import os
 import re
 from collections.abc import Callable, Sequence
+from contextlib import AbstractContextManager
+from enum import StrEnum
 from pathlib import Path
 from typing import Any, Literal, TypeVar, cast
 
 import typer
 from rich.console import Console
 from rich.markup import escape
+from rich.progress import Progress, ProgressColumn
 
 from robomodel.bench.specs import SEED_MAX
 from robomodel.errors import ConfigError
@@ -217,3 +222,125 @@ def writes(**outputs: OutputKind) -> Callable[[F], F]:
         return cast(F, wrapper)
 
     return decorate
+
+
+# -- the shared options: one name, one definition and one help text per concept ---------------
+#
+# A command that has one of these concepts declares it with the factory below, so that its
+# name, bounds and help are the same everywhere; tests/cli/test_vocabulary.py walks every
+# command and fails on a second name for a concept. An option that was renamed keeps its old
+# spelling for one release as a hidden option (:func:`old_name`), folded in by :func:`renamed`.
+
+RESULTS = Path("results")  # a benchmark writes to results/<study> unless --out says otherwise
+
+
+class EngineChoice(StrEnum):
+    local = "local"
+    ray = "ray"
+
+
+def results_option(study: str) -> Any:
+    """``--out`` of a benchmark: its results folder, ``results/<study>`` by default."""
+    return typer.Option(
+        RESULTS / study,
+        "--out",
+        help="The results folder: results.json, results.md and the study's other files.",
+    )
+
+
+def seed_option(default: int | None = 0, help: str = "Seed of every random choice.") -> Any:
+    """``--seed``: a whole number in 0 .. MAX_SEED (``help`` may say what it seeds)."""
+    return typer.Option(default, "--seed", min=0, max=MAX_SEED, help=help)
+
+
+def quiet_option() -> Any:
+    """``--quiet``: no progress display (results and errors are still printed)."""
+    return typer.Option(False, "--quiet", help="No progress display.")
+
+
+def jobs_option() -> Any:
+    """``--jobs``: how many worker processes (or Ray CPUs) run the work."""
+    return typer.Option(1, "--jobs", min=1, help="How many workers run in parallel.")
+
+
+def engine_option() -> Any:
+    """``--engine``: local or Ray."""
+    return typer.Option(
+        EngineChoice.local,
+        "--engine",
+        help="local (this process, or a pool of --jobs processes) or ray (Ray tasks on the "
+        "cluster at --address, or on a local one of --jobs CPUs).",
+    )
+
+
+def address_option() -> Any:
+    """``--address``: the Ray cluster to join."""
+    return typer.Option(
+        None, "--address", help="With --engine ray: the cluster to join (default: a local one)."
+    )
+
+
+def resume_option() -> Any:
+    """``--resume/--no-resume``: skip the cells the results folder holds."""
+    return typer.Option(
+        True,
+        "--resume/--no-resume",
+        help="Skip the cells --out already holds; --no-resume runs every cell again.",
+    )
+
+
+def fail_fast_option() -> Any:
+    """``--fail-fast``: stop at the first failed cell."""
+    return typer.Option(False, "--fail-fast", help="Stop at the first failed cell.")
+
+
+def folds_option(default: int | None) -> Any:
+    """``--folds K``: the first K folds; 0 means every fold (as does None, the default of a
+    command whose spec says which folds)."""
+    return typer.Option(default, "--folds", min=0, help="Run only the first K folds (0: all).")
+
+
+def spec_option(help: str) -> Any:
+    """``--spec``: a study spec (YAML) that exists; ``help`` says what the command takes
+    from it."""
+    return typer.Option(None, "--spec", exists=True, dir_okay=False, help=help)
+
+
+def progress(quiet: bool, *columns: str | ProgressColumn) -> Progress:
+    """A transient progress display on stderr; off with --quiet and where stderr is not a
+    terminal (there it would show nothing but leave an empty line before the output)."""
+    return Progress(
+        *columns, console=err_console, transient=True, disable=quiet or not err_console.is_terminal
+    )
+
+
+def status(quiet: bool, text: str) -> AbstractContextManager[Any]:
+    """A spinner with ``text`` on stderr while a step runs; nothing with --quiet."""
+    return contextlib.nullcontext() if quiet else err_console.status(text)
+
+
+def old_name(spelling: str, new: str, **bounds: Any) -> Any:
+    """A hidden option for ``spelling``, the old name of ``new``, kept for one release; give
+    it the bounds of ``new`` (``min=1``) so that the old name checks what the new one does.
+    :func:`renamed` folds its value in."""
+    return typer.Option(None, spelling, hidden=True, help=f"Old name of {new}.", **bounds)
+
+
+def renamed(value: Any, old_value: Any, *, new: str, old: str, default: Any) -> Any:
+    """The value of option ``new``, or of its old name ``old`` where only that was given.
+
+    Giving the old name prints a note on stderr (scripts should move to the new one);
+    giving both with different values is a ConfigError. ``default`` is ``new``'s: a value
+    equal to it counts as not given.
+    """
+    if old_value is None:
+        return value
+    if value != default and value != old_value:
+        raise ConfigError(f"{old} is the old name of {new}: give {new} only")
+    err_console.print(
+        f"note: {old} is now {new}; the old name goes in the next release",
+        style="yellow",
+        markup=False,
+        soft_wrap=True,
+    )
+    return old_value

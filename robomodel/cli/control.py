@@ -8,7 +8,16 @@ from typing import Any
 
 import typer
 
-from robomodel.cli._common import MAX_SEED, writes
+from robomodel.cli._common import progress, quiet_option, results_option, seed_option, writes
+from robomodel.cli._robot import (
+    arm_alias,
+    end_effector_option,
+    joints_option,
+    parse_joints,
+    pick_robot,
+    robot_option,
+)
+from robomodel.learners import registry
 
 control_app = typer.Typer(
     help="Control with learned models: learning controllers, RMRC with redundancy, adaptation.",
@@ -30,19 +39,17 @@ def _run_bench(
 ) -> None:
     """Build a bench's settings and run it under a progress bar fed by its (done, total)
     callback; print its results.md, or exit 1 with the robomodel error."""
-    from rich.progress import Progress
-
-    from robomodel.cli._common import console, err_console, fail
+    from robomodel.cli._common import console, fail
     from robomodel.errors import RobomodelError
 
     try:
         settings = make_settings()
-        with Progress(console=err_console, disable=quiet, transient=True) as bar:
+        with progress(quiet) as bar:
             task = bar.add_task(label, total=None)
             run(settings, out, lambda d, t: bar.update(task, completed=d, total=t))
     except RobomodelError as error:
         fail(error)
-    console.print((out / "results.md").read_text(), highlight=False)
+    console.print((out / "results.md").read_text(), markup=False, highlight=False)
     console.print(f"[green]wrote[/] {out}/results.json, results.md and figures", highlight=False)
 
 
@@ -60,24 +67,37 @@ _RMRC_HELP = (
     "(planar-3r, icub-left-arm) adds a compatible and an incompatible secondary task. Writes "
     "results.json, results.md, spec.json and figures (hand paths, task errors over time, "
     "practice, redundancy).\n\n"
-    "Example: robomodel control bench rmrc --arm planar-3r --goals 10 --goal-sets near,far "
+    "Any robot runs it: a registry name or a URDF path (--robot; --joints and --end-effector "
+    "choose a URDF's chain and hand); arms without the study's constants get a home posture, "
+    "babbling span and goal distances derived from the model.\n\n"
+    "Example: robomodel control bench rmrc --robot planar-3r --goals 10 --goal-sets near,far "
     "--dynamics mlp,rbd,lwpr+online --seed 0 --out out/rmrc"
 )
 
 
-@control_bench_app.command("rmrc", help=_RMRC_HELP)
+@control_bench_app.command("rmrc", help=_RMRC_HELP, no_args_is_help=True)
 @writes(out="folder")
 def control_bench_rmrc_cmd(
-    arm: str = typer.Option(
-        "planar-3r", "--arm", help="planar-2r, planar-3r, anthropomorphic-3r or icub-left-arm."
+    robot: str | None = robot_option(
+        None,
+        "The study's arms: planar-2r, planar-3r, anthropomorphic-3r, icub-left-arm. "
+        "Default: planar-3r.",
     ),
-    out: Path = typer.Option(..., "--out", help="Output folder."),
+    arm: str | None = arm_alias(),
+    joints: str | None = joints_option(),
+    end_effector: str | None = end_effector_option(),
+    out: Path = results_option("rmrc"),
     controllers: str = typer.Option(
         "true,constant-J,learned-J,learned,learned-fk",
         "--controllers",
         help="Comma-separated: true, constant-J, learned-J, learned, learned-fk.",
     ),
-    jacobian: str = typer.Option("xcsf", "--jacobian", help="Jacobian learner: xcsf or lwpr."),
+    jacobian: str = typer.Option(
+        "xcsf",
+        "--jacobian",
+        help="Jacobian learner: xcsf or lwpr (the study's settings), or another of "
+        f"{', '.join(registry.names(sequence=False))}.",
+    ),
     dynamics: str = typer.Option(
         "mlp,rbd,lwpr+online",
         "--dynamics",
@@ -117,19 +137,17 @@ def control_bench_rmrc_cmd(
         help="Correct the learned Jacobians online within each trial by Broyden's secant "
         "update from the measured hand motion.",
     ),
-    seed: int = typer.Option(
-        0, "--seed", min=0, max=MAX_SEED, help="Seed of the data, the learners and the goals."
-    ),
-    quiet: bool = typer.Option(False, "--quiet", help="No progress bar."),
+    seed: int = seed_option(help="Seed of the data, the learners and the goals."),
+    quiet: bool = quiet_option(),
 ) -> None:
     from robomodel.bench.rmrc import CONTROLLERS, GOAL_SETS, RMRCSettings, run_rmrc_bench
     from robomodel.cli._common import names
 
     _run_bench(
-        f"rmrc on {arm}",
+        f"rmrc on {robot or arm or 'planar-3r'}",
         run_rmrc_bench,
         lambda: RMRCSettings(
-            arm,
+            pick_robot(robot, arm, "planar-3r"),
             seed,
             names(controllers, "--controllers", CONTROLLERS, what="controller"),
             jacobian,
@@ -144,6 +162,8 @@ def control_bench_rmrc_cmd(
             reference=reference,
             movement_time=movement_time,
             broyden=broyden,
+            joints=parse_joints(joints),
+            end_effector=end_effector,
         ),
         out,
         quiet,
@@ -158,51 +178,67 @@ _ADAPTATION_HELP = (
     "when the field switches on, its decay over trials, the after-effect when it switches "
     "off. Writes results.json, results.md, spec.json, adaptation.png and "
     "adaptation_paths.png.\n\n"
-    "Example: robomodel control bench adaptation --arm planar-2r --seed 0 --out out/adaptation"
+    "Example: robomodel control bench adaptation --robot planar-2r --seed 0 --out out/adaptation"
 )
 
 
-@control_bench_app.command("adaptation", help=_ADAPTATION_HELP)
+@control_bench_app.command("adaptation", help=_ADAPTATION_HELP, no_args_is_help=True)
 @writes(out="folder")
 def control_bench_adaptation_cmd(
-    out: Path = typer.Option(..., "--out", help="Output folder."),
-    arm: str = typer.Option("planar-2r", "--arm", help="planar-2r or planar-3r."),
+    out: Path = results_option("adaptation"),
+    robot: str | None = typer.Option(
+        None, "--robot", help="The planar arm: planar-2r or planar-3r. Default: planar-2r."
+    ),
+    arm: str | None = arm_alias(),
     learner: str = typer.Option(
-        "issgpr", "--learner", help="Online residual learner: issgpr, lwpr or rls."
+        "issgpr",
+        "--learner",
+        help=f"Online residual learner: {', '.join(registry.names(online=True, sequence=False))}.",
     ),
     baseline: int = typer.Option(16, "--baseline", min=1, help="Trials before the field."),
     field: int = typer.Option(48, "--field", min=1, help="Trials with the field on."),
     after: int = typer.Option(24, "--after", min=1, help="Trials after it is switched off."),
     strength: float = typer.Option(13.0, "--strength", help="Curl field strength (N s/m)."),
-    seed: int = typer.Option(
-        0, "--seed", min=0, max=MAX_SEED, help="Seed of the target order and sensor noise."
-    ),
-    quiet: bool = typer.Option(False, "--quiet", help="No progress bar."),
+    seed: int = seed_option(help="Seed of the target order and sensor noise."),
+    quiet: bool = quiet_option(),
 ) -> None:
     from robomodel.bench.adaptation import AdaptationSettings, run_adaptation_bench
 
     _run_bench(
-        f"adaptation on {arm}",
+        f"adaptation on {robot or arm or 'planar-2r'}",
         run_adaptation_bench,
-        lambda: AdaptationSettings(arm, seed, learner, baseline, field, after, strength=strength),
+        lambda: AdaptationSettings(
+            pick_robot(robot, arm, "planar-2r"),
+            seed,
+            learner,
+            baseline,
+            field,
+            after,
+            strength=strength,
+        ),
         out,
         quiet,
     )
 
 
-@control_bench_app.command("tracking")
+@control_bench_app.command("tracking", no_args_is_help=True)
 @writes(out="folder")
 def tracking_bench_cmd(
-    arm: str = typer.Option(
-        "planar-2r", "--arm", help="planar-2r, planar-3r or anthropomorphic-3r."
+    robot: str | None = robot_option(
+        None,
+        "The study's arms: planar-2r, planar-3r, anthropomorphic-3r; others get PD gains, "
+        "friction and a trajectory centre derived from the model. Default: planar-2r.",
     ),
+    arm: str | None = arm_alias(),
+    joints: str | None = joints_option(),
+    end_effector: str | None = end_effector_option(),
     controllers: str = typer.Option(
         "pd,ct-true,ct-learned,evolution,qlearning,actor-critic,fel-trig,fel:lwpr",
         "--controllers",
         help="Comma-separated: pd, ct-true, ct-learned, evolution (mirrored trials), "
         "evolution-half (the study's half step after a failed trial), qlearning, "
         "qlearning-torque (reward with a torque cost), actor-critic, fel-trig, "
-        "fel:LEARNER (issgpr, lwpr).",
+        f"fel:LEARNER ({', '.join(registry.names(online=True, sequence=False))}).",
     ),
     episodes: str = typer.Option(
         "",
@@ -214,10 +250,9 @@ def tracking_bench_cmd(
     duration: float = typer.Option(
         3.0, "--duration", min=0.01, help="Episode length (s) at 1 kHz."
     ),
-    seed: int = typer.Option(
-        0, "--seed", min=0, max=MAX_SEED, help="Seeds the trajectories and the learners."
-    ),
-    out: Path = typer.Option(Path("out/tracking"), "--out", help="Output folder."),
+    seed: int = seed_option(help="Seed of the trajectories and the learners."),
+    out: Path = results_option("tracking"),
+    quiet: bool = quiet_option(),
 ) -> None:
     """Learning controllers against PD on trajectory tracking (intelligent-control study).
 
@@ -227,26 +262,35 @@ def tracking_bench_cmd(
     Writes results.json, results.md, spec.json and figures (learning curves, joint
     trajectories, feedback vs feed-forward torques).
 
-    Example: robomodel control bench tracking --arm anthropomorphic-3r
+    Example: robomodel control bench tracking --robot anthropomorphic-3r
     --controllers pd,fel-trig,evolution --episodes fel-trig=10,evolution=70 --out out/trk
     """
-    from rich.progress import Progress
-
     from robomodel.bench.tracking import CONTROLLERS, parse_episodes, run_tracking
     from robomodel.cli._common import console, fail, names
     from robomodel.errors import RobomodelError
 
     try:
+        chosen_robot = pick_robot(robot, arm, "planar-2r")
         chosen = names(controllers, "--controllers", CONTROLLERS, what="controller")
         counts = parse_episodes(episodes, chosen)
-        with Progress(console=console, transient=True) as bar:
+        with progress(quiet) as bar:
             task = bar.add_task("tracking", total=sum(counts.values()))
 
-            def progress(name: str, episode: int, total: int) -> None:
+            def advance(name: str, episode: int, total: int) -> None:
                 bar.update(task, advance=1, description=f"{name} {episode + 1}/{total}")
 
-            run_tracking(arm, chosen, counts, seed, out, duration=duration, progress=progress)
+            run_tracking(
+                chosen_robot,
+                chosen,
+                counts,
+                seed,
+                out,
+                duration=duration,
+                progress=advance,
+                joints=parse_joints(joints),
+                end_effector=end_effector,
+            )
     except RobomodelError as err:
         fail(err)
-    console.print((Path(out) / "results.md").read_text())
-    console.print(f"wrote {out}/results.json, results.md and figures")
+    console.print((Path(out) / "results.md").read_text(), markup=False, highlight=False)
+    console.print(f"[green]wrote[/] {out}/results.json, results.md and figures", highlight=False)

@@ -5,19 +5,29 @@ from __future__ import annotations
 from pathlib import Path
 
 import typer
-from rich.progress import Progress, SpinnerColumn, TextColumn, TimeElapsedColumn
+from rich.progress import SpinnerColumn, TextColumn, TimeElapsedColumn
 
-from robomodel.cli._common import MAX_SEED, console, fail, names, writes
+from robomodel.cli._common import (
+    console,
+    fail,
+    names,
+    progress,
+    quiet_option,
+    results_option,
+    seed_option,
+    writes,
+)
 from robomodel.envs.cutting import CONTROL_CLASSES
 from robomodel.errors import RobomodelError
+
+# What the long runs show while they work: the step and the time so far.
+_SPINNER = (SpinnerColumn(), TextColumn("{task.description}"), TimeElapsedColumn())
 
 
 @writes(out="folder")
 def cutting_prediction_cmd(
-    out: Path = typer.Option(..., "--out", help="Output folder (results.json, results.md, PNG)."),
-    seed: int = typer.Option(
-        0, "--seed", min=0, max=MAX_SEED, help="Seed of the simulated cuts and of every model."
-    ),
+    out: Path = results_option("cutting-prediction"),
+    seed: int = seed_option(help="Seed of the simulated cuts and of every model."),
     models: str = typer.Option(
         "persistence,constant-velocity,linear-ss,armax,knn,gmm-linear,gp,mlp,rnn,rnn-elman,"
         "deepmpc,deepmpc-no-recurrence,deepmpc-random-init",
@@ -30,8 +40,13 @@ def cutting_prediction_cmd(
         75, "--cuts-per-class", min=4, help="Cuts per material class (20 classes)."
     ),
     data: Path | None = typer.Option(
-        None, "--data", help="A cuts .npz of an earlier run instead of collecting."
+        None,
+        "--data",
+        exists=True,
+        dir_okay=False,
+        help="A cuts .npz of an earlier run instead of collecting.",
     ),
+    quiet: bool = quiet_option(),
 ) -> None:
     """Predict 0.5 s of future knife positions from 0.7 s of past and the future forces.
 
@@ -45,9 +60,7 @@ def cutting_prediction_cmd(
     from robomodel.bench.cutting import MODELS, run_cutting_prediction
 
     try:
-        with Progress(
-            SpinnerColumn(), TextColumn("{task.description}"), TimeElapsedColumn(), console=console
-        ) as bar:
+        with progress(quiet, *_SPINNER) as bar:
             task = bar.add_task("cutting-prediction", total=None)
             run_cutting_prediction(
                 out,
@@ -64,16 +77,18 @@ def cutting_prediction_cmd(
 
 @writes(out="folder")
 def cutting_control_cmd(
-    out: Path = typer.Option(..., "--out", help="Output folder (results.json, results.md, PNG)."),
-    seed: int = typer.Option(
-        0, "--seed", min=0, max=MAX_SEED, help="Seed of the tuning and test items."
-    ),
+    out: Path = results_option("cutting-control"),
+    seed: int = seed_option(help="Seed of the tuning and test items."),
     trials: int = typer.Option(5, "--trials", min=1, help="Items cut per class and controller."),
     classes: str = typer.Option(
         ",".join(CONTROL_CLASSES), "--classes", help="Comma-separated material classes (>= 5)."
     ),
     model: Path | None = typer.Option(
-        None, "--model", help="A saved DeepMPC (.npz); without it the deepmpc row is skipped."
+        None,
+        "--model",
+        exists=True,
+        dir_okay=False,
+        help="A saved DeepMPC (.npz); without it the deepmpc row is skipped.",
     ),
     horizon: int = typer.Option(50, "--horizon", min=1, help="MPC horizon in 10 ms steps."),
     iterations: int = typer.Option(
@@ -82,6 +97,7 @@ def cutting_control_cmd(
     tuning_items: int = typer.Option(
         5, "--tuning-items", min=1, help="Items per class the stiffness settings are tuned on."
     ),
+    quiet: bool = quiet_option(),
 ) -> None:
     """Cutting rate of stiffness controllers and DeepMPC on 10 simulated food classes.
 
@@ -100,9 +116,7 @@ def cutting_control_cmd(
     if model is None:
         console.print("no --model given: DeepMPC is skipped (stiffness controllers only)")
     try:
-        with Progress(
-            SpinnerColumn(), TextColumn("{task.description}"), TimeElapsedColumn(), console=console
-        ) as bar:
+        with progress(quiet, *_SPINNER) as bar:
             task = bar.add_task("cutting-control", total=None)
             run_cutting_control(
                 out,

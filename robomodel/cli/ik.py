@@ -14,7 +14,27 @@ import numpy as np
 import typer
 from rich.table import Table
 
-from robomodel.cli._common import MAX_SEED, console, err_console, fail, names, split, writes
+from robomodel.cli._common import (
+    EngineChoice,
+    address_option,
+    console,
+    engine_option,
+    err_console,
+    fail,
+    fail_fast_option,
+    jobs_option,
+    names,
+    old_name,
+    quiet_option,
+    renamed,
+    results_option,
+    resume_option,
+    seed_option,
+    split,
+    status,
+    writes,
+)
+from robomodel.cli._robot import robot_option
 from robomodel.errors import ConfigError, DataError, RobomodelError
 
 ik_app = typer.Typer(
@@ -99,19 +119,20 @@ _GENERATE_HELP = (
 @writes(out="file")
 def generate_cmd(
     out: Path = typer.Option(..., "--out", help="The CSV file to write."),
-    robot: str = typer.Option("tiago-arm", "--robot", help="A robot of `robomodel robots list`."),
+    robot: str = robot_option("tiago-arm"),
     samples: int = typer.Option(100_000, "--samples", min=1, help="How many poses to keep."),
     margin: float = typer.Option(0.2, "--margin", min=0.0, help="Keep this far (rad) from limits."),
     min_height: float | None = typer.Option(None, "--min-height", help="Lowest z (m)."),
     max_distance: float | None = typer.Option(None, "--max-distance", help="Farthest reach (m)."),
     distance_from: str | None = typer.Option(None, "--distance-from", help="Frame of the reach."),
-    seed: int = typer.Option(0, "--seed", min=0, max=MAX_SEED, help="Seed of the samples."),
+    seed: int = seed_option(help="Seed of the samples."),
+    quiet: bool = quiet_option(),
 ) -> None:
     import time
 
     try:
         start = time.perf_counter()
-        with console.status(f"sampling {samples} poses of {robot}"):
+        with status(quiet, f"sampling {samples} poses of {robot}"):
             q, pose, joints = _samples(
                 robot, samples, seed, margin, min_height, max_distance, distance_from
             )
@@ -156,12 +177,12 @@ def preprocess_cmd(
     curriculum_mode: str = typer.Option(
         "distance", "--curriculum-mode", help="distance (equal steps) or count (equal counts)."
     ),
-    robot: str = typer.Option("tiago-arm", "--robot", help="The robot (for the shoulder)."),
-    seed: int = typer.Option(0, "--seed", min=0, max=MAX_SEED, help="Seed of the split."),
+    robot: str = robot_option("tiago-arm", "Its shoulder anchors the curriculum."),
+    seed: int = seed_option(help="Seed of the split."),
 ) -> None:
     from robomodel.data import preprocess as pp
     from robomodel.data.encodings import encode
-    from robomodel.robots import load
+    from robomodel.robots import resolve
 
     try:
         q, pose, joints = read_samples(file)
@@ -183,7 +204,7 @@ def preprocess_cmd(
             np.save(out / f"pose_{name}.npy", p)
         n_parts = 0
         if curriculum:
-            model = load(robot)
+            model = resolve(robot)
             frame = _filters(robot, None, None, None)[2] or model.model.names[1]
             anchor = model.position(model.neutral(), frame)
             for i, idx in enumerate(
@@ -255,7 +276,10 @@ def _params(value: str | None) -> dict[str, Any]:
     try:
         params = yaml.safe_load(text)
     except yaml.YAMLError as error:
-        raise ConfigError(f"--params is neither a YAML file nor YAML: {error}") from None
+        mark = getattr(error, "problem_mark", None)
+        where = f" at line {mark.line + 1}, column {mark.column + 1}" if mark else ""
+        reason = getattr(error, "problem", None) or type(error).__name__
+        raise ConfigError(f"--params is neither a YAML file nor YAML: {reason}{where}") from None
     if not isinstance(params, dict):
         raise ConfigError("--params must be a mapping, e.g. '{units: 256}'")
     return params
@@ -308,7 +332,7 @@ _TRAIN_HELP = (
 def train_cmd(
     save: Path = typer.Option(..., "--save", help="Where to write the trained model (.npz)."),
     data: Path | None = typer.Option(None, "--data", help="A folder of `ik preprocess`."),
-    robot: str = typer.Option("tiago-arm", "--robot", help="A robot of `robomodel robots list`."),
+    robot: str = robot_option("tiago-arm"),
     samples: int = typer.Option(100_000, "--samples", min=10, help="FK samples to learn from."),
     margin: float = typer.Option(0.2, "--margin", min=0.0, help="Samples: margin (rad)."),
     min_height: float | None = typer.Option(None, "--min-height", help="Samples: lowest z."),
@@ -333,10 +357,8 @@ def train_cmd(
     ),
     threads: int = typer.Option(1, "--threads", min=1, help="Torch CPU threads."),
     log: Path | None = typer.Option(None, "--log", help="A CSV of the per-epoch history."),
-    seed: int = typer.Option(
-        0, "--seed", min=0, max=MAX_SEED, help="Seed of the samples, split and network."
-    ),
-    quiet: bool = typer.Option(False, "--quiet", help="No progress bar."),
+    seed: int = seed_option(help="Seed of the samples, split and network."),
+    quiet: bool = quiet_option(),
 ) -> None:
     import time
 
@@ -353,7 +375,7 @@ def train_cmd(
             parts, curricula, settings = _load_prepared(data)
             encoding, scaler = settings["encoding"], settings["scaler"]
         else:
-            with console.status(f"sampling {samples} poses of {robot}"):
+            with status(quiet, f"sampling {samples} poses of {robot}"):
                 q, pose, _ = _samples(robot, samples, seed, margin, min_height, max_distance, None)
             parts = {k: (y, x) for k, (x, y) in split_data(pose, q, seed=seed).items()}
         config = TrainingConfig(
@@ -411,28 +433,32 @@ _BENCH_HELP = (
     "Solvers: nr, lm (KDL's, from all joints 0), nr:learned:MODEL, lm:learned:MODEL (from the "
     "network's guess), batch, learned:MODEL, hybrid:MODEL (MODEL: a file of `ik train`), "
     "tracik (pytracik), ikpy.\n\n"
+    "--jobs splits the poses of batch and hybrid:MODEL across processes (the other solvers "
+    "run in this one).\n\n"
     "Example: robomodel ik bench --poses 10000 --solvers hybrid:tiago-ik.npz,tracik "
-    "--workers 2 --out out/ik"
+    "--jobs 2 --out out/ik"
 )
 
 
-@ik_app.command("bench", help=_BENCH_HELP)
+@ik_app.command("bench", help=_BENCH_HELP, no_args_is_help=True)
 @writes(out="folder")
 def bench_cmd(
-    out: Path = typer.Option(..., "--out", help="Output folder."),
-    robot: str = typer.Option("tiago-arm", "--robot", help="A robot of `robomodel robots list`."),
+    out: Path = results_option("ik-bench"),
+    robot: str = robot_option("tiago-arm"),
     poses: int = typer.Option(1000, "--poses", min=1, help="Random reachable poses."),
     solvers: str = typer.Option("nr,lm,batch", "--solvers", help="Comma-separated solvers."),
-    workers: int = typer.Option(
-        1, "--workers", min=1, help="batch and hybrid: processes the poses are split across."
-    ),
-    seed: int = typer.Option(0, "--seed", min=0, max=MAX_SEED, help="Seed of the poses."),
+    jobs: int = jobs_option(),
+    workers: int | None = old_name("--workers", "--jobs", min=1),
+    seed: int = seed_option(help="Seed of the poses."),
+    quiet: bool = quiet_option(),
 ) -> None:
     from robomodel.bench.ik import SOLVERS, run_ik_bench
 
     try:
+        jobs = renamed(jobs, workers, new="--jobs", old="--workers", default=1)
         chosen = names(solvers, "--solvers", SOLVERS, what="solver")
-        run_ik_bench(robot, poses, seed, list(chosen), out, workers=workers)
+        with status(quiet, f"{len(chosen)} solvers on {poses} poses of {robot}"):
+            run_ik_bench(robot, poses, seed, list(chosen), out, workers=jobs)
     except RobomodelError as error:
         fail(error)
     console.print((out / "results.md").read_text(), markup=False, highlight=False)
@@ -469,19 +495,22 @@ def solve_cmd(
     pose: str | None = typer.Option(None, "--pose", help="x,y,z,qx,qy,qz,qw"),
     poses: Path | None = typer.Option(None, "--poses", exists=True, help="A CSV of poses."),
     solver: str = typer.Option("batch", "--solver", help="Which solver."),
-    robot: str = typer.Option("tiago-arm", "--robot", help="A robot of `robomodel robots list`."),
+    robot: str = robot_option("tiago-arm"),
     out: Path | None = typer.Option(None, "--out", help="A CSV of the joints and errors."),
 ) -> None:
     from scipy.spatial.transform import Rotation
 
     from robomodel.bench.ik import make_solver
-    from robomodel.robots import load
+    from robomodel.robots import resolve
 
     try:
         if (pose is None) == (poses is None):
             raise ConfigError("give one of --pose and --poses")
         if pose is not None:
-            values = [float(v) for v in split(pose)]
+            try:
+                values = [float(v) for v in split(pose)]
+            except ValueError:
+                raise ConfigError(f"--pose {pose!r}: not 7 numbers x,y,z,qx,qy,qz,qw") from None
             if len(values) != 7:
                 raise ConfigError(f"--pose needs 7 numbers x,y,z,qx,qy,qz,qw, got {len(values)}")
             target = np.array([values])
@@ -497,7 +526,7 @@ def solve_cmd(
         if np.any(norm < 1e-9):
             raise DataError("a quaternion of zero norm", row=int(np.argmin(norm)))
         target[:, 3:] /= norm[:, None]
-        model = load(robot)
+        model = resolve(robot)
         rotations = Rotation.from_quat(target[:, 3:]).as_matrix()
         q = make_solver(solver, model)(target, rotations)
         reached = model.fk(q)
@@ -542,39 +571,45 @@ _STUDY_HELP = (
 
 @writes(out="folder")
 def ik_study_cmd(
-    out: Path = typer.Option(..., "--out", help="Output folder."),
+    out: Path = results_option("ik-study"),
     samples: int = typer.Option(20_000, "--samples", min=100, help="Tables 4-6: FK samples."),
     samples_small: int = typer.Option(
         10_000, "--samples-small", min=100, help="Tables 2-3: FK samples."
     ),
-    max_epochs: int = typer.Option(200, "--max-epochs", min=1, help="At most this many epochs."),
+    epochs: int = typer.Option(200, "--epochs", min=1, help="At most this many epochs."),
+    max_epochs: int | None = old_name("--max-epochs", "--epochs", min=1),
     tables: str = typer.Option(
         "encoding,scaler,network,curriculum,classic", "--tables", help="Which tables to run."
     ),
-    jobs: int = typer.Option(1, "--jobs", min=1, help="Worker processes."),
-    seed: int = typer.Option(
-        0, "--seed", min=0, max=MAX_SEED, help="Seed of the samples, splits and networks."
-    ),
-    resume: bool = typer.Option(True, "--resume/--no-resume", help="Skip finished cells."),
-    quiet: bool = typer.Option(False, "--quiet", help="No progress bar."),
+    jobs: int = jobs_option(),
+    seed: int = seed_option(help="Seed of the samples, splits and networks."),
+    engine: EngineChoice = engine_option(),
+    address: str | None = address_option(),
+    resume: bool = resume_option(),
+    fail_fast: bool = fail_fast_option(),
+    quiet: bool = quiet_option(),
 ) -> None:
     from robomodel.bench.engine import run
     from robomodel.bench.ik_study import TABLES, IkStudy, IkStudySpec
     from robomodel.bench.runner import machine_info
 
     try:
+        epochs = renamed(epochs, max_epochs, new="--epochs", old="--max-epochs", default=200)
         spec = IkStudySpec(
             samples=samples,
             samples_small=samples_small,
-            max_epochs=max_epochs,
+            max_epochs=epochs,
             seed=seed,
             tables=names(tables, "--tables", TABLES, what="table"),
         )
         summary = run(
             IkStudy(spec),
             out,
+            engine=engine.value,
             jobs=jobs,
+            address=address,
             resume=resume,
+            fail_fast=fail_fast,
             show_progress=not quiet,
             machine=machine_info(),
         )

@@ -6,7 +6,6 @@ inverse-kinematics study builds its data). :func:`generate` runs one by name.
 """
 
 from robomodel.collect.record import record
-from robomodel.collect.references import MinimumJerkPath, minimum_jerk
 from robomodel.collect.tasks import (
     KINDS,
     PlantOptions,
@@ -19,12 +18,10 @@ from robomodel.collect.tasks import (
 
 __all__ = [
     "KINDS",
-    "MinimumJerkPath",
     "PlantOptions",
     "babbling",
     "fk_samples",
     "generate",
-    "minimum_jerk",
     "pick_and_place",
     "record",
     "sines",

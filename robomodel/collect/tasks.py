@@ -18,7 +18,7 @@
 
 from __future__ import annotations
 
-from collections.abc import Callable
+from collections.abc import Callable, Sequence
 from dataclasses import asdict, dataclass
 from typing import Any
 
@@ -26,12 +26,11 @@ import numpy as np
 
 from robomodel import ik
 from robomodel.collect.record import record
-from robomodel.collect.references import PEAK_SPEED, MinimumJerkPath, minimum_jerk
 from robomodel.control import PD, ComputedTorque, Reference
+from robomodel.control.references import PEAK_SPEED, MinimumJerkPath, minimum_jerk
 from robomodel.data import Trajectory, TrajectorySet
 from robomodel.errors import ConfigError
-from robomodel.robots import Plant, Robot
-from robomodel.robots import load as load_robot
+from robomodel.robots import Plant, Robot, require_dynamics, resolve
 
 Progress = Callable[[int, int], None]  # called with (done, total) after each trajectory
 
@@ -81,8 +80,13 @@ class PlantOptions:
         )
 
 
-def _robot(robot: Robot | str) -> Robot:
-    return load_robot(robot) if isinstance(robot, str) else robot
+def _robot(robot: Robot | str, dynamics: bool = True) -> Robot:
+    """``robot`` as a Robot: a registry name or a URDF path (:func:`robomodel.robots.resolve`).
+
+    ``dynamics``: the generator simulates it, so its URDF must have masses.
+    """
+    robot = resolve(robot)
+    return require_dynamics(robot, "simulation") if dynamics else robot
 
 
 def _check_counts(n: int, rate_hz: float, duration: float | None = None) -> None:
@@ -433,7 +437,7 @@ def fk_samples(
     lower; ``max_distance`` (m): its distance from the frame ``distance_from``
     (default: the first moving joint) must not be larger.
     """
-    robot = _robot(robot)
+    robot = _robot(robot, dynamics=False)  # tau = g(q): zero where a URDF has no masses
     _check_counts(n_samples, 1.0)
     rng = np.random.default_rng(seed)
     anchor_frame = distance_from or robot.model.names[1]
@@ -498,8 +502,19 @@ KINDS: dict[str, Generator] = {
 }
 
 
-def generate(kind: str, robot: Robot | str, **options: Any) -> TrajectorySet:
-    """Run the generator ``kind`` (a key of :data:`KINDS`) with its keyword options."""
+def generate(
+    kind: str,
+    robot: Robot | str,
+    *,
+    joints: Sequence[str] | None = None,
+    end_effector: str | None = None,
+    **options: Any,
+) -> TrajectorySet:
+    """Run the generator ``kind`` (a key of :data:`KINDS`) with its keyword options.
+
+    ``robot`` is a Robot, a registry name or a URDF path; ``joints`` and ``end_effector``
+    choose the moving joints and the tool frame (:func:`robomodel.robots.resolve`).
+    """
     if kind not in KINDS:
         raise ConfigError(f"unknown kind {kind!r}; choose from {', '.join(KINDS)}")
-    return KINDS[kind](robot, **options)
+    return KINDS[kind](resolve(robot, joints, end_effector), **options)

@@ -8,6 +8,9 @@ own modules and are imported on first use: ``FeedbackErrorLearning`` and
 control: ``RMRC`` and ``AdaptiveRMRC`` (rmrc). Cutting: ``StiffnessCutter`` (stiffness),
 ``MPCOptimizer`` (mpc, gradient MPC through DeepMPC), ``CuttingGuard`` (guard, the 1 kHz
 safety limits on its forces).
+
+Desired trajectories that controllers and data collection share: ``minimum_jerk`` and
+``MinimumJerkPath`` (references).
 """
 
 from __future__ import annotations
@@ -16,6 +19,7 @@ from typing import Any
 
 from robomodel.control.base import Controller, Reference
 from robomodel.control.pd import PD, ComputedTorque
+from robomodel.control.references import MinimumJerkPath, minimum_jerk
 
 _LAZY = {
     "ActorCritic": "robomodel.control.actor_critic",
@@ -32,7 +36,15 @@ _LAZY = {
     "QLearningGains": "robomodel.control.qlearning",
 }
 
-__all__ = ["PD", "ComputedTorque", "Controller", "Reference", *_LAZY]
+__all__ = [
+    "PD",
+    "ComputedTorque",
+    "Controller",
+    "MinimumJerkPath",
+    "Reference",
+    "minimum_jerk",
+    *_LAZY,
+]
 
 
 def __getattr__(name: str) -> Any:

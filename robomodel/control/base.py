@@ -21,22 +21,17 @@ Gains are checked at construction: NaN, inf or out-of-range values are a
 from __future__ import annotations
 
 import math
-from typing import Any, NamedTuple, Protocol
+from typing import Any, Protocol
 
 import numpy as np
 
+from robomodel.arrays import finite_array
 from robomodel.errors import ConfigError, DataError
-from robomodel.robots.robot import finite_array
+from robomodel.types import Reference
 
+# Reference is defined in robomodel.types, where envs share it without importing control;
+# controllers go on naming it from here.
 __all__ = ["Controller", "Reference", "finite_inputs", "per_joint", "positive"]
-
-
-class Reference(NamedTuple):
-    """The desired joint position, velocity and acceleration at one instant, each (n,)."""
-
-    q: np.ndarray
-    dq: np.ndarray
-    ddq: np.ndarray
 
 
 class Controller(Protocol):

@@ -36,7 +36,6 @@ from __future__ import annotations
 
 from collections.abc import Sequence
 from dataclasses import dataclass
-from typing import TYPE_CHECKING
 
 import numpy as np
 
@@ -44,9 +43,7 @@ from robomodel.control._mlp import TanhNetwork
 from robomodel.control.base import Reference, per_joint
 from robomodel.control.pd import PD
 from robomodel.errors import ConfigError
-
-if TYPE_CHECKING:  # envs build on control.base: no import cycle at run time
-    from robomodel.envs.tracking import Episode
+from robomodel.types import EpisodeLike
 
 __all__ = ["NeuroEvolution", "Trial"]
 
@@ -179,7 +176,7 @@ class NeuroEvolution:
         self.feedforward *= self.torque_scale
         return self.feedback + self.feedforward
 
-    def update(self, episode: Episode) -> None:
+    def update(self, episode: EpisodeLike) -> None:
         """Judge the weights just tried by the episode's integrated error; pick the next."""
         if not self.learning:
             return

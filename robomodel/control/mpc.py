@@ -26,8 +26,8 @@ from typing import Any
 import numpy as np
 from scipy.special import expit
 
+from robomodel.arrays import finite_array
 from robomodel.errors import ConfigError, DataError, ModelError
-from robomodel.robots.robot import finite_array
 
 __all__ = ["CuttingCost", "DeepMPCRollout", "MPCOptimizer", "SawingStarts"]
 

@@ -19,10 +19,10 @@ from collections.abc import Sequence
 
 import numpy as np
 
+from robomodel.arrays import finite_array
 from robomodel.control.base import Reference, finite_inputs, positive
 from robomodel.errors import ConfigError, DataError
 from robomodel.robots import Robot
-from robomodel.robots.robot import finite_array
 
 __all__ = ["PD", "ComputedTorque"]
 
@@ -52,6 +52,8 @@ class PD:
     kp, kd : gains (N m/rad, N m s/rad), a scalar or one per joint; finite and >= 0.
     gravity : a Robot whose gravity torques are added, or None for plain PD.
 
+    Notes
+    -----
     A NaN, inf or complex ``state``, ``reference.q`` or ``reference.dq`` raises a
     DataError naming it (PD runs simulated episodes: stopping with a named error is
     the safe outcome, a NaN torque is not).

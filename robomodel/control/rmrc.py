@@ -43,11 +43,11 @@ from typing import Any, NamedTuple, Protocol
 import numpy as np
 from scipy.signal import savgol_coeffs
 
-from robomodel.collect.references import PEAK_SPEED, minimum_jerk
+from robomodel.arrays import finite_array
 from robomodel.control.base import finite_inputs
+from robomodel.control.references import PEAK_SPEED, minimum_jerk
 from robomodel.errors import ConfigError, DataError, ModelError
 from robomodel.robots import Robot
-from robomodel.robots.robot import finite_array
 
 __all__ = [
     "RMRC",
@@ -207,10 +207,11 @@ class LearnedKinematics:
 
     The position is the learned ``forward`` model (a fitted ForwardKinematics) where given,
     else the measured hand position, the forward kinematics of ``robot`` (a hand tracker).
-    For an XCSF whose conditions see q and whose linear models see dq, the Jacobian is read
-    off the classifiers directly (the fitness-weighted mean of the matching classifiers'
-    slopes, what ``VelocityKinematics.jacobian`` computes, about ten times faster); for any
-    other learner it is ``VelocityKinematics.jacobian``.
+    For an XCSF whose conditions see q (not dq) and whose linear models see dq, the Jacobian
+    is read off the classifiers directly (:meth:`~robomodel.learners.xcsf.XCSF.jacobian_function`:
+    the fitness-weighted mean of the matching classifiers' slopes, what
+    ``VelocityKinematics.jacobian`` computes, about ten times faster); for any other learner
+    it is ``VelocityKinematics.jacobian``.
     """
 
     def __init__(
@@ -228,7 +229,7 @@ class LearnedKinematics:
         self.velocity, self.forward, self.robot = velocity, forward, robot
         self.axes = _axes(axes)
         self._rows = list(self.axes)
-        self._xcsf = _xcsf_jacobian(velocity.learner_, velocity.n_joints_)
+        self._slopes = _slope_jacobian(velocity.learner_, velocity.n_joints_)
 
     def position(self, q: np.ndarray) -> np.ndarray:
         if self.forward is not None:
@@ -236,7 +237,7 @@ class LearnedKinematics:
         return self.robot.position(q)[self._rows]
 
     def jacobian(self, q: np.ndarray) -> np.ndarray:
-        J = self._xcsf(q) if self._xcsf is not None else self.velocity.jacobian(q)
+        J = self._slopes(q) if self._slopes is not None else self.velocity.jacobian(q)
         return J[self._rows]
 
 
@@ -305,33 +306,25 @@ class BroydenKinematics:
         return J if self.correction is None else J + self.correction
 
 
-def _xcsf_jacobian(learner: Any, n: int) -> Callable[[np.ndarray], np.ndarray] | None:
-    """J(q) from an XCSF population with conditions on q and linear models on dq, else None."""
-    from robomodel.learners.xcsf import XCSF
+def _slope_jacobian(learner: Any, n: int) -> Callable[[np.ndarray], np.ndarray] | None:
+    """J(q) from a learner's local linear models on dq (XCSF's ``jacobian_function``), else None.
 
-    if not isinstance(learner, XCSF):
+    None where the learner has no such read-out or cannot give it exactly (its conditions see
+    dq, or its linear models do not): ``VelocityKinematics.jacobian`` is then used.
+    """
+    make = getattr(learner, "jacobian_function", None)
+    if make is None:
         return None
-    cond, pred = list(learner.condition_columns_), list(learner.prediction_columns_)
-    if cond != list(range(n)) or pred != list(range(n, 2 * n)):
+    try:
+        jacobian = make(range(n, 2 * n))  # inputs [q, dq]: the slopes on dq
+    except ConfigError:
         return None
-    pop = learner.population_
-    centre, metric = pop["centre"], pop["metric"]
-    slopes = np.swapaxes(pop["slopes"], 1, 2)  # (E, m, n): each classifier's dx/ddq
-    fitness = pop["fitness"].astype(np.float64)
-    weighted = learner.activation_weighting
+    dq = np.zeros(n)  # J does not depend on dq's values
 
-    def jacobian(q: np.ndarray) -> np.ndarray:
-        d = q - centre
-        dist = np.einsum("ei,eij,ej->e", d, metric, d)
-        match = dist < 1.0
-        if not match.any():
-            return slopes[int(np.argmin(dist))]
-        w = fitness * match
-        if weighted:
-            w = w * np.exp(-0.5 * dist)
-        return np.tensordot(w / w.sum(), slopes, axes=1)
+    def jacobian_at(q: np.ndarray) -> np.ndarray:
+        return jacobian(np.concatenate([q, dq]))
 
-    return jacobian
+    return jacobian_at
 
 
 @dataclass(frozen=True)

@@ -12,6 +12,8 @@ shoulder) and cuts them into K nested parts, easy (near) to hard (far):
     part_i = {n : d_n <= d_min + (i / K) (d_max - d_min)}    (mode "distance")
     part_i = the round(i N / K) samples nearest the anchor     (mode "count")
 
+Examples
+--------
 >>> import numpy as np
 >>> X = np.array([[0.0, 0.0, 3.0], [0.0, 0.0, 1.0], [0.0, 0.0, 2.0], [0.0, 0.0, 4.0]])
 >>> [part.tolist() for part in curriculum(X, np.zeros(3), 2, mode="count")]

@@ -147,8 +147,8 @@ from typing import Any, ClassVar
 import gymnasium as gym
 import numpy as np
 
+from robomodel.arrays import finite_array
 from robomodel.errors import ConfigError
-from robomodel.robots.robot import finite_array
 
 __all__ = [
     "CONSTANTS",

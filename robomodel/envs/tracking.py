@@ -1,12 +1,12 @@
 """Joint-space trajectory tracking on an arm whose dynamics the controller does not know.
 
 The task of the intelligent-control study (2R and 3R arms, unknown parameters):
-a :class:`~robomodel.robots.Plant` (``planar-2r``, ``planar-3r`` or
-``anthropomorphic-3r``) with viscous and Coulomb friction the controller cannot
-see, torque limits, and a desired joint trajectory q_d(t) with its velocity and
-acceleration. Control runs at ``1 / dt`` = 1 kHz by default: one call of the
-controller per step, torque held over the step (zero-order hold), the plant
-integrated by fourth-order Runge-Kutta.
+a :class:`~robomodel.robots.Plant` (the study's ``planar-2r``, ``planar-3r`` and
+``anthropomorphic-3r``, or any robot: a registry name or a URDF) with viscous and
+Coulomb friction the controller cannot see, torque limits, and a desired joint
+trajectory q_d(t) with its velocity and acceleration. Control runs at ``1 / dt``
+= 1 kHz by default: one call of the controller per step, torque held over the
+step (zero-order hold), the plant integrated by fourth-order Runge-Kutta.
 
 Trajectories come from two families, so that what is learned on one can be
 tested on shapes never seen:
@@ -37,23 +37,27 @@ import gymnasium as gym
 import numpy as np
 from scipy.interpolate import CubicSpline
 
-from robomodel.control.base import Reference
 from robomodel.errors import ConfigError
-from robomodel.robots import Plant, Robot
-from robomodel.robots import load as load_robot
+from robomodel.robots import Plant, Robot, require_dynamics, resolve
+from robomodel.types import Reference
 
 __all__ = [
     "ARMS",
+    "CENTRES",
     "FAMILIES",
+    "FRICTION",
     "DesiredTrajectory",
     "Episode",
     "TrackingEnv",
+    "centre",
     "desired_trajectory",
+    "friction",
 ]
 
-ARMS = ("planar-2r", "planar-3r", "anthropomorphic-3r")
 FAMILIES = ("train", "unseen")
 
+# The study's own constants for the arms it was tuned on; any other robot (a registry name
+# or a URDF) gets the defaults that centre() and friction() derive from its model.
 # Postures the trajectories move about: away from singular, stretched-out poses, and with
 # gravity loading every joint (planar arms hang along -y at q_1 = -pi/2).
 CENTRES = {
@@ -67,6 +71,42 @@ FRICTION = {
     "planar-3r": ((0.3, 0.2, 0.1), (0.3, 0.2, 0.1)),
     "anthropomorphic-3r": ((0.4, 0.4, 0.2), (0.4, 0.4, 0.2)),
 }
+# The arms with the study's own constants (every robot can be tracked).
+ARMS = tuple(CENTRES)
+# Friction of a robot without its own: this fraction of each joint's effort limit (the
+# tuned arms have 1-4 %; an industrial arm's big joints, 330 N m on a UR10, would have
+# several N m at 2 %), or FRICTION_UNLIMITED where the URDF gives no limit.
+FRICTION_FRACTION = 0.01
+FRICTION_UNLIMITED = 0.1
+
+
+def centre(robot: Robot) -> tuple[float, ...]:
+    """The posture the trajectories of ``robot`` move about (rad).
+
+    :data:`CENTRES` for the study's arms; for any other robot the middle of each joint's
+    limits, c_j = (lower_j + upper_j) / 2 (0 for a joint without limits).
+    """
+    if robot.name in CENTRES:
+        return CENTRES[robot.name]
+    limits = robot.limits
+    finite = np.isfinite(limits.lower) & np.isfinite(limits.upper)
+    return tuple(float(c) for c in np.where(finite, (limits.lower + limits.upper) / 2, 0.0))
+
+
+def friction(robot: Robot) -> tuple[tuple[float, ...], tuple[float, ...]]:
+    """Hidden viscous b (N m s/rad) and Coulomb c (N m) friction per joint of ``robot``.
+
+    :data:`FRICTION` for the study's arms; for any other robot
+    b_j = c_j = FRICTION_FRACTION * tau_max,j (FRICTION_UNLIMITED without an effort limit).
+    """
+    if robot.name in FRICTION:
+        return FRICTION[robot.name]
+    effort = robot.limits.effort
+    value = tuple(
+        float(v)
+        for v in np.where(np.isfinite(effort), FRICTION_FRACTION * effort, FRICTION_UNLIMITED)
+    )
+    return value, value
 
 
 @dataclass(frozen=True)
@@ -101,11 +141,23 @@ def _rng(seed: int, family: str, index: int) -> np.random.Generator:
 
 
 def desired_trajectory(
-    arm: str, family: str, index: int, *, duration: float = 3.0, dt: float = 1e-3, seed: int = 0
+    arm: str | Robot,
+    family: str,
+    index: int,
+    *,
+    duration: float = 3.0,
+    dt: float = 1e-3,
+    seed: int = 0,
 ) -> DesiredTrajectory:
-    """Member ``index`` of ``family`` for ``arm``: the same arguments give the same trajectory."""
-    if arm not in CENTRES:
-        raise ConfigError(f"arm must be one of {', '.join(ARMS)}, not {arm!r}")
+    """Member ``index`` of ``family`` for ``arm``: the same arguments give the same trajectory.
+
+    ``arm``: a Robot, a registry name or a URDF path; the trajectories move about
+    :func:`centre`.
+    """
+    if isinstance(arm, str) and arm in CENTRES:
+        centre_ = CENTRES[arm]  # the study's arms need no model
+    else:
+        centre_ = centre(resolve(arm))
     if family not in FAMILIES:
         raise ConfigError(f"family must be 'train' or 'unseen', not {family!r}")
     if not (np.isfinite(duration) and duration > 0 and np.isfinite(dt) and 0 < dt < duration):
@@ -113,22 +165,22 @@ def desired_trajectory(
     if int(index) < 0:
         raise ConfigError(f"trajectory index must be >= 0, got {index}")
     rng = _rng(int(seed), family, int(index))
-    n = len(CENTRES[arm])
+    n = len(centre_)
     steps = round(duration / dt)
     t = np.arange(steps + 1) * dt
-    centre = np.asarray(CENTRES[arm]) + rng.uniform(-0.2, 0.2, n)
+    middle = np.asarray(centre_) + rng.uniform(-0.2, 0.2, n)
     if family == "train":
         amp = rng.uniform(0.15, 0.3, (n, 2))
         freq = rng.uniform(0.25, 0.75, (n, 2))
         phase = rng.uniform(0, 2 * np.pi, (n, 2))
         w = 2 * np.pi * freq
         arg = w[None] * t[:, None, None] + phase[None]  # (T, n, 2)
-        q = centre + np.sum(amp * np.sin(arg), axis=2)
+        q = middle + np.sum(amp * np.sin(arg), axis=2)
         dq = np.sum(amp * w * np.cos(arg), axis=2)
         ddq = -np.sum(amp * w**2 * np.sin(arg), axis=2)
     else:
         knots = np.linspace(0.0, t[-1], max(2, round(duration / 0.5)) + 1)
-        values = centre + rng.uniform(-0.35, 0.35, (len(knots), n))
+        values = middle + rng.uniform(-0.35, 0.35, (len(knots), n))
         spline = CubicSpline(knots, values, bc_type="clamped")
         q, dq, ddq = spline(t), spline(t, 1), spline(t, 2)
     sign = rng.choice([-1.0, 1.0], n)
@@ -170,12 +222,16 @@ class TrackingEnv(gym.Env):
 
     Parameters
     ----------
-    arm : ``planar-2r``, ``planar-3r`` or ``anthropomorphic-3r``.
+    arm : the robot: a Robot, a registry name or the path of a URDF (the study's arms,
+        :data:`ARMS`, have tuned constants; others get :func:`centre` and
+        :func:`friction` from their model).
+    joints, end_effector : the moving joints and the tool frame of a URDF
+        (:func:`robomodel.robots.resolve`).
     family : the trajectory family episodes draw from (``train`` or ``unseen``);
         ``reset(options={"family": ..., "index": ...})`` picks one member.
     duration : episode length (s).
     dt : control period (s); 1e-3 is 1 kHz.
-    viscous, coulomb : hidden friction per joint (defaults: the arm's in ``FRICTION``).
+    viscous, coulomb : hidden friction per joint (default :func:`friction`).
     torque_limit : per-joint saturation (N m); default the robot's effort limits.
     q_noise, dq_noise : measurement noise (rad, rad/s), seeded by ``reset(seed=...)``.
     trajectory_seed : seeds the families: member i of a family is the same
@@ -198,9 +254,11 @@ class TrackingEnv(gym.Env):
 
     def __init__(
         self,
-        arm: str = "planar-2r",
+        arm: str | Robot = "planar-2r",
         family: str = "train",
         *,
+        joints: Sequence[str] | None = None,
+        end_effector: str | None = None,
         duration: float = 3.0,
         dt: float = 1e-3,
         viscous: float | Sequence[float] | None = None,
@@ -210,17 +268,15 @@ class TrackingEnv(gym.Env):
         dq_noise: float = 0.0,
         trajectory_seed: int = 0,
     ) -> None:
-        if arm not in ARMS:
-            raise ConfigError(f"arm must be one of {', '.join(ARMS)}, not {arm!r}")
         if family not in FAMILIES:
             raise ConfigError(f"family must be 'train' or 'unseen', not {family!r}")
+        self.robot: Robot = require_dynamics(resolve(arm, joints, end_effector), "TrackingEnv")
         # Checks duration and dt once, here, with the family's own message.
-        desired_trajectory(arm, family, 0, duration=duration, dt=dt, seed=trajectory_seed)
-        self.arm, self.family = arm, family
+        desired_trajectory(self.robot, family, 0, duration=duration, dt=dt, seed=trajectory_seed)
+        self.arm, self.family = self.robot.name, family
         self.duration, self.dt = float(duration), float(dt)
         self.trajectory_seed = int(trajectory_seed)
-        self.robot: Robot = load_robot(arm)
-        b, c = FRICTION[arm]
+        b, c = friction(self.robot)
         self.plant = Plant(
             self.robot,
             dt,
@@ -271,7 +327,7 @@ class TrackingEnv(gym.Env):
     def trajectory_for(self, family: str, index: int) -> DesiredTrajectory:
         """Member ``index`` of ``family`` with this env's arm, duration, rate and seed."""
         return desired_trajectory(
-            self.arm,
+            self.robot,
             family,
             index,
             duration=self.duration,

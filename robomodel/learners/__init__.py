@@ -8,6 +8,9 @@ not pay for torch or scikit-learn's clustering:
 - locally weighted: ``LWR``, ``LWBR``, ``LWPR``, ``XCSF``
 - mixture: ``GMR``; neural: ``MLP``; reservoir: ``PCESN``
 - ``Standardised``: any of them on standardised inputs and targets, with a cheap one-row predict
+
+:mod:`robomodel.learners.registry` knows them all by name (``registry.make("lwpr", seed=0)``),
+with the defaults, tags and search spaces that the studies and ``robomodel tune`` use.
 """
 
 from __future__ import annotations

@@ -2,7 +2,7 @@
 
 from __future__ import annotations
 
-from typing import Any
+from typing import Any, ClassVar
 
 import numpy as np
 from sklearn.base import BaseEstimator, MultiOutputMixin, RegressorMixin, clone
@@ -10,6 +10,7 @@ from sklearn.utils.metaestimators import available_if
 from sklearn.utils.validation import check_is_fitted
 
 from robomodel.errors import ConfigError
+from robomodel.learners._params import Check, Constraints, check_params
 from robomodel.learners._validation import checked_predictions, checked_xy, validated_x
 from robomodel.saving import Saveable
 
@@ -85,6 +86,15 @@ class Standardised(Saveable, MultiOutputMixin, RegressorMixin, BaseEstimator):
     n_features_in_ : int.
     """
 
+    _parameter_constraints: ClassVar[Constraints] = {
+        "estimator": [
+            Check(
+                lambda e: hasattr(e, "fit") and hasattr(e, "predict"),
+                "a regressor (with fit and predict)",
+            )
+        ],
+    }
+
     def __init__(self, estimator: Any) -> None:
         self.estimator = estimator
 
@@ -107,6 +117,7 @@ class Standardised(Saveable, MultiOutputMixin, RegressorMixin, BaseEstimator):
 
     def fit(self, X: Any, y: Any) -> Standardised:
         """Take the statistics of these rows and fit a fresh clone of ``estimator`` on them."""
+        check_params(self)
         Xs, Ys = self._rows(X, y, reset=True)
         self.estimator_ = clone(self.estimator).fit(Xs, self._target(Ys))
         return self
@@ -118,6 +129,8 @@ class Standardised(Saveable, MultiOutputMixin, RegressorMixin, BaseEstimator):
         Present only where ``estimator`` has ``partial_fit``.
         """
         first = not hasattr(self, "estimator_")
+        if first:
+            check_params(self)
         Xs, Ys = self._rows(X, y, reset=first)
         if first:
             self.estimator_ = clone(self.estimator)

@@ -20,8 +20,7 @@ in radians per input unit) and are not locations in the input space.
 from __future__ import annotations
 
 import math
-from numbers import Integral, Real
-from typing import Any, Literal
+from typing import Any, ClassVar, Literal
 
 import numpy as np
 from scipy.linalg import LinAlgError, blas, cho_factor, cho_solve, cholesky, solve_triangular
@@ -33,6 +32,16 @@ from sklearn.kernel_ridge import KernelRidge as _SkKernelRidge
 from sklearn.utils.validation import check_is_fitted, validate_data
 
 from robomodel.errors import ConfigError, DataError, ModelError
+from robomodel.learners._params import (
+    RANDOM_STATE,
+    ArrayLike,
+    Boolean,
+    Constraints,
+    Integer,
+    Options,
+    Real,
+    check_params,
+)
 from robomodel.learners._validation import (
     check_fitted,
     checked_predictions,
@@ -74,34 +83,8 @@ def standard_frequencies(rng: np.random.Generator, D: int, d: int, sampling: str
 
 
 # ------------------------------------------------------------------------- validation helpers
-def _positive(name: str, value: Any, *, allow_zero: bool = False) -> float:
-    ok = isinstance(value, Real) and not isinstance(value, bool) and math.isfinite(value)
-    if not ok or value < 0 or (value == 0 and not allow_zero):
-        raise ConfigError(
-            f"{name} must be a finite number {'>=' if allow_zero else '>'} 0; got {value!r}"
-        )
-    return float(value)
-
-
-def _integer(name: str, value: Any, low: int) -> int:
-    if isinstance(value, bool) or not isinstance(value, Integral) or value < low:
-        raise ConfigError(f"{name} must be an integer >= {low}; got {value!r}")
-    return int(value)
-
-
-def _boolean(name: str, value: Any) -> bool:
-    if not isinstance(value, bool | np.bool_):
-        raise ConfigError(f"{name} must be True or False; got {value!r}")
-    return bool(value)
-
-
-def _random_state(value: Any) -> None:
-    if value is None or isinstance(value, np.random.Generator):
-        return
-    if isinstance(value, bool) or not isinstance(value, Integral) or value < 0:
-        raise ConfigError(
-            f"random_state must be None, a non-negative int or a numpy Generator; got {value!r}"
-        )
+# A width or length scale: one positive number, or one per input column (checked at fit).
+_SCALES = ArrayLike(ndims=(0, 1), low=0, closed="neither")
 
 
 def _scales(name: str, value: Any, d: int) -> np.ndarray:
@@ -118,12 +101,6 @@ def _scales(name: str, value: Any, d: int) -> np.ndarray:
             f"column); got {value!r}"
         )
     return arr
-
-
-def _choice(name: str, value: Any, options: tuple[str, ...]) -> str:
-    if value not in options:
-        raise ConfigError(f"{name} must be one of {', '.join(options)}; got {value!r}")
-    return str(value)
 
 
 def _check_data(X: Any, y: Any) -> tuple[np.ndarray, np.ndarray]:
@@ -214,9 +191,20 @@ class RBFN(Saveable, MultiOutputMixin, RegressorMixin, BaseEstimator):
     True
     """
 
+    _parameter_constraints: ClassVar[Constraints] = {
+        "n_centres": [Integer(1, None)],
+        "centres": [Options("kmeans", "grid")],
+        "width": [None, _SCALES],
+        "overlap": [Real(0, None, closed="neither")],
+        "alpha": [Real(0, None, closed="left")],
+        "normalize": [Boolean()],
+        "random_state": RANDOM_STATE,
+    }
+
     def __init__(
         self,
         n_centres: int = 10,
+        *,
         centres: Literal["kmeans", "grid"] = "kmeans",
         width: float | Any | None = None,
         overlap: float = 1.0,
@@ -240,18 +228,13 @@ class RBFN(Saveable, MultiOutputMixin, RegressorMixin, BaseEstimator):
         return tags
 
     def _check_params(self, d: int) -> np.ndarray | None:
-        E = _integer("n_centres", self.n_centres, 1)
-        if self.centres not in ("kmeans", "grid"):
-            raise ConfigError(f"centres must be 'kmeans' or 'grid'; got {self.centres!r}")
+        check_params(self)
+        E = int(self.n_centres)
         if self.centres == "grid" and E**d > _MAX_GRID_UNITS:
             raise ConfigError(
                 f"a grid of {E} centres per dimension over {d} inputs has {E**d} units (more "
                 f"than {_MAX_GRID_UNITS}); use fewer centres or centres='kmeans'"
             )
-        _positive("overlap", self.overlap)
-        _positive("alpha", self.alpha, allow_zero=True)
-        _boolean("normalize", self.normalize)
-        _random_state(self.random_state)
         return None if self.width is None else _scales("width", self.width, d)
 
     def _place(self, X: np.ndarray, width: np.ndarray | None) -> tuple[np.ndarray, np.ndarray]:
@@ -401,14 +384,20 @@ class KernelRidge(Saveable, MultiOutputMixin, RegressorMixin, BaseEstimator):
     True
     """
 
-    def __init__(self, alpha: float = 1.0, length_scale: float | Any = 1.0) -> None:
+    _parameter_constraints: ClassVar[Constraints] = {
+        "alpha": [Real(0, None, closed="neither")],
+        "length_scale": [_SCALES],
+    }
+
+    def __init__(self, alpha: float = 1.0, *, length_scale: float | Any = 1.0) -> None:
         self.alpha = alpha
         self.length_scale = length_scale
 
     def fit(self, X: Any, y: Any) -> KernelRidge:
         """Solve for the dual weights on X (N, d), y (N,) or (N, k); O(N^3)."""
         X, y = _check_data(X, y)
-        alpha = _positive("alpha", self.alpha)
+        check_params(self)
+        alpha = float(self.alpha)
         ls = _scales("length_scale", self.length_scale, X.shape[1])
         X, y = validate_data(self, X, y, multi_output=True, y_numeric=True, dtype=np.float64)
         self._krr = _SkKernelRidge(alpha=alpha, kernel="rbf", gamma=0.5).fit(X / ls, y)
@@ -512,9 +501,18 @@ class IRFRLS(Saveable, MultiOutputMixin, RegressorMixin, BaseEstimator):
     True
     """
 
+    _parameter_constraints: ClassVar[Constraints] = {
+        "n_features": [Integer(1, None)],
+        "length_scale": [_SCALES],
+        "alpha": [Real(0, None, closed="neither")],
+        "sampling": [Options(*FREQUENCY_SAMPLINGS)],
+        "random_state": RANDOM_STATE,
+    }
+
     def __init__(
         self,
         n_features: int = 300,
+        *,
         length_scale: float | Any = 1.0,
         alpha: float = 1.0,
         sampling: str = "gaussian",
@@ -529,10 +527,8 @@ class IRFRLS(Saveable, MultiOutputMixin, RegressorMixin, BaseEstimator):
     def _start(self, X: Any, y: Any) -> tuple[np.ndarray, np.ndarray]:
         """Check the hyperparameters, validate, draw the features; return X, Y (N, k)."""
         X, y = _check_data(X, y)
-        D = _integer("n_features", self.n_features, 1)
-        _positive("alpha", self.alpha)
-        sampling = _choice("sampling", self.sampling, FREQUENCY_SAMPLINGS)
-        _random_state(self.random_state)
+        check_params(self)
+        D, sampling = int(self.n_features), str(self.sampling)
         ls = _scales("length_scale", self.length_scale, X.shape[1])
         X, y = validate_data(self, X, y, multi_output=True, y_numeric=True, dtype=np.float64)
         rng = np.random.default_rng(self.random_state)
@@ -771,9 +767,22 @@ class ISSGPR(Saveable, MultiOutputMixin, RegressorMixin, BaseEstimator):
     (True, True)
     """
 
+    _parameter_constraints: ClassVar[Constraints] = {
+        "n_frequencies": [Integer(1, None)],
+        "length_scale": [_SCALES],
+        "signal_std": [Real(0, None, closed="neither")],
+        "noise_std": [Real(0, None, closed="neither")],
+        "optimize": [Boolean()],
+        "max_opt_samples": [Integer(1, None)],
+        "max_opt_iter": [Integer(0, None)],
+        "sampling": [Options(*FREQUENCY_SAMPLINGS)],
+        "random_state": RANDOM_STATE,
+    }
+
     def __init__(
         self,
         n_frequencies: int = 200,
+        *,
         length_scale: float | Any = 1.0,
         signal_std: float = 1.0,
         noise_std: float = 0.1,
@@ -795,15 +804,9 @@ class ISSGPR(Saveable, MultiOutputMixin, RegressorMixin, BaseEstimator):
 
     def _start(self, X: Any, y: Any) -> tuple[np.ndarray, np.ndarray, np.random.Generator]:
         X, y = _check_data(X, y)
-        D = _integer("n_frequencies", self.n_frequencies, 1)
+        check_params(self)
+        D, sampling = int(self.n_frequencies), str(self.sampling)
         ls = _scales("length_scale", self.length_scale, X.shape[1])
-        _positive("signal_std", self.signal_std)
-        _positive("noise_std", self.noise_std)
-        _boolean("optimize", self.optimize)
-        _integer("max_opt_samples", self.max_opt_samples, 1)
-        _integer("max_opt_iter", self.max_opt_iter, 0)
-        sampling = _choice("sampling", self.sampling, FREQUENCY_SAMPLINGS)
-        _random_state(self.random_state)
         X, y = validate_data(self, X, y, multi_output=True, y_numeric=True, dtype=np.float64)
         rng = np.random.default_rng(self.random_state)
         self._omega = standard_frequencies(rng, D, X.shape[1], sampling)

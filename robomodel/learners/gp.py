@@ -13,8 +13,7 @@ from __future__ import annotations
 
 import math
 import warnings
-from numbers import Integral, Real
-from typing import Any, Literal
+from typing import Any, ClassVar, Literal
 
 import gpytorch
 import numpy as np
@@ -26,8 +25,16 @@ from sklearn.cluster import KMeans
 from sklearn.exceptions import ConvergenceWarning
 from sklearn.utils.validation import check_is_fitted
 
-from robomodel.errors import ConfigError, ModelError
+from robomodel.errors import ModelError
 from robomodel.learners._columns import standardisation
+from robomodel.learners._params import (
+    RANDOM_STATE,
+    Constraints,
+    Integer,
+    Options,
+    Real,
+    check_params,
+)
 from robomodel.learners._validation import checked_predictions, validated_x, validated_xy
 from robomodel.saving import Saveable
 
@@ -235,9 +242,23 @@ class GaussianProcess(Saveable, MultiOutputMixin, RegressorMixin, BaseEstimator)
     True
     """
 
+    _parameter_constraints: ClassVar[Constraints] = {
+        "method": [Options("auto", "exact", "sparse")],
+        "max_exact": [Integer(1, None)],
+        "n_inducing": [Integer(1, None)],
+        "inducing_init": [Options("kmeans", "random")],
+        "max_opt_samples": [None, Integer(1, None)],
+        "optimizer": [Options("lbfgs", "adam")],
+        "max_iter": [Integer(0, None)],
+        "lr": [Real(0, None, closed="neither")],
+        "noise_lower_bound": [Real(0, None, closed="neither")],
+        "random_state": RANDOM_STATE,
+    }
+
     def __init__(
         self,
         method: Literal["auto", "exact", "sparse"] = "auto",
+        *,
         max_exact: int = 1000,
         n_inducing: int = 256,
         inducing_init: Literal["kmeans", "random"] = "kmeans",
@@ -259,43 +280,6 @@ class GaussianProcess(Saveable, MultiOutputMixin, RegressorMixin, BaseEstimator)
         self.noise_lower_bound = noise_lower_bound
         self.random_state = random_state
 
-    # ------------------------------------------------------------------ validation
-    def _check_params(self) -> None:
-        def choice(name: str, options: tuple[str, ...]) -> None:
-            value = getattr(self, name)
-            if not isinstance(value, str) or value not in options:
-                raise ConfigError(f"{name} must be one of {options}; got {value!r}")
-
-        def integer(name: str, low: int, allow_none: bool = False) -> None:
-            value = getattr(self, name)
-            if value is None and allow_none:
-                return
-            if isinstance(value, bool) or not isinstance(value, Integral) or value < low:
-                raise ConfigError(f"{name} must be an integer >= {low}; got {value!r}")
-
-        def positive(name: str) -> None:
-            value = getattr(self, name)
-            ok = isinstance(value, Real) and not isinstance(value, bool)
-            if not ok or not math.isfinite(value) or value <= 0:
-                raise ConfigError(f"{name} must be a finite number > 0; got {value!r}")
-
-        choice("method", ("auto", "exact", "sparse"))
-        choice("inducing_init", ("kmeans", "random"))
-        choice("optimizer", ("lbfgs", "adam"))
-        integer("max_exact", 1)
-        integer("n_inducing", 1)
-        integer("max_opt_samples", 1, allow_none=True)
-        integer("max_iter", 0)
-        positive("lr")
-        positive("noise_lower_bound")
-        rs = self.random_state
-        if not (rs is None or isinstance(rs, np.random.Generator)):
-            if isinstance(rs, bool) or not isinstance(rs, Integral) or rs < 0:
-                raise ConfigError(
-                    f"random_state must be None, a non-negative int or a numpy Generator; "
-                    f"got {rs!r}"
-                )
-
     # ------------------------------------------------------------------ fitting
     def fit(self, X: Any, y: Any) -> GaussianProcess:
         """Fit the hyperparameters and cache the posterior.
@@ -312,7 +296,7 @@ class GaussianProcess(Saveable, MultiOutputMixin, RegressorMixin, BaseEstimator)
         self : GaussianProcess
             The fitted estimator.
         """
-        self._check_params()
+        check_params(self)
         X, y = validated_xy(self, X, y, reset=True)
         y_ndim = y.ndim
         Y = y.reshape(len(y), -1)

@@ -25,10 +25,8 @@ data, which is what makes a reservoir readout memory-less.
 
 from __future__ import annotations
 
-import math
 from dataclasses import dataclass
-from numbers import Real
-from typing import Any
+from typing import Any, ClassVar
 
 import numpy as np
 from scipy.linalg import LinAlgError, blas, cho_factor, cho_solve, lapack
@@ -37,8 +35,9 @@ from sklearn.base import BaseEstimator, MultiOutputMixin, RegressorMixin
 from sklearn.utils.validation import check_is_fitted
 from threadpoolctl import ThreadpoolController
 
-from robomodel.errors import ConfigError, ModelError
+from robomodel.errors import ModelError
 from robomodel.learners._compiled import nig_absorb
+from robomodel.learners._params import Boolean, Constraints, Real, check_params
 from robomodel.learners._validation import (
     check_fitted,
     checked_predictions,
@@ -174,15 +173,6 @@ class NIGPosterior:
         return 2.0 * self.a
 
 
-def _check_prior(prior_scale: float, a0: float, b0: float) -> None:
-    if not np.isfinite(prior_scale) or prior_scale <= 0:
-        raise ConfigError(f"prior_scale must be a positive number, got {prior_scale!r}")
-    if not np.isfinite(a0) or a0 <= 0:
-        raise ConfigError(f"a0 must be a positive number, got {a0!r}")
-    if not np.isfinite(b0) or b0 <= 0:
-        raise ConfigError(f"b0 must be a positive number, got {b0!r}")
-
-
 class BayesianLinearRegression(Saveable, MultiOutputMixin, RegressorMixin, BaseEstimator):
     """Multi-output Bayesian linear regression with unknown noise (NIG prior).
 
@@ -222,9 +212,17 @@ class BayesianLinearRegression(Saveable, MultiOutputMixin, RegressorMixin, BaseE
     True
     """
 
+    _parameter_constraints: ClassVar[Constraints] = {
+        "prior_scale": [Real(0, None, closed="neither")],
+        "a0": [Real(0, None, closed="neither")],
+        "b0": [Real(0, None, closed="neither")],
+        "fit_intercept": [Boolean()],
+    }
+
     def __init__(
         self,
         prior_scale: float = 1.0,
+        *,
         a0: float = 1e-6,
         b0: float = 1e-6,
         fit_intercept: bool = True,
@@ -241,7 +239,7 @@ class BayesianLinearRegression(Saveable, MultiOutputMixin, RegressorMixin, BaseE
 
     def fit(self, X: np.ndarray, y: np.ndarray) -> BayesianLinearRegression:
         """Batch posterior on (X, y). X (N, d), y (N,) or (N, k)."""
-        _check_prior(self.prior_scale, self.a0, self.b0)
+        check_params(self)
         X, y = validated_xy(self, X, y, reset=True)
         self._single_output = y.ndim == 1
         Y = y.reshape(len(y), -1)
@@ -254,7 +252,7 @@ class BayesianLinearRegression(Saveable, MultiOutputMixin, RegressorMixin, BaseE
         """Absorb the rows of (X, y) one by one into the posterior (from the prior if new)."""
         first = not hasattr(self, "posterior_")
         if first:
-            _check_prior(self.prior_scale, self.a0, self.b0)
+            check_params(self)
         X, y = validated_xy(self, X, y, reset=first)
         Y = y.reshape(len(y), -1)
         if first:
@@ -332,20 +330,6 @@ def single_threaded_blas() -> Any:
     return _THREADPOOLS.limit(limits=1, user_api="blas")
 
 
-def _check_positive(name: str, value: Any, *, upper: float | None = None) -> float:
-    """``value`` as a float in (0, upper], or a ConfigError that names it."""
-    ok = isinstance(value, Real) and not isinstance(value, bool) and math.isfinite(value)
-    if not ok or value <= 0 or (upper is not None and value > upper):
-        span = "> 0" if upper is None else f"in (0, {upper:g}]"
-        raise ConfigError(f"{name} must be a finite number {span}; got {value!r}")
-    return float(value)
-
-
-def _check_bool(name: str, value: Any) -> None:
-    if not isinstance(value, bool | np.bool_):
-        raise ConfigError(f"{name} must be True or False; got {value!r}")
-
-
 class _LinearView:
     """Prediction and unified view shared by the linear learners (``coef_``, ``intercept_``).
 
@@ -412,12 +396,14 @@ class LeastSquares(Saveable, _LinearView, MultiOutputMixin, RegressorMixin, Base
     ([2.0, -1.0], 3.0)
     """
 
-    def __init__(self, fit_intercept: bool = True) -> None:
+    _parameter_constraints: ClassVar[Constraints] = {"fit_intercept": [Boolean()]}
+
+    def __init__(self, *, fit_intercept: bool = True) -> None:
         self.fit_intercept = fit_intercept
 
     def fit(self, X: Any, y: Any) -> LeastSquares:
         """Least-squares fit on X (N, d), y (N,) or (N, k)."""
-        _check_bool("fit_intercept", self.fit_intercept)
+        check_params(self)
         X, y = validated_xy(self, X, y, reset=True)
         fitted = _sk_linear.LinearRegression(fit_intercept=bool(self.fit_intercept)).fit(X, y)
         check_fitted("LeastSquares", coef_=fitted.coef_, intercept_=fitted.intercept_)
@@ -469,14 +455,19 @@ class Ridge(Saveable, _LinearView, MultiOutputMixin, RegressorMixin, BaseEstimat
     [2.0, -1.0]
     """
 
-    def __init__(self, alpha: float = 1.0, fit_intercept: bool = True) -> None:
+    _parameter_constraints: ClassVar[Constraints] = {
+        "alpha": [Real(0, None, closed="neither")],
+        "fit_intercept": [Boolean()],
+    }
+
+    def __init__(self, alpha: float = 1.0, *, fit_intercept: bool = True) -> None:
         self.alpha = alpha
         self.fit_intercept = fit_intercept
 
     def fit(self, X: Any, y: Any) -> Ridge:
         """Ridge fit on X (N, d), y (N,) or (N, k)."""
-        alpha = _check_positive("alpha", self.alpha)
-        _check_bool("fit_intercept", self.fit_intercept)
+        check_params(self)
+        alpha = float(self.alpha)
         X, y = validated_xy(self, X, y, reset=True)
         # The Cholesky solver is exact (no iterative tolerance) and works for every shape.
         fitted = _sk_linear.Ridge(
@@ -640,17 +631,18 @@ class RecursiveLeastSquares(Saveable, _LinearView, MultiOutputMixin, RegressorMi
     ([2.0, -1.0], 3.0)
     """
 
+    _parameter_constraints: ClassVar[Constraints] = {
+        "forgetting": [Real(0, 1, closed="right")],
+        "delta": [Real(0, None, closed="neither")],
+        "fit_intercept": [Boolean()],
+    }
+
     def __init__(
-        self, forgetting: float = 1.0, delta: float = 1e3, fit_intercept: bool = True
+        self, forgetting: float = 1.0, *, delta: float = 1e3, fit_intercept: bool = True
     ) -> None:
         self.forgetting = forgetting
         self.delta = delta
         self.fit_intercept = fit_intercept
-
-    def _check_params(self) -> None:
-        _check_positive("forgetting", self.forgetting, upper=1.0)
-        _check_positive("delta", self.delta)
-        _check_bool("fit_intercept", self.fit_intercept)
 
     def _design(self, X: np.ndarray) -> np.ndarray:
         if self.fit_intercept:
@@ -659,7 +651,7 @@ class RecursiveLeastSquares(Saveable, _LinearView, MultiOutputMixin, RegressorMi
 
     def fit(self, X: Any, y: Any) -> RecursiveLeastSquares:
         """The state after the rows of (X, y) in order, from the prior (a batch solve)."""
-        self._check_params()
+        check_params(self)
         X, y = validated_xy(self, X, y, reset=True)
         state = RLSState.from_batch(
             self._design(X),
@@ -676,7 +668,7 @@ class RecursiveLeastSquares(Saveable, _LinearView, MultiOutputMixin, RegressorMi
         """Absorb the rows of (X, y) one at a time (from the prior if not fitted yet)."""
         first = not hasattr(self, "state_")
         if first:
-            self._check_params()
+            check_params(self)
         X, y = validated_xy(self, X, y, reset=first)
         Y = y.reshape(len(y), -1)
         if first:

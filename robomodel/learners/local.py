@@ -14,8 +14,7 @@ from __future__ import annotations
 
 import math
 import warnings
-from numbers import Integral, Real
-from typing import Any
+from typing import Any, ClassVar
 
 import numpy as np
 from sklearn.base import BaseEstimator, MultiOutputMixin, RegressorMixin
@@ -25,6 +24,17 @@ from sklearn.utils.validation import check_is_fitted, validate_data
 
 from robomodel.errors import ConfigError
 from robomodel.learners._columns import column_indices, standardisation
+from robomodel.learners._params import (
+    RANDOM_STATE,
+    ArrayLike,
+    Columns,
+    Constraints,
+    Integer,
+    Options,
+    Real,
+    Sequence,
+    check_params,
+)
 from robomodel.learners._validation import checked_predictions, checked_xy, validated_x
 from robomodel.learners.unified import UnifiedModel
 from robomodel.saving import Saveable
@@ -136,9 +146,21 @@ class LWBR(Saveable, MultiOutputMixin, RegressorMixin, BaseEstimator):
     True
     """
 
+    _parameter_constraints: ClassVar[Constraints] = {
+        "bandwidth": [Options("auto"), ArrayLike(ndims=(0, 1), low=0, closed="neither")],
+        "n_neighbors": [None, Integer(1, None)],
+        "prior_scale": [Real(0, None, closed="neither")],
+        "a0": [Real(0, None, closed="neither")],
+        "b0": [Real(0, None, closed="neither")],
+        "bandwidth_grid": [ArrayLike(ndims=(1,), low=0, closed="neither", min_size=1)],
+        "n_loo": [Integer(1, None)],
+        "random_state": RANDOM_STATE,
+    }
+
     def __init__(
         self,
         bandwidth: float | Any = 1.0,
+        *,
         n_neighbors: int | None = 200,
         prior_scale: float = 10.0,
         a0: float = 1.5,
@@ -159,52 +181,13 @@ class LWBR(Saveable, MultiOutputMixin, RegressorMixin, BaseEstimator):
     # ------------------------------------------------------------------ validation
     def _check_params(self, n_features: int) -> np.ndarray | None:
         """Validate hyperparameters; return the bandwidth array, or None for "auto"."""
-
-        def positive(name: str, value: Any) -> None:
-            ok = isinstance(value, Real) and not isinstance(value, bool)
-            if not ok or not math.isfinite(value) or value <= 0:
-                raise ConfigError(f"{name} must be a finite number > 0; got {value!r}")
-
-        for name in ("prior_scale", "a0", "b0"):
-            positive(name, getattr(self, name))
-        nn = self.n_neighbors
-        if nn is not None and (isinstance(nn, bool) or not isinstance(nn, Integral) or nn < 1):
-            raise ConfigError(f"n_neighbors must be None or an integer >= 1; got {nn!r}")
-        if isinstance(self.n_loo, bool) or not isinstance(self.n_loo, Integral) or self.n_loo < 1:
-            raise ConfigError(f"n_loo must be an integer >= 1; got {self.n_loo!r}")
-        rs = self.random_state
-        if not (rs is None or isinstance(rs, np.random.Generator)):
-            if isinstance(rs, bool) or not isinstance(rs, Integral) or rs < 0:
-                raise ConfigError(
-                    f"random_state must be None, a non-negative int or a numpy Generator; "
-                    f"got {rs!r}"
-                )
-        if isinstance(self.bandwidth, str):
-            if self.bandwidth != "auto":
-                raise ConfigError(
-                    f"bandwidth must be a positive number, an array of n_features positive "
-                    f"numbers or 'auto'; got {self.bandwidth!r}"
-                )
-            grid = self.bandwidth_grid
-            try:
-                grid_arr = np.asarray(grid, dtype=np.float64)
-            except (TypeError, ValueError):
-                grid_arr = np.array([np.nan])
-            if grid_arr.ndim != 1 or grid_arr.size == 0 or not np.all(np.isfinite(grid_arr)):
-                raise ConfigError(f"bandwidth_grid must be a non-empty sequence; got {grid!r}")
-            if np.any(grid_arr <= 0):
-                raise ConfigError(f"bandwidth_grid values must be > 0; got {grid!r}")
+        check_params(self)
+        if isinstance(self.bandwidth, str):  # "auto"
             return None
-        try:
-            h = np.asarray(self.bandwidth, dtype=np.float64)
-        except (TypeError, ValueError):
-            raise ConfigError(
-                f"bandwidth must be a positive number, an array of n_features positive numbers "
-                f"or 'auto'; got {self.bandwidth!r}"
-            ) from None
+        h = np.asarray(self.bandwidth, dtype=np.float64)
         if h.ndim == 0:
             h = np.full(n_features, float(h))
-        if h.shape != (n_features,) or not np.all(np.isfinite(h)) or np.any(h <= 0):
+        if h.shape != (n_features,):
             raise ConfigError(
                 f"bandwidth must be a positive number or an array of {n_features} positive "
                 f"finite numbers (one per input column); got {self.bandwidth!r}"
@@ -477,9 +460,19 @@ class LWR(Saveable, MultiOutputMixin, RegressorMixin, BaseEstimator):
     True
     """
 
+    _parameter_constraints: ClassVar[Constraints] = {
+        "n_fields": [Integer(1, None), Sequence(Integer(1, None), min_length=1)],
+        "centres": [Options("grid", "kmeans")],
+        "overlap": [Real(0, 1, closed="neither")],
+        "ridge": [Real(0, None, closed="left")],
+        "field_columns": [None, Columns()],
+        "random_state": RANDOM_STATE,
+    }
+
     def __init__(
         self,
         n_fields: int | tuple[int, ...] = 10,
+        *,
         centres: str = "grid",
         overlap: float = 0.5,
         ridge: float = 1e-6,
@@ -497,28 +490,10 @@ class LWR(Saveable, MultiOutputMixin, RegressorMixin, BaseEstimator):
     def _check_params(self, n_features: int) -> tuple[np.ndarray, np.ndarray]:
         """Validate hyperparameters; return the field columns and the count per field
         column (grid) or [E] (k-means)."""
-        if self.centres not in ("grid", "kmeans"):
-            raise ConfigError(f"centres must be 'grid' or 'kmeans'; got {self.centres!r}")
-        ov = self.overlap
-        if not isinstance(ov, Real) or isinstance(ov, bool) or not 0.0 < ov < 1.0:
-            raise ConfigError(f"overlap must be a number in (0, 1); got {ov!r}")
-        r = self.ridge
-        if not isinstance(r, Real) or isinstance(r, bool) or not math.isfinite(r) or r < 0:
-            raise ConfigError(f"ridge must be a finite number >= 0; got {r!r}")
-        rs = self.random_state
-        if not (rs is None or isinstance(rs, np.random.Generator)):
-            if isinstance(rs, bool) or not isinstance(rs, Integral) or rs < 0:
-                raise ConfigError(
-                    f"random_state must be None, a non-negative int or a numpy Generator; "
-                    f"got {rs!r}"
-                )
+        check_params(self)
         cols = column_indices("field_columns", self.field_columns, n_features)
         nf = self.n_fields
         values = list(nf) if isinstance(nf, tuple | list) else [nf]
-        if not values or any(
-            isinstance(v, bool) or not isinstance(v, Integral) or v < 1 for v in values
-        ):
-            raise ConfigError(f"n_fields must be an integer >= 1 or a tuple of them; got {nf!r}")
         if self.centres == "kmeans":
             if len(values) != 1 or isinstance(nf, tuple | list):
                 raise ConfigError(f"n_fields must be one integer for k-means; got {nf!r}")

@@ -25,14 +25,24 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
-from numbers import Integral, Real
-from typing import Any
+from numbers import Integral
+from typing import Any, ClassVar
 
 import numpy as np
 from sklearn.base import BaseEstimator, MultiOutputMixin, RegressorMixin
 from sklearn.utils.validation import check_is_fitted, validate_data
 
 from robomodel.errors import ConfigError, DataError, ModelError
+from robomodel.learners._params import (
+    RANDOM_STATE,
+    ArrayLike,
+    Boolean,
+    Constraints,
+    Integer,
+    Options,
+    Real,
+    check_params,
+)
 from robomodel.learners._validation import (
     checked_predictions,
     checked_xy,
@@ -163,20 +173,6 @@ class _Config:
     init_alpha: np.ndarray  # same shape
     max_reg: int
     diag: bool
-
-
-def _number(
-    name: str, value: Any, low: float, high: float, low_open: bool, high_open: bool
-) -> float:
-    ok = isinstance(value, Real) and not isinstance(value, bool) and math.isfinite(value)
-    if ok:
-        ok = (value > low if low_open else value >= low) and (
-            value < high if high_open else value <= high
-        )
-    if not ok:
-        lo, hi = ("(" if low_open else "["), (")" if high_open else "]")
-        raise ConfigError(f"{name} must be a number in {lo}{low}, {high}{hi}; got {value!r}")
-    return float(value)
 
 
 def _project(
@@ -389,9 +385,34 @@ class LWPR(Saveable, MultiOutputMixin, RegressorMixin, BaseEstimator):
     2001
     """
 
+    _parameter_constraints: ClassVar[Constraints] = {
+        # init_D: positive definite, and one value per input (or a (d, d) matrix), at fit
+        "init_D": [ArrayLike(ndims=(0, 1, 2))],
+        "init_alpha": [ArrayLike(ndims=(0, 2), low=0, closed="neither")],
+        "w_gen": [Real(_W_UPDATE, 1, closed="neither")],
+        "w_prune": [Real(0, 1, closed="right")],
+        "w_cutoff": [Real(0, 1, closed="left")],
+        "init_lambda": [Real(0, 1, closed="right")],
+        "final_lambda": [Real(0, 1, closed="right")],
+        "tau_lambda": [Real(0, 1)],
+        "add_threshold": [Real(0, None, closed="neither")],
+        "max_projections": [None, Integer(1, None)],  # and <= n_features, at fit
+        "penalty": [Real(0, None, closed="left")],
+        "meta": [Boolean()],
+        "meta_rate": [Real(0, None, closed="neither")],
+        "diag_only": [Boolean()],
+        "update_D": [Boolean()],
+        "norm_in": [Options("auto"), ArrayLike(ndims=(0, 1), low=0, closed="neither")],
+        "norm_out": [Options("auto"), ArrayLike(ndims=(0, 1), low=0, closed="neither")],
+        "init_S2": [Real(0, None, closed="neither")],
+        "n_passes": [Integer(1, None)],
+        "random_state": RANDOM_STATE,
+    }
+
     def __init__(
         self,
         init_D: float | Any = 25.0,
+        *,
         init_alpha: float | Any = 50.0,
         w_gen: float = 0.1,
         w_prune: float = 1.0,
@@ -450,36 +471,12 @@ class LWPR(Saveable, MultiOutputMixin, RegressorMixin, BaseEstimator):
 
     def _check_params(self, d: int, reset: bool) -> _Config:
         """Validate every hyperparameter; nothing on the estimator changes."""
-        inf = math.inf
-        _number("w_gen", self.w_gen, _W_UPDATE, 1.0, True, True)
-        _number("w_prune", self.w_prune, 0.0, 1.0, True, False)
-        _number("w_cutoff", self.w_cutoff, 0.0, 1.0, False, True)
-        _number("init_lambda", self.init_lambda, 0.0, 1.0, True, False)
-        _number("final_lambda", self.final_lambda, 0.0, 1.0, True, False)
-        _number("tau_lambda", self.tau_lambda, 0.0, 1.0, False, False)
-        for name in ("add_threshold", "meta_rate", "init_S2"):
-            _number(name, getattr(self, name), 0.0, inf, True, True)
-        _number("penalty", self.penalty, 0.0, inf, False, True)
-        for name in ("meta", "diag_only", "update_D"):
-            if not isinstance(getattr(self, name), (bool, np.bool_)):
-                raise ConfigError(f"{name} must be a bool; got {getattr(self, name)!r}")
+        check_params(self)
         mp = self.max_projections
-        if mp is not None and (
-            isinstance(mp, bool) or not isinstance(mp, Integral) or not 1 <= mp <= d
-        ):
+        if mp is not None and mp > d:
             raise ConfigError(
                 f"max_projections must be None or an integer in [1, n_features = {d}]; got {mp!r}"
             )
-        npass = self.n_passes
-        if isinstance(npass, bool) or not isinstance(npass, Integral) or npass < 1:
-            raise ConfigError(f"n_passes must be an integer >= 1; got {npass!r}")
-        rs = self.random_state
-        if not (rs is None or isinstance(rs, np.random.Generator)):
-            if isinstance(rs, bool) or not isinstance(rs, Integral) or rs < 0:
-                raise ConfigError(
-                    f"random_state must be None, a non-negative int or a numpy Generator; "
-                    f"got {rs!r}"
-                )
         diag = bool(self.diag_only)
         if not reset and self._diag != diag:
             raise ConfigError(

@@ -10,8 +10,7 @@ from __future__ import annotations
 
 import math
 import warnings
-from numbers import Integral, Real
-from typing import Any
+from typing import Any, ClassVar
 
 import numpy as np
 from scipy.linalg import solve_triangular
@@ -23,6 +22,7 @@ from sklearn.utils.validation import check_is_fitted, validate_data
 
 from robomodel.errors import ConfigError, ModelError
 from robomodel.learners._columns import standardisation
+from robomodel.learners._params import RANDOM_STATE, Constraints, Integer, Real, check_params
 from robomodel.learners._validation import checked_predictions, checked_xy, validated_x
 from robomodel.learners.unified import UnifiedModel
 from robomodel.saving import Saveable
@@ -31,15 +31,6 @@ __all__ = ["GMR"]
 
 # Elements of one (components, queries, features) block in predict (about 16 MB of float64).
 _CHUNK_ELEMENTS = 2**21
-
-
-def _check_random_state(rs: Any) -> None:
-    if rs is None or isinstance(rs, np.random.Generator):
-        return
-    if isinstance(rs, bool) or not isinstance(rs, Integral) or rs < 0:
-        raise ConfigError(
-            f"random_state must be None, a non-negative int or a numpy Generator; got {rs!r}"
-        )
 
 
 class GMR(Saveable, MultiOutputMixin, RegressorMixin, BaseEstimator):
@@ -123,9 +114,19 @@ class GMR(Saveable, MultiOutputMixin, RegressorMixin, BaseEstimator):
     True
     """
 
+    _parameter_constraints: ClassVar[Constraints] = {
+        "n_components": [Integer(1, None)],
+        "reg_covar": [Real(0, None, closed="neither")],
+        "n_init": [Integer(1, None)],
+        "max_iter": [Integer(1, None)],
+        "tol": [Real(0, None, closed="neither")],
+        "random_state": RANDOM_STATE,
+    }
+
     def __init__(
         self,
         n_components: int = 5,
+        *,
         reg_covar: float = 1e-6,
         n_init: int = 1,
         max_iter: int = 200,
@@ -138,18 +139,6 @@ class GMR(Saveable, MultiOutputMixin, RegressorMixin, BaseEstimator):
         self.max_iter = max_iter
         self.tol = tol
         self.random_state = random_state
-
-    def _check_params(self) -> None:
-        for name in ("n_components", "n_init", "max_iter"):
-            value = getattr(self, name)
-            if isinstance(value, bool) or not isinstance(value, Integral) or value < 1:
-                raise ConfigError(f"{name} must be an integer >= 1; got {value!r}")
-        for name in ("reg_covar", "tol"):
-            value = getattr(self, name)
-            ok = isinstance(value, Real) and not isinstance(value, bool)
-            if not ok or not math.isfinite(value) or value <= 0:
-                raise ConfigError(f"{name} must be a finite number > 0; got {value!r}")
-        _check_random_state(self.random_state)
 
     # ------------------------------------------------------------------ fitting
     def fit(self, X: Any, y: Any) -> GMR:
@@ -167,7 +156,7 @@ class GMR(Saveable, MultiOutputMixin, RegressorMixin, BaseEstimator):
         self : GMR
             The fitted estimator.
         """
-        self._check_params()
+        check_params(self)
         # Validate without recording anything, so that a fit that fails leaves a fitted model
         # as it was; validate_data records the input width and names once EM has succeeded.
         X_in, y_in = X, y

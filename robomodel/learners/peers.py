@@ -11,12 +11,21 @@ the Normal-Inverse-Gamma posterior.
 from __future__ import annotations
 
 from collections.abc import Sequence
+from typing import ClassVar
 
 import numpy as np
 from sklearn.base import BaseEstimator, RegressorMixin
 from sklearn.utils.validation import check_is_fitted
 
 from robomodel.errors import ModelError
+from robomodel.learners._params import (
+    RANDOM_STATE,
+    ArrayLike,
+    Constraints,
+    Integer,
+    Real,
+    check_params,
+)
 from robomodel.learners._validation import check_values, checked_predictions
 from robomodel.learners.reservoir import _as_sequences
 
@@ -36,9 +45,19 @@ class ReservoirPyESN(RegressorMixin, BaseEstimator):
     random_state : int, default=0
     """
 
+    _parameter_constraints: ClassVar[Constraints] = {
+        "n_reservoir": [Integer(1, None)],
+        "spectral_radius": [None, Real(0, None)],  # None: ReservoirPy does not rescale
+        "leak_rate": [Real(0, 1, closed="right")],
+        "input_scaling": [Real(0, None), ArrayLike(ndims=(1,), low=0)],  # or one per input
+        "ridge": [Real(0, None)],
+        "random_state": RANDOM_STATE,
+    }
+
     def __init__(
         self,
         n_reservoir: int = 300,
+        *,
         spectral_radius: float = 0.5,
         leak_rate: float = 0.3,
         input_scaling: float = 0.05,
@@ -83,6 +102,7 @@ class ReservoirPyESN(RegressorMixin, BaseEstimator):
     def fit(self, X: np.ndarray | Sequence[np.ndarray], y) -> ReservoirPyESN:
         from reservoirpy.nodes import Ridge
 
+        check_params(self)
         seqs, targets = _as_sequences(X, "X"), _as_sequences(y, "y")
         self._start(seqs, targets[0].shape[1])
         states = np.vstack([self._states(U) for U in seqs])
@@ -95,8 +115,11 @@ class ReservoirPyESN(RegressorMixin, BaseEstimator):
         """Online: one ``Reservoir.step`` and one ``RLS.partial_fit`` per sample."""
         from reservoirpy.nodes import RLS
 
+        first = not hasattr(self, "reservoir_")
+        if first:
+            check_params(self)
         U, Y = _as_sequences(X, "X")[0], _as_sequences(y, "y")[0]
-        if not hasattr(self, "reservoir_"):
+        if first:
             self._start([U], Y.shape[1])
             self.readout_ = RLS(alpha=1.0 / self.ridge)
         elif not hasattr(self.readout_, "partial_fit"):

@@ -13,7 +13,7 @@ an input u_t (standardised with statistics frozen at the first fit):
 W_in, trained by the generalised Hebbian rule with a learning rate that decays
 as eta_t = eta_0 / (1 + t / t_eta), converges to the principal directions of
 the input, decorrelating what drives the reservoir. The rule is a stochastic
-approximation that needs roughly independent samples, so :meth:`fit` gives it
+approximation that needs roughly independent samples, so :meth:`PCESN.fit` gives it
 the training inputs in a seeded random order: in time order at 100 Hz it
 tracks the covariance of the last few seconds, and the minor rows never
 converge. The components are not whitened: scaling each to unit variance
@@ -44,6 +44,7 @@ almost half of its samples), this halves the one-step velocity error.
 from __future__ import annotations
 
 from collections.abc import Sequence
+from typing import ClassVar
 
 import numpy as np
 from scipy import sparse
@@ -52,6 +53,16 @@ from sklearn.utils.validation import check_is_fitted
 
 from robomodel.errors import ConfigError, DataError, ModelError
 from robomodel.learners._compiled import INPUT_LIMIT, pcesn_run, sanger_pass
+from robomodel.learners._params import (
+    RANDOM_STATE,
+    Boolean,
+    Columns,
+    Constraints,
+    Integer,
+    Options,
+    Real,
+    check_params,
+)
 from robomodel.learners._validation import check_values, checked_predictions
 from robomodel.learners.linear import NIGPosterior, student_t_std
 from robomodel.saving import Saveable
@@ -185,9 +196,33 @@ class PCESN(Saveable, RegressorMixin, BaseEstimator):
     (499, 1)
     """
 
+    _parameter_constraints: ClassVar[Constraints] = {
+        "n_reservoir": [Integer(1, None)],
+        "density": [Real(0, 1, closed="right")],
+        "spectral_radius": [Real(0, None)],
+        "leak_rate": [Real(0, 1, closed="right")],
+        "input_scaling": [Real(0, None)],
+        "input_density": [Real(0, 1, closed="right")],
+        "bias_scaling": [Real(0, None)],
+        "n_components": [None, Integer(1, None)],
+        "hebbian_rate": [Real(0, None)],
+        "hebbian_decay": [Real(0, None, closed="neither")],
+        "hebbian_epochs": [Integer(0, None)],
+        "hebbian_init": [Options("identity", "random")],
+        "prior_scale": [Real(0, None, closed="neither")],
+        "a0": [Real(0, None, closed="neither")],
+        "b0": [Real(0, None, closed="neither")],
+        "clip_inputs": [Boolean()],
+        "washout": [Integer(0, None)],
+        "reservoir_inputs": [None, Columns(distinct=False)],  # and < n_features, at fit
+        "readout_lags": [Integer(0, None)],
+        "random_state": RANDOM_STATE,
+    }
+
     def __init__(
         self,
         n_reservoir: int = 300,
+        *,
         density: float = 0.1,
         spectral_radius: float = 0.5,
         leak_rate: float = 0.3,
@@ -230,33 +265,9 @@ class PCESN(Saveable, RegressorMixin, BaseEstimator):
         self.random_state = random_state
 
     # ------------------------------------------------------------------ set-up
-    def _check_params(self) -> None:
-        checks = {
-            "n_reservoir": self.n_reservoir >= 1,
-            "density": 0 < self.density <= 1,
-            "spectral_radius": 0 <= self.spectral_radius,
-            "leak_rate": 0 < self.leak_rate <= 1,
-            "input_scaling": self.input_scaling >= 0,
-            "input_density": 0 < self.input_density <= 1,
-            "bias_scaling": self.bias_scaling >= 0,
-            "hebbian_rate": self.hebbian_rate >= 0,
-            "hebbian_decay": self.hebbian_decay > 0,
-            "hebbian_init": self.hebbian_init in ("identity", "random"),
-            "hebbian_epochs": self.hebbian_epochs >= 0,
-            "prior_scale": self.prior_scale > 0,
-            "a0": self.a0 > 0,
-            "b0": self.b0 > 0,
-            "washout": self.washout >= 0,
-            "readout_lags": int(self.readout_lags) == self.readout_lags >= 0,
-            "n_components": self.n_components is None or self.n_components >= 1,
-        }
-        for name, ok in checks.items():
-            if not ok:
-                raise ConfigError(f"PCESN: invalid {name}={getattr(self, name)!r}")
-
     def _initialise(self, seqs: list[np.ndarray], targets: list[np.ndarray]) -> None:
         """Draw the fixed weights and freeze the input statistics on the first data."""
-        self._check_params()
+        check_params(self)
         d = seqs[0].shape[1]
         cols = range(d) if self.reservoir_inputs is None else self.reservoir_inputs
         self.reservoir_inputs_ = np.asarray(cols, dtype=int)

@@ -13,8 +13,9 @@ classifier's slopes are the Jacobian J(q) in its field.
 from __future__ import annotations
 
 import math
-from numbers import Integral, Real
-from typing import Any
+from collections.abc import Callable
+from numbers import Integral
+from typing import Any, ClassVar
 
 import numpy as np
 from sklearn.base import BaseEstimator, MultiOutputMixin, RegressorMixin
@@ -22,6 +23,18 @@ from sklearn.utils.validation import check_is_fitted, validate_data
 
 from robomodel.errors import ConfigError, ModelError
 from robomodel.learners._columns import column_indices
+from robomodel.learners._params import (
+    RANDOM_STATE,
+    ArrayLike,
+    Boolean,
+    Check,
+    Columns,
+    Constraints,
+    Integer,
+    Options,
+    Real,
+    check_params,
+)
 from robomodel.learners._validation import (
     checked_predictions,
     checked_xy,
@@ -139,6 +152,12 @@ class _Child:
         self.err = float(pop.err[i])
         self.fit = float(pop.fit[i]) / int(pop.num[i]) * _FITNESS_REDUCTION
         self.aset = float(pop.aset[i])
+
+
+def _is_width_range(value: Any) -> bool:
+    """Whether ``value`` is two finite numbers 0 < low <= high (a cover width range)."""
+    lo, hi = (float(v) for v in value)
+    return math.isfinite(lo) and math.isfinite(hi) and 0 < lo <= hi
 
 
 class XCSF(Saveable, MultiOutputMixin, RegressorMixin, BaseEstimator):
@@ -306,9 +325,40 @@ class XCSF(Saveable, MultiOutputMixin, RegressorMixin, BaseEstimator):
     True
     """
 
+    _parameter_constraints: ClassVar[Constraints] = {
+        "population_size": [Integer(1, None)],
+        "n_iterations": [Integer(1, None)],
+        "epsilon0": [Real(0, None, closed="neither")],
+        "beta": [Real(0, 1, closed="right")],
+        "nu": [Real(0, None, closed="neither")],
+        "theta_ga": [Real(0, None, closed="left")],
+        "selection": [Options("tournament", "roulette")],
+        "tournament_fraction": [Real(0, 1, closed="right")],
+        "chi": [Real(0, 1)],
+        "mu": [None, Real(0, 1)],
+        "theta_del": [Integer(0, None)],
+        "delta": [Real(0, 1)],
+        "ga_subsumption": [Boolean()],
+        "set_subsumption": [Boolean()],
+        "theta_sub": [Integer(0, None)],
+        "cover_width_range": [
+            Check(_is_width_range, "two finite numbers low, high with 0 < low <= high")
+        ],
+        "rotation": [Boolean()],
+        "delta_rls": [Real(0, None, closed="neither")],
+        "lambda_rls": [Real(0, 1, closed="right")],
+        "condensation_fraction": [Real(0, 1, closed="left")],
+        "condition_columns": [None, Columns()],  # and < n_features, at fit
+        "prediction_columns": [None, Columns(allow_empty=True)],
+        "activation_weighting": [Boolean()],
+        "input_range": [None, ArrayLike(ndims=(2,))],  # (n_features, 2), low <= high
+        "random_state": RANDOM_STATE,
+    }
+
     def __init__(
         self,
         population_size: int = 400,
+        *,
         n_iterations: int = 20000,
         epsilon0: float = 0.01,
         beta: float = 0.1,
@@ -363,64 +413,7 @@ class XCSF(Saveable, MultiOutputMixin, RegressorMixin, BaseEstimator):
     # ------------------------------------------------------------------ validation
     def _check_params(self, n_features: int) -> tuple[np.ndarray, np.ndarray]:
         """Validate hyperparameters; return the condition and prediction column indices."""
-
-        def number(name: str, lo: float, hi: float, lo_open: bool, hi_open: bool = False) -> None:
-            v = getattr(self, name)
-            ok = isinstance(v, Real) and not isinstance(v, bool) and math.isfinite(v)
-            if ok:
-                ok = (v > lo if lo_open else v >= lo) and (v < hi if hi_open else v <= hi)
-            if not ok:
-                lb, rb = "(" if lo_open else "[", ")" if hi_open else "]"
-                raise ConfigError(
-                    f"{name} must be a finite number in {lb}{lo}, {hi}{rb}; got {v!r}"
-                )
-
-        def integer(name: str, lo: int) -> None:
-            v = getattr(self, name)
-            if isinstance(v, bool) or not isinstance(v, Integral) or v < lo:
-                raise ConfigError(f"{name} must be an integer >= {lo}; got {v!r}")
-
-        integer("population_size", 1)
-        integer("n_iterations", 1)
-        integer("theta_del", 0)
-        integer("theta_sub", 0)
-        inf = math.inf
-        number("epsilon0", 0.0, inf, True, True)
-        number("beta", 0.0, 1.0, True)
-        number("nu", 0.0, inf, True, True)
-        number("theta_ga", 0.0, inf, False, True)
-        number("tournament_fraction", 0.0, 1.0, True)
-        number("chi", 0.0, 1.0, False)
-        number("delta", 0.0, 1.0, False)
-        number("delta_rls", 0.0, inf, True, True)
-        number("lambda_rls", 0.0, 1.0, True)
-        number("condensation_fraction", 0.0, 1.0, False, True)
-        if self.mu is not None:
-            number("mu", 0.0, 1.0, False)
-        if self.selection not in ("tournament", "roulette"):
-            raise ConfigError(
-                f"selection must be 'tournament' or 'roulette'; got {self.selection!r}"
-            )
-        for name in ("ga_subsumption", "set_subsumption", "rotation", "activation_weighting"):
-            if not isinstance(getattr(self, name), bool | np.bool_):
-                raise ConfigError(f"{name} must be a bool; got {getattr(self, name)!r}")
-        try:
-            lo, hi = (float(v) for v in self.cover_width_range)
-        except (TypeError, ValueError):
-            lo, hi = math.nan, math.nan
-        if not (math.isfinite(lo) and math.isfinite(hi) and 0 < lo <= hi):
-            raise ConfigError(
-                f"cover_width_range must be two finite numbers 0 < low <= high; "
-                f"got {self.cover_width_range!r}"
-            )
-        rs = self.random_state
-        if not (rs is None or isinstance(rs, np.random.Generator)):
-            if isinstance(rs, bool) or not isinstance(rs, Integral) or rs < 0:
-                raise ConfigError(
-                    f"random_state must be None, a non-negative int or a numpy Generator; "
-                    f"got {rs!r}"
-                )
-
+        check_params(self)
         return (
             column_indices("condition_columns", self.condition_columns, n_features),
             column_indices("prediction_columns", self.prediction_columns, n_features, True),
@@ -995,6 +988,90 @@ class XCSF(Saveable, MultiOutputMixin, RegressorMixin, BaseEstimator):
         out["set_size"] = pop.aset[:n]
         out["timestamp"] = pop.ts[:n]
         return out
+
+    def jacobian_function(self, columns: Any) -> Callable[[np.ndarray], np.ndarray]:
+        r"""The derivative of the prediction with respect to input ``columns``, as a function.
+
+        The classifiers' slopes on those columns, weighted as :meth:`predict` weighs the
+        classifiers:
+
+        .. math::
+
+            J(x) = \frac{\partial \hat y}{\partial x_J}
+                 = \frac{\sum_{e \in [M]} w_e\, A_e^\top}{\sum_{e \in [M]} w_e},
+            \qquad w_e = F_e \quad (F_e\, \phi_e(x) \text{ with activation weighting}),
+
+        with :math:`A_e` (k, m) the slopes of classifier e on the k ``columns`` (rows of
+        ``population_["slopes"]``) and :math:`[M]` the classifiers that match x (the nearest
+        one where none does, as in ``predict``). It is exact because the weights depend on
+        the condition columns only, and no condition sees ``columns``: with conditions on q
+        and linear models on dq (velocity kinematics, dx = J(q) dq), J is the learned
+        Jacobian J(q), in one pass over the classifiers instead of finite differences of
+        ``predict``.
+
+        Parameters
+        ----------
+        columns : sequence of int
+            Input columns, each a prediction column that is not a condition column.
+
+        Returns
+        -------
+        jacobian : callable
+            ``jacobian(x)`` takes one input row x (n_features,) and returns J (n_outputs, k).
+            The values of x on ``columns`` do not matter (J does not depend on them). It
+            reads the population as it is now: a later ``partial_fit``, ``condense`` or
+            ``fit`` does not change it (call this again for the new one). A DataError if x
+            is not n_features finite numbers.
+
+        Raises
+        ------
+        ConfigError
+            If a column is not a prediction column, or a condition sees it.
+        """
+        from robomodel.arrays import finite_array
+        from robomodel.errors import DataError
+
+        check_is_fitted(self)
+        cols = column_indices("columns", columns, self.n_features_in_)
+        cond = self.condition_columns_
+        pred = [int(j) for j in self.prediction_columns_]
+        bad = [int(j) for j in cols if j in cond or j not in pred]
+        if bad:
+            raise ConfigError(
+                f"XCSF.jacobian_function: columns {bad} must be prediction columns that no "
+                f"condition sees (conditions {cond.tolist()}, predictions {pred}): the slopes "
+                "are the derivative of the prediction only there"
+            )
+        pop = self.population_
+        centre, metric = pop["centre"], pop["metric"]
+        rows = [pred.index(int(j)) for j in cols]
+        slopes = pop["slopes"] if rows == list(range(len(pred))) else pop["slopes"][:, rows]
+        slopes = np.swapaxes(slopes, 1, 2)  # (E, m, k): each classifier's dy/dx_J
+        fitness = pop["fitness"].astype(np.float64)
+        weighted = self.activation_weighting
+        n = self.n_features_in_
+
+        def jacobian(x: np.ndarray) -> np.ndarray:
+            x = finite_array(x, "x", "XCSF.jacobian_function")
+            if x.shape != (n,):
+                raise DataError(
+                    f"XCSF.jacobian_function: x must be one input row ({n},), got shape {x.shape}",
+                    field="x",
+                )
+            diff = x[cond] - centre
+            dist = np.einsum("ei,eij,ej->e", diff, metric, diff)
+            match = dist < 1.0
+            if not match.any():
+                return slopes[int(np.argmin(dist))]
+            w = fitness * match
+            if weighted:
+                w = w * np.exp(-0.5 * dist)
+            total = w.sum()
+            if not total > 0:  # the weights underflowed: the matching ones equally, as predict
+                w, total = match.astype(np.float64), float(match.sum())
+            return np.tensordot(w / total, slopes, axes=1)
+
+        return jacobian
 
     def unified_model(self) -> UnifiedModel:
         r"""The population as local linear models over all input columns (Stulp and Sigaud).

@@ -31,7 +31,7 @@ from robomodel.data import Trajectory
 from robomodel.data.filters import acceleration
 from robomodel.errors import ConfigError, ModelError
 from robomodel.models.forward_dynamics import check_data_record
-from robomodel.robots import Robot
+from robomodel.robots import Robot, from_urdf_text, is_registered, resolve
 from robomodel.robots import load as load_robot
 from robomodel.saving import Saveable
 
@@ -122,8 +122,65 @@ class InverseDynamics(_TorqueModel):
         )
 
 
+def nominal_robot(robot: Robot | str, joint_names: tuple[str, ...]) -> Robot:
+    """The nominal Robot of a physics-informed model, its joints in the data's order.
+
+    ``robot`` is a registry name, a URDF path (:func:`robomodel.robots.resolve`) or a Robot.
+    """
+    if isinstance(robot, str):
+        # Dynamics use no end effector: a URDF chain ending in several frames is no error.
+        return resolve(robot, joint_names, any_tip=True)
+    return Robot(robot.model, joint_names, robot.end_effector, robot.name, robot.source, robot.urdf)
+
+
+def robot_record(robot: Robot) -> dict[str, Any]:
+    """What a saved model keeps to rebuild ``robot`` without any file (see rebuild_robot).
+
+    A registry robot is rebuilt by name. A robot of a URDF file keeps the file's text and
+    its end effector, so that a loaded model never opens a path named in a model file.
+    """
+    if is_registered(robot.name) or not robot.urdf:
+        return {}
+    return {"robot_urdf_": robot.urdf, "robot_end_effector_": robot.end_effector}
+
+
+def keep_robot_record(model: Any, robot: Robot) -> None:
+    """Set (or clear, on a refit) ``model``'s :func:`robot_record` of ``robot``."""
+    for key in ("robot_urdf_", "robot_end_effector_"):
+        if hasattr(model, key):
+            delattr(model, key)
+    for key, value in robot_record(robot).items():
+        setattr(model, key, value)
+
+
+def rebuild_robot(model: Any, name: Any, joints: Any) -> Robot:
+    """The Robot a loaded ``model`` was fitted on: from its embedded URDF, else by name.
+
+    ``joints``: the joint order (None: the robot's own). Everything comes from a file that
+    may be a stranger's: the types are checked, and a name without an embedded URDF is
+    looked up in the registry only, never opened.
+    """
+    urdf = getattr(model, "robot_urdf_", None)
+    end_effector = getattr(model, "robot_end_effector_", None)
+    if not (
+        isinstance(name, str)
+        and (joints is None or isinstance(joints, tuple | list))
+        and all(isinstance(j, str) for j in joints or ())
+        and (urdf is None or (isinstance(urdf, str) and isinstance(end_effector, str)))
+    ):
+        raise ModelError(
+            f"the {type(model).__name__}'s record of its robot (name, joints, URDF) is "
+            "malformed: the file is damaged or not robomodel's"
+        )
+    order = None if joints is None else tuple(joints)
+    if urdf is not None:
+        return from_urdf_text(urdf, order, end_effector, name=name)
+    return load_robot(name, order)
+
+
 class _NominalRobot:
-    """A model that holds a Robot: saved by name and joint order, rebuilt on load."""
+    """A model that holds a Robot: saved by name and joint order (and the URDF text of a
+    robot that is not in the registry), rebuilt on load."""
 
     # A Robot holds a Pinocchio model, which is not saved: its name and joint order are.
     _unsaved = ("robot_", "robot")
@@ -132,23 +189,21 @@ class _NominalRobot:
         name = robot if isinstance(robot, str) else robot.name
         self.robot_name_ = name
         self.robot_joints_ = tuple(joint_names)
-        self.robot_ = (
-            load_robot(name, joint_names)
-            if isinstance(robot, str)
-            else Robot(robot.model, joint_names, robot.end_effector, robot.name, robot.source)
-        )
+        self.robot_ = nominal_robot(robot, self.robot_joints_)
+        keep_robot_record(self, self.robot_)
 
     def _after_load(self) -> None:
         if hasattr(self, "robot_name_"):
             self.robot = self.robot_name_
-            self.robot_ = load_robot(self.robot_name_, self.robot_joints_)
+            self.robot_ = rebuild_robot(self, self.robot_name_, self.robot_joints_)
 
 
 class ResidualInverseDynamics(_NominalRobot, InverseDynamics):
     """tau = RNEA_nominal(q, dq, ddq) + f(q, dq, ddq): a learner on the nominal model's error.
 
-    ``robot`` is the nominal model: a Robot or a name of :func:`robomodel.robots.load`
-    (the trajectories' joint order is used).
+    ``robot`` is the nominal model: a Robot, a registry name or the path of a URDF
+    (:func:`robomodel.robots.resolve`; the trajectories' joint order is used). A model
+    fitted on a URDF file saves its text and loads without the file.
     """
 
     def __init__(self, robot: Robot | str, learner: Any, window: int = 11, order: int = 3) -> None:
@@ -173,8 +228,9 @@ class RigidBodyDynamics(_NominalRobot, _TorqueModel):
 
     Parameters
     ----------
-    robot : the nominal robot (a Robot or a name); its URDF inertias are the
-        prior of the identification.
+    robot : the nominal robot (a Robot, a registry name or a URDF path); its URDF
+        inertias are the prior of the identification. A model fitted on a URDF file
+        saves its text and loads without the file.
     friction : also identify viscous b_j and Coulomb c_j per joint
         (tau_f = b dq + c tanh(dq / v_c)).
     coulomb_velocity : v_c (rad/s).

@@ -47,7 +47,7 @@ from scipy.spatial.transform import Rotation
 from robomodel.data.encodings import encode
 from robomodel.data.preprocess import make_scaler
 from robomodel.errors import ConfigError, ModelError
-from robomodel.robots import load as load_robot
+from robomodel.robots import resolve
 from robomodel.robots.batch import BatchKinematics
 from robomodel.saving import Saveable, register
 
@@ -94,7 +94,9 @@ class InverseKinematics(Saveable):
 
     Parameters
     ----------
-    robot : a robot name of :func:`robomodel.robots.load` (default ``tiago-arm``).
+    robot : a registry name or the path of a URDF (:func:`robomodel.robots.resolve`;
+        default ``tiago-arm``). A model fitted on a URDF file saves its text and loads
+        without the file.
     network : a name of ``robomodel.learners.neural.ik_networks.NETWORKS``, or a
         callable (n_inputs, n_outputs) -> torch.nn.Module.
     encoding : orientation encoding of the input (:mod:`robomodel.data.encodings`).
@@ -161,7 +163,14 @@ class InverseKinematics(Saveable):
         import torch
 
         cfg = self.config
-        self.robot_ = load_robot(self.robot)
+        from robomodel.models.inverse_dynamics import keep_robot_record
+
+        self.robot_ = resolve(self.robot)
+        keep_robot_record(self, self.robot_)
+        if hasattr(self, "robot_urdf_"):  # the chain's joints, to rebuild it in that order
+            self.robot_joints_ = self.robot_.joint_names
+        elif hasattr(self, "robot_joints_"):
+            del self.robot_joints_
         self.kinematics_ = BatchKinematics(self.robot_)
         q, pose = np.asarray(q, dtype=np.float64), np.asarray(pose, dtype=np.float64)
         if q.shape[1] != self.robot_.n_joints or len(q) != len(pose):
@@ -308,7 +317,9 @@ class InverseKinematics(Saveable):
         weights = self.__dict__.pop("net_weights_", None)
         if weights is None:
             return
-        self.robot_ = load_robot(self.robot)
+        from robomodel.models.inverse_dynamics import rebuild_robot
+
+        self.robot_ = rebuild_robot(self, self.robot, getattr(self, "robot_joints_", None))
         self.kinematics_ = BatchKinematics(self.robot_)
         self.net_ = self._build(*self.n_io_)
         keys = list(self.net_.state_dict())

@@ -11,7 +11,8 @@ exact when the learned map is linear in dq, as resolved-motion-rate control
 needs it.
 
 Targets come from the trajectories' recorded pose where there is one, else
-from a Robot's forward kinematics (``robot=``): learned kinematics of a robot
+from a Robot's forward kinematics (``robot=``: a registry name, a URDF path or a
+Robot; a Robot is not saved with the model): learned kinematics of a robot
 whose URDF is known is the textbook exercise; of a robot whose URDF is wrong
 (a bent link, an unknown tool), the useful one.
 """
@@ -27,8 +28,7 @@ from sklearn.base import clone
 from robomodel.data import Trajectory
 from robomodel.data.filters import savgol_derivative
 from robomodel.errors import ConfigError, ModelError
-from robomodel.robots import Robot
-from robomodel.robots import load as load_robot
+from robomodel.robots import Robot, is_registered, resolve
 from robomodel.saving import Saveable
 
 __all__ = ["ForwardKinematics", "VelocityKinematics"]
@@ -42,10 +42,16 @@ def _trajs(trajs: Iterable[Trajectory] | Trajectory) -> list[Trajectory]:
 
 
 def _robot(robot: Robot | str | None, traj: Trajectory) -> Robot | None:
+    """The robot whose kinematics give the targets, in ``traj``'s joint order.
+
+    A registry robot by name; a URDF path or a Robot of one (:func:`robomodel.robots.resolve`).
+    """
     if robot is None:
         return None
     name = robot if isinstance(robot, str) else robot.name
-    return load_robot(name, tuple(traj.joint_names))
+    if is_registered(name) or isinstance(robot, str):
+        return resolve(name, tuple(traj.joint_names))
+    return resolve(robot, tuple(traj.joint_names))
 
 
 def _positions(traj: Trajectory, robot: Robot | None) -> np.ndarray:
@@ -61,7 +67,7 @@ def _positions(traj: Trajectory, robot: Robot | None) -> np.ndarray:
 class ForwardKinematics(Saveable):
     """x = f(q): the end-effector position (3,) learned by ``learner``."""
 
-    def __init__(self, learner: Any, robot: str | None = None) -> None:
+    def __init__(self, learner: Any, robot: str | Robot | None = None) -> None:
         self.learner = learner
         self.robot = robot
 
@@ -94,7 +100,7 @@ class VelocityKinematics(Saveable):
     """
 
     def __init__(
-        self, learner: Any, robot: str | None = None, window: int = 11, order: int = 3
+        self, learner: Any, robot: str | Robot | None = None, window: int = 11, order: int = 3
     ) -> None:
         self.learner = learner
         self.robot = robot

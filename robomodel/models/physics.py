@@ -23,8 +23,13 @@ import numpy as np
 from robomodel.data import Trajectory
 from robomodel.errors import ConfigError, ModelError
 from robomodel.models.forward_dynamics import ForwardDynamics, _window
-from robomodel.models.inverse_dynamics import RigidBodyDynamics
-from robomodel.robots import load as load_robot
+from robomodel.models.inverse_dynamics import (
+    RigidBodyDynamics,
+    keep_robot_record,
+    nominal_robot,
+    rebuild_robot,
+)
+from robomodel.robots import Robot, require_dynamics
 
 __all__ = ["ResidualForwardDynamics", "RigidBodyForwardDynamics"]
 
@@ -45,8 +50,10 @@ def _euler(q: np.ndarray, dq: np.ndarray, ddq: np.ndarray, dt: float) -> np.ndar
 class ResidualForwardDynamics(ForwardDynamics):
     """s_{t+1} = s_t + d_URDF(s_t, tau_t) + f(s_t, tau_t): a learner on the URDF's error.
 
-    ``robot`` is a name of :func:`robomodel.robots.load` (the trajectories'
-    joint order is used); the other arguments are :class:`ForwardDynamics`'.
+    ``robot`` is a registry name or the path of a URDF (:func:`robomodel.robots.resolve`;
+    the trajectories' joint order is used); the other arguments are
+    :class:`ForwardDynamics`'. A model fitted on a URDF file saves its text and loads
+    without the file.
     """
 
     _unsaved = ("robot_",)
@@ -61,12 +68,15 @@ class ResidualForwardDynamics(ForwardDynamics):
             raise ModelError("fit needs at least one trajectory")
         self.dt_ = _period(trajs)
         self.robot_joints_ = tuple(trajs[0].joint_names)
-        self.robot_ = load_robot(self.robot, self.robot_joints_)
+        self.robot_: Robot = require_dynamics(
+            nominal_robot(self.robot, self.robot_joints_), type(self).__name__
+        )
+        keep_robot_record(self, self.robot_)
         return super().fit(trajs)
 
     def _after_load(self) -> None:
         if hasattr(self, "robot_joints_"):
-            self.robot_ = load_robot(self.robot, self.robot_joints_)
+            self.robot_ = rebuild_robot(self, self.robot, self.robot_joints_)
 
     def _nominal(self, x: np.ndarray) -> np.ndarray:
         n = self.robot_.n_joints
@@ -77,8 +87,9 @@ class ResidualForwardDynamics(ForwardDynamics):
 class RigidBodyForwardDynamics(ForwardDynamics):
     """The identified rigid body ("RBD"), integrated: no learner beyond the identification.
 
-    ``robot`` names the URDF whose parameters seed the identification; the
-    keyword arguments go to :class:`RigidBodyDynamics` (friction, alpha, ...).
+    ``robot`` (a registry name or a URDF path) is the model whose parameters seed the
+    identification; the keyword arguments go to :class:`RigidBodyDynamics` (friction,
+    alpha, ...).
     """
 
     def __init__(self, robot: str, **identification: Any) -> None:

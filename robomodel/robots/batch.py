@@ -16,8 +16,9 @@ from __future__ import annotations
 
 import numpy as np
 
+from robomodel.arrays import finite_array
 from robomodel.errors import ConfigError
-from robomodel.robots.robot import Robot, finite_array
+from robomodel.robots.robot import Robot
 
 __all__ = ["BatchKinematics"]
 

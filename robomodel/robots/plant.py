@@ -20,8 +20,9 @@ from typing import Literal, Protocol
 
 import numpy as np
 
+from robomodel.arrays import finite_array
 from robomodel.errors import ConfigError, DataError, ModelError
-from robomodel.robots.robot import Robot, finite_array
+from robomodel.robots.robot import Robot
 
 __all__ = ["ConstantForce", "ForceField", "Payload", "Plant", "ViscousForceField"]
 

@@ -29,7 +29,6 @@ are new robots.
 
 from __future__ import annotations
 
-import math
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 from pathlib import Path
@@ -38,9 +37,10 @@ from typing import Any
 import numpy as np
 import pinocchio as pin
 
+from robomodel.arrays import finite_array
 from robomodel.errors import ConfigError, DataError
 
-__all__ = ["Limits", "Pose", "Robot", "finite_array"]
+__all__ = ["Limits", "Pose", "Robot"]
 
 
 @dataclass(frozen=True)
@@ -56,7 +56,7 @@ class Pose:
     quaternion: np.ndarray
 
     def as_array(self) -> np.ndarray:
-        """(..., 7): position then quaternion, the layout of :attr:`Trajectory.pose`."""
+        """(..., 7): position then quaternion, as in :attr:`robomodel.data.Trajectory.pose`."""
         return np.concatenate([self.position, self.quaternion], axis=-1)
 
 
@@ -87,62 +87,6 @@ class Limits:
     def clip(self, q: np.ndarray) -> np.ndarray:
         """q clipped into the position limits."""
         return np.clip(q, self.lower, self.upper)
-
-
-_sum = np.add.reduce  # the ufunc itself: ndarray.sum adds a Python-level wrapper
-_F64 = np.dtype(np.float64)
-_isfinite = math.isfinite
-
-
-def _all_finite(a: np.ndarray) -> bool:
-    """Whether float64 ``a`` holds no NaN and no inf.
-
-    One reduction decides: NaN and inf survive a sum and a sum of squares;
-    only huge finite values (above 1e154 squared, 1e308 summed) overflow to
-    inf too, and the exact test then clears them (with numpy's overflow
-    warning). A BLAS dot product is the cheapest reduction of one
-    configuration, a third of ``np.isfinite(a).all()`` on 7 joints.
-    """
-    fast = a.dot(a) if a.ndim == 1 else _sum(a, axis=None)
-    return _isfinite(fast) or bool(np.isfinite(a).all())
-
-
-def finite_array(value: Any, field: str, who: str = "") -> np.ndarray:
-    """``value`` as a float64 array; a DataError naming ``field`` unless it is real and finite.
-
-    Refused: complex values (a cast would drop the imaginary part), strings,
-    booleans and other non-numbers, NaN and inf. The error names the first bad
-    row of a 2-D batch and the first bad column; ``who`` prefixes the message
-    (the robot's or the controller's name). A float64 array is returned as it
-    is, not copied.
-    """
-    # The control-loop case first, in as few operations as possible: one float64 configuration.
-    if type(value) is np.ndarray and value.dtype is _F64 and value.ndim == 1:
-        if _isfinite(value.dot(value)):
-            return value
-    arr = value if type(value) is np.ndarray else np.asarray(value)
-    if arr.dtype is not _F64:
-        kind = arr.dtype.kind
-        try:
-            if kind not in "iufO":
-                raise TypeError(f"dtype {arr.dtype}")
-            arr = arr.astype(np.float64)
-        except (TypeError, ValueError) as err:
-            raise DataError(
-                f"{who + ': ' if who else ''}{field} must be real numbers, got {err}", field=field
-            ) from None
-    if _all_finite(arr):
-        return arr
-    bad = ~np.isfinite(arr)
-    where = np.argwhere(bad)[0]
-    row = int(where[0]) if arr.ndim == 2 else None
-    column = int(where[-1]) if arr.ndim >= 1 else 0
-    value_bad = arr[tuple(where)]
-    raise DataError(
-        f"{who + ': ' if who else ''}{field} must be finite, got {value_bad} in column {column}",
-        field=field,
-        row=row,
-    )
 
 
 def _batched(*fields: str) -> Callable[[Callable[..., np.ndarray]], Callable[..., np.ndarray]]:
@@ -190,7 +134,12 @@ class Robot:
     joint_names : the moving joints, in the order the data lists them.
     end_effector : the default frame of :meth:`fk` and :meth:`jacobian`.
     name : a short name for tables and errors.
+    source : where the model comes from (a URDF path), for people.
+    urdf : the URDF text ``model`` was built from, where it must travel with the robot
+        (:func:`robomodel.robots.resolve` of a file); empty otherwise.
 
+    Notes
+    -----
     A Robot is immutable and shared (see the module): setting an attribute
     raises AttributeError, and :attr:`model` returns a copy.
 
@@ -209,9 +158,13 @@ class Robot:
         end_effector: str,
         name: str = "",
         source: str = "",
+        urdf: str = "",
     ) -> None:
         self.name = name or model.name
         self.source = source
+        # The URDF text ``model`` was built from, when the robot came from a file that is not
+        # in the registry: a model fitted on it saves this text, never the path.
+        self.urdf = urdf
         self._frozen = False
         missing = [j for j in joint_names if not model.existJointName(j)]
         if missing:

@@ -12,9 +12,10 @@ import time
 from dataclasses import dataclass, field
 from pathlib import Path
 
+import numpy as np
 import pytest
 
-from robomodel.bench.engine import ResultStore, cell_key, run
+from robomodel.bench.engine import CellOutput, ResultStore, cell_key, run
 from robomodel.bench.forward_dynamics import ForwardDynamicsStudy, StudySpec
 from robomodel.bench.runner import run_study
 
@@ -54,7 +55,7 @@ class ToyStudy:
         value = math.inf if cell == 5 else self.scale * cell**2
         return [{"cell": cell, "metric": "square", "value": value}]
 
-    def write_outputs(self, records, out):
+    def write_outputs(self, records, out, arrays):
         (out / "toy.md").write_text(f"{len(records)} records\n")
 
 
@@ -210,3 +211,28 @@ def test_spec_round_trips_through_yaml(tmp_path):
     with pytest.raises(ConfigError, match="unknown setting"):
         StudySpec.from_yaml(tmp_path / "bad.yaml")
     assert Path(tmp_path / "spec.yaml").read_text().startswith("forward-dynamics:")
+
+
+class FigureStudy(ToyStudy):
+    """Cells that give their figure data as arrays beside the records."""
+
+    def run_cell(self, cell):
+        records = super().run_cell(cell)
+        return CellOutput(records, {"curve": np.linspace(0, cell, 5), "hits": np.arange(cell)})
+
+    def write_outputs(self, records, out, arrays):
+        self.seen = arrays
+
+
+def test_a_cells_arrays_reach_write_outputs_and_survive_a_resume(tmp_path):
+    first = FigureStudy(n=3)
+    run(first, tmp_path, show_progress=False)
+    again = FigureStudy(n=3)
+    summary = run(again, tmp_path, show_progress=False)
+    assert again.ran == [] and sorted(again.seen) == ["toy/0", "toy/1", "toy/2"]
+    for label, arrays in first.seen.items():
+        assert arrays["curve"].tobytes() == again.seen[label]["curve"].tobytes()
+        assert arrays["hits"].tolist() == again.seen[label]["hits"].tolist()
+    assert summary.arrays.keys() == again.seen.keys()
+    # Figure data never enters the results.
+    assert all(set(r) == {"cell", "metric", "value"} for r in summary.records)

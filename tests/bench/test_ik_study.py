@@ -35,7 +35,7 @@ def test_a_curriculum_cell_and_the_classic_table(tmp_path):
     failures = {r["method"]: r["value"] for r in classic if r["metric"] == "failures"}
     assert failures["hybrid (ours)"] <= 1  # of 40 test poses
     assert failures["nr"] > failures["hybrid (ours)"]
-    study.write_outputs(records + classic, tmp_path)
+    study.write_outputs(records + classic, tmp_path, {})
     text = (tmp_path / "results.md").read_text()
     assert "Table 5" in text and "Table 6" in text and "9456" in text
     assert (tmp_path / "ik_study.png").stat().st_size > 1000

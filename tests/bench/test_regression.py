@@ -99,3 +99,29 @@ def test_local_fields_see_the_joint_positions_unless_told(learner):
 
     assert field_columns({"n_fields": 5}) == [0, 1]  # q of the 2R; inputs are q, dq, ddq
     assert field_columns({"n_fields": 5, "field_columns": None}) == list(range(6))
+
+
+def test_the_robot_override_names_the_nominal_model_of_the_physics_models(tmp_path):
+    import shutil
+
+    from robomodel.bench.regression import _model, load_data
+    from robomodel.robots import urdf_path
+
+    plain = RegressionSpec(learners=("rbd",), **SMALL)
+    assert "robot" not in plain.to_dict()  # a spec without one is the spec of before
+    data = load_data("simulate:planar-2r", 3, 4.0, 0)
+    assert _model(plain, "rbd", data).robot == "planar-2r"  # the data's robot
+    path = tmp_path / "arm.urdf"
+    shutil.copy(urdf_path("ur_description/urdf/ur5_robot.urdf"), path)
+    spec = RegressionSpec(learners=("rbd", "residual:ls"), robot=str(path), **SMALL)
+    assert spec.to_dict()["robot"] == str(path)
+    assert _model(spec, "rbd", data).robot == str(path)
+    assert _model(spec, "residual:ls", data).robot == str(path)
+    study = RegressionStudy(spec)
+    cell = study.cells()[0]
+    before = study.cell_inputs(cell)
+    assert before["robot"] == str(path) and len(before["robot_sha256"]) == 64
+    path.write_text(path.read_text().replace("ur5", "ur5b"))  # other content, other cells
+    assert study.cell_inputs(cell)["robot_sha256"] != before["robot_sha256"]
+    with pytest.raises(ConfigError):
+        RegressionSpec(robot="", **SMALL)

@@ -328,7 +328,7 @@ def test_report_does_not_block_on_a_fifo(tmp_path):
 
 
 def test_report_bounds_the_size_of_what_it_reads(tmp_path, monkeypatch):
-    import robomodel.bench.report as report
+    import robomodel.bench.report.html as report  # the module that reads the limits
 
     folder = _results_folder(tmp_path / "r", "# big\n\n" + "| a |\n|---|\n" + "| 1 |\n" * 50)
     (folder / "big.png").write_bytes(_png(64, 64))

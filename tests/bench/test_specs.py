@@ -87,7 +87,9 @@ def test_each_spec_kind_has_a_valid_schema_of_exactly_its_settings(module, cls):
     assert set(specs.schema_fields(module.SCHEMA)) == _settings_fields(cls)
     # The defaults are valid under it.
     settings = cls()
-    payload = settings.to_dict() if dataclasses.is_dataclass(cls) else vars(settings)
+    # Private attributes are what the settings resolve (RMRCSettings' robot), not settings.
+    public = {k: v for k, v in vars(settings).items() if not k.startswith("_")}
+    payload = settings.to_dict() if dataclasses.is_dataclass(cls) else public
     specs.check(json.loads(json.dumps(payload)), module.SCHEMA)
 
 

@@ -22,6 +22,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from types import SimpleNamespace
 
+import numpy as np
 import pytest
 from hypothesis import given
 from hypothesis import strategies as st
@@ -32,6 +33,7 @@ from robomodel.bench.store import (
     LOCK_NAME,
     Rejected,
     canonical_json,
+    check_arrays,
     output_lock,
 )
 from robomodel.errors import ConfigError
@@ -73,7 +75,7 @@ class TinyStudy:
             records[0] |= self.extra(cell)
         return records
 
-    def write_outputs(self, records, out):
+    def write_outputs(self, records, out, arrays):
         (out / "tiny.md").write_text(f"{len(records)} records\n")
 
 
@@ -511,3 +513,71 @@ def test_fuzz_store_resumed_run_equals_a_clean_run(tmp_path, blob):
     assert study.ran == ([1] if summary.rejected else [])
     if blob == _file_bytes(_CELL_1):
         assert not summary.rejected
+
+
+# -- a cell's arrays (figure data) ------------------------------------------------------------
+
+
+def _with_arrays(**arrays):
+    return CellResult(
+        "arr",
+        "tiny/0",
+        [{"metric": "m", "value": 1.0}],
+        0.5,
+        study="tiny",
+        arrays=check_arrays(arrays),
+    )
+
+
+def test_arrays_come_back_to_the_last_bit_with_nan_and_infinities(tmp_path):
+    store = ResultStore(tmp_path)
+    path = np.array([[0.1, 1 / 3, np.nan], [np.inf, -np.inf, -0.0]])
+    stored = store.put(
+        _with_arrays(path=path, steps=np.arange(4, dtype=np.int32), hit=np.array([True, False]))
+    )
+    back = store.read("arr", label="tiny/0", study="tiny")
+    for cell in (stored, back):
+        assert set(cell.arrays) == {"path", "steps", "hit"}
+        assert cell.arrays["path"].tobytes() == path.tobytes()  # bit for bit, -0.0 and NaN
+        assert cell.arrays["steps"].dtype == np.int64 and cell.arrays["steps"].tolist() == [
+            0,
+            1,
+            2,
+            3,
+        ]
+        assert cell.arrays["hit"].dtype == np.bool_ and cell.arrays["hit"].tolist() == [True, False]
+    # A cell without arrays writes the file it always wrote.
+    assert "arrays" not in CellResult("k", "l", [], 0.0).to_dict()
+
+
+@pytest.mark.parametrize(
+    "edit, reason",
+    [
+        (lambda a: a["path"]["data"].__setitem__(0, 0.2), "checksum"),
+        (lambda a: a["path"].__setitem__("shape", [5]), "as many values as its shape"),
+        (lambda a: a["path"].__setitem__("dtype", "object"), "dtype that is not"),
+        (lambda a: a["path"]["data"].__setitem__(0, "1e3"), "not of its dtype"),
+        (lambda a: a["path"]["data"].__setitem__(0, 10**400), "not of its dtype"),
+        (lambda a: a.__setitem__("../x", a.pop("path")), "plain identifier"),
+    ],
+)
+def test_an_edited_array_is_rejected(tmp_path, edit, reason):
+    store = ResultStore(tmp_path)
+    store.put(_with_arrays(path=np.array([0.5, 1.5])))
+    file = store.path("arr")
+    payload = json.loads(file.read_text())
+    edit(payload["arrays"])
+    if reason != "checksum":  # re-signed: the shape check, not the checksum, must catch it
+        body = {k: v for k, v in payload.items() if k != "sha256"}
+        payload["sha256"] = hashlib.sha256(canonical_json(body)).hexdigest()
+    file.write_text(json.dumps(payload))
+    rejected = store.read("arr")
+    assert isinstance(rejected, Rejected) and reason in rejected.reason
+
+
+@pytest.mark.parametrize("bad", [np.array(["a"]), np.array([1j]), np.array([object()])])
+def test_arrays_of_anything_but_numbers_are_refused(bad):
+    with pytest.raises(ValueError, match="not numbers"):
+        check_arrays({"x": bad})
+    with pytest.raises(ValueError, match="plain identifier"):
+        check_arrays({"a/b": np.zeros(1)})

@@ -10,17 +10,18 @@ from robomodel.bench.forward_dynamics import StudySpec, cells
 from robomodel.bench.tune import tune
 from robomodel.errors import ConfigError
 from robomodel.eval import protocols
+from robomodel.learners.registry import Dim
 
 SPEC = StudySpec(datasets=("kuka",), learners=("lwbr",), protocols=("one-step",))
 
 
-def _small_space(trial):
-    return {"n_neighbors": trial.suggest_int("n_neighbors", 20, 60)}
+def _small_space(learner):
+    return {"n_neighbors": Dim(20, 60, integer=True)}
 
 
 @pytest.fixture
 def small(monkeypatch):
-    monkeypatch.setitem(tune_module.SEARCH_SPACES, "lwbr", _small_space)
+    monkeypatch.setattr(tune_module, "search_space", _small_space)
     seen = []
     real = protocols.one_step
 

@@ -5,6 +5,7 @@ import pytest
 
 from robomodel.control import PD
 from robomodel.envs import TrackingEnv, desired_trajectory
+from robomodel.envs.tracking import ARMS, CENTRES, FRICTION, FRICTION_FRACTION, centre
 from robomodel.errors import ConfigError
 
 
@@ -73,7 +74,14 @@ def test_pd_error_grows_without_friction_knowledge():
 
 @pytest.mark.parametrize(
     "kwargs",
-    [{"arm": "panda"}, {"family": "test"}, {"duration": -1.0}, {"dt": 0.0}, {"viscous": -1.0}],
+    [
+        {"arm": "no-such-robot"},
+        {"arm": "planar-2r", "joints": ["joint9"]},
+        {"family": "test"},
+        {"duration": -1.0},
+        {"dt": 0.0},
+        {"viscous": -1.0},
+    ],
 )
 def test_bad_options_raise(kwargs):
     with pytest.raises(ConfigError):
@@ -86,3 +94,42 @@ def test_bad_reset_option_raises():
         env.reset(options={"trajectory": 0})
     with pytest.raises(ConfigError):
         TrackingEnv("planar-2r").metrics()
+
+
+def test_the_study_arms_keep_their_constants():
+    for arm in ARMS:
+        env = TrackingEnv(arm, duration=0.01)
+        assert env.arm == arm and centre(env.robot) == CENTRES[arm]
+        b, c = FRICTION[arm]
+        np.testing.assert_array_equal(env.plant.viscous, b)
+        np.testing.assert_array_equal(env.plant.coulomb, c)
+
+
+def test_any_robot_is_tracked_with_constants_derived_from_its_model(tmp_path):
+    import shutil
+
+    from robomodel.bench.tracking import BANDWIDTH_HZ, DAMPING_RATIO, INERTIA_FLOOR, gains
+    from robomodel.robots import urdf_path
+
+    path = tmp_path / "ur10.urdf"
+    shutil.copy(urdf_path("ur_description/urdf/ur10_robot.urdf"), path)
+    env = TrackingEnv(str(path), duration=0.05)
+    robot = env.robot
+    assert env.arm == str(path) and env.n_joints == 6
+    limits = robot.limits
+    np.testing.assert_allclose(centre(robot), (limits.lower + limits.upper) / 2)
+    np.testing.assert_allclose(env.plant.viscous, FRICTION_FRACTION * limits.effort)
+    np.testing.assert_allclose(env.plant.coulomb, FRICTION_FRACTION * limits.effort)
+    # The trajectories move about the centre, within the sines' amplitude and its jitter.
+    d = env.trajectory_for("train", 0)
+    assert np.all(np.abs(d.q - np.asarray(centre(robot))) < 0.2 + 2 * 0.3 + 1e-12)
+    # PD gains: each joint a second-order system of the bandwidth and damping on its inertia.
+    kp, kd = map(np.asarray, gains(robot))
+    m = np.diag(robot.mass_matrix(np.asarray(centre(robot))))
+    m = np.maximum(m, INERTIA_FLOOR * m.max())
+    w = 2 * np.pi * BANDWIDTH_HZ
+    np.testing.assert_allclose(kp, w**2 * m)
+    np.testing.assert_allclose(kd / (2 * np.sqrt(kp * m)), DAMPING_RATIO)
+    _run(env, PD(kp, kd), options={"index": 0})
+    metrics = env.metrics()
+    assert np.isfinite(metrics["integrated_error"]) and metrics["integrated_error"] > 0

@@ -3,7 +3,6 @@
 import numpy as np
 import pytest
 from sklearn.linear_model import Ridge
-from sklearn.utils.estimator_checks import parametrize_with_checks
 
 from robomodel.errors import ConfigError, ModelError
 from robomodel.learners.linear import BayesianLinearRegression, NIGPosterior
@@ -103,6 +102,4 @@ def test_bad_prior_is_a_config_error(bad):
         BayesianLinearRegression(**bad).fit(X, Y)
 
 
-@parametrize_with_checks([BayesianLinearRegression()])
-def test_sklearn_contract(estimator, check):
-    check(estimator)
+# scikit-learn's estimator checks: tests/learners/test_registry.py (the "blr" entry).

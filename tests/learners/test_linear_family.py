@@ -191,11 +191,11 @@ def test_rls_partial_fit_rejects_a_different_shape():
         rls.partial_fit(X[:, :3], Y)
 
 
+# LeastSquares() and RecursiveLeastSquares() are checked as the registry's "ls" and "rls"
+# (tests/learners/test_registry.py).
 @parametrize_with_checks(
     [
-        LeastSquares(),
         Ridge(),
-        RecursiveLeastSquares(),
         RecursiveLeastSquares(forgetting=0.99, fit_intercept=False),
     ]
 )

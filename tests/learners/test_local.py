@@ -199,11 +199,7 @@ def test_bad_bandwidth_grid_raises_config_error() -> None:
             LWBR(bandwidth="auto", bandwidth_grid=grid).fit(X, y)
 
 
-@parametrize_with_checks(
-    [
-        LWBR(n_neighbors=30),
-        LWBR(bandwidth="auto", n_neighbors=None, n_loo=20),
-    ]
-)
+# LWBR(n_neighbors=30) is checked as the registry's "lwbr" (tests/learners/test_registry.py).
+@parametrize_with_checks([LWBR(bandwidth="auto", n_neighbors=None, n_loo=20)])
 def test_sklearn_estimator_checks(estimator, check) -> None:
     check(estimator)

@@ -6,7 +6,6 @@ import numpy as np
 import pytest
 import torch
 from sklearn.linear_model import LinearRegression
-from sklearn.utils.estimator_checks import parametrize_with_checks
 
 from robomodel.errors import ConfigError, ModelError
 from robomodel.learners.neural import MLP
@@ -186,8 +185,4 @@ def test_nan_raises_value_error() -> None:
         MLP(**SMALL).fit(X, y).predict(bad)
 
 
-@parametrize_with_checks(
-    [MLP(hidden_layers=(16,), max_epochs=30, learning_rate=1e-2, batch_size=32)]
-)
-def test_sklearn_estimator_checks(estimator, check) -> None:
-    check(estimator)
+# scikit-learn's estimator checks: tests/learners/test_registry.py (the "mlp" entry).

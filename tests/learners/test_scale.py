@@ -72,11 +72,14 @@ def _fit(name: str, X: np.ndarray, Y: np.ndarray) -> Any:
 
 # ----------------------------------------------------------------------------- the roster
 def test_the_roster_covers_every_learner_built_by_name() -> None:
-    from robomodel.bench import forward_dynamics, regression
+    from robomodel.bench import forward_dynamics
+    from robomodel.learners import registry
 
     classes = {type(make()) for make in ROSTER.values()}
-    for name, factory in regression.LEARNERS.items():
-        assert type(factory(0)) in classes, f"regression learner {name!r} is not tested here"
+    for name in registry.names():
+        if not registry.available(name) or not registry.get(name).cls.startswith("robomodel."):
+            continue  # scikit-learn's own (linear, knn); an optional peer not installed
+        assert registry.get(name).load() in classes, f"learner {name!r} is not tested here"
     for name in forward_dynamics.available_learners():
         learner = forward_dynamics.make_model(name, n_joints=2).learner
         if learner is None or not type(learner).__module__.startswith("robomodel."):

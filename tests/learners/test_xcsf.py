@@ -307,3 +307,64 @@ def test_variants_learn() -> None:
 @parametrize_with_checks([XCSF(n_iterations=500, population_size=50, cover_width_range=(0.5, 2.0))])
 def test_sklearn_estimator_checks(estimator, check) -> None:
     check(estimator)
+
+
+@pytest.mark.parametrize("weighted", [False, True])
+def test_jacobian_function_is_the_derivative_of_predict_on_dq(weighted: bool) -> None:
+    rng = np.random.default_rng(6)
+    q = rng.uniform(-1.0, 1.0, size=(2000, 2))
+    dq = rng.uniform(-1.0, 1.0, size=(2000, 2))
+    Y = np.einsum("nij,nj->ni", _jacobian_2r(q), dq)
+    model = XCSF(
+        n_iterations=3000,
+        population_size=100,
+        condition_columns=[0, 1],
+        prediction_columns=[2, 3],
+        activation_weighting=weighted,
+    ).fit(np.c_[q, dq], Y)
+    jacobian = model.jacobian_function([2, 3])
+    eye = np.eye(2)
+    # Inside the data, and far outside it, where no classifier matches (the nearest one's).
+    rows = np.vstack([rng.uniform(-1.0, 1.0, (20, 4)), [[5.0, -5.0, 0.3, 0.1]]])
+    assert not _match(model, rows[-1:]).any()
+    for x in rows:
+        J = jacobian(x)
+        # The prediction is linear in dq: central differences along dq are exact to rounding.
+        plus = model.predict(np.array([np.r_[x[:2], x[2:] + e] for e in eye]))
+        minus = model.predict(np.array([np.r_[x[:2], x[2:] - e] for e in eye]))
+        np.testing.assert_allclose(J, ((plus - minus) / 2).T, atol=1e-9)
+        np.testing.assert_array_equal(J, jacobian(np.r_[x[:2], -x[2:]]))  # dq does not matter
+        np.testing.assert_allclose(model.jacobian_function([3])(x), J[:, [1]], rtol=1e-12)
+
+
+def test_jacobian_function_keeps_the_population_it_was_made_from() -> None:
+    rng = np.random.default_rng(7)
+    X = rng.uniform(-1.0, 1.0, size=(500, 2))
+    model = XCSF(
+        n_iterations=1000, population_size=50, condition_columns=[0], prediction_columns=[1]
+    ).fit(X, X[:, 0] * X[:, 1])
+    before = model.jacobian_function([1])
+    x = np.array([0.3, 0.0])
+    J = before(x).copy()
+    model.partial_fit(X, 3.0 * X[:, 0] * X[:, 1])
+    np.testing.assert_array_equal(before(x), J)
+    assert not np.array_equal(model.jacobian_function([1])(x), J)
+
+
+def test_jacobian_function_refuses_columns_a_condition_sees_and_bad_rows() -> None:
+    from robomodel.errors import DataError
+
+    rng = np.random.default_rng(8)
+    X = rng.uniform(-1.0, 1.0, size=(200, 2))
+    model = XCSF(
+        n_iterations=300, population_size=30, condition_columns=[0], prediction_columns=[0, 1]
+    ).fit(X, X.sum(axis=1))
+    with pytest.raises(ConfigError, match=r"columns \[0\] must be prediction columns"):
+        model.jacobian_function([0, 1])  # a condition sees column 0
+    with pytest.raises(ConfigError, match="columns must be"):
+        model.jacobian_function([2])  # there is no column 2
+    jacobian = model.jacobian_function([1])
+    assert jacobian(np.zeros(2)).shape == (1, 1)
+    for bad in (np.zeros(3), [0.0, np.nan], np.zeros((1, 2))):
+        with pytest.raises(DataError, match="x"):
+            jacobian(bad)

@@ -56,3 +56,60 @@ def test_models_save_and_reload_with_their_robot(sim, tmp_path):
         model.save(tmp_path / "m.npz")
         back = robomodel.load(tmp_path / "m.npz")
         np.testing.assert_array_equal(back.predict(sim[0]), model.predict(sim[0]))
+
+
+@pytest.fixture(scope="module")
+def ur10_data(tmp_path_factory):
+    """Babbling on a copy of example-robot-data's UR10 URDF, which the registry does not name."""
+    import shutil
+
+    from robomodel import robots
+
+    path = tmp_path_factory.mktemp("ur10") / "ur10_robot.urdf"
+    shutil.copy(robots.urdf_path("ur_description/urdf/ur10_robot.urdf"), path)
+    clean = collect.PlantOptions(viscous=0.4, coulomb=0.2, q_noise=0.0, dq_noise=0.0)
+    return path, collect.babbling(str(path), 3, 100, seed=0, duration=3.0, span=0.3, plant=clean)
+
+
+def test_physics_models_on_a_urdf_load_after_the_file_is_gone(ur10_data, tmp_path):
+    import shutil
+
+    source, data = ur10_data
+    path = tmp_path / "ur10.urdf"
+    shutil.copy(source, path)
+    relabelled = data  # recorded on the fixture's copy; the models use this one
+    rbd = RigidBodyDynamics(str(path)).fit(relabelled[1:])
+    residual = ResidualInverseDynamics(str(path), LinearRegression()).fit(relabelled[1:])
+    text = path.read_text()
+    assert rbd.robot_.urdf == text
+    assert np.all(nmse(data[0].tau, rbd.predict(relabelled[0])) < 1e-3)
+    rbd.save(tmp_path / "rbd.npz")
+    residual.save(tmp_path / "residual.npz")
+    path.unlink()  # a loaded model never reads the URDF again
+    for model, file in ((rbd, "rbd.npz"), (residual, "residual.npz")):
+        loaded = robomodel.load(tmp_path / file)
+        assert loaded.robot_.joint_names == model.robot_.joint_names
+        np.testing.assert_array_equal(loaded.predict(relabelled[0]), model.predict(relabelled[0]))
+        assert loaded.robot_urdf_ == text and loaded.robot_.urdf == text
+
+
+def test_a_registry_robot_is_saved_by_name_only(sim, tmp_path):
+    model = RigidBodyDynamics("planar-3r").fit(sim[1:])
+    assert not hasattr(model, "robot_urdf_")
+    model.save(tmp_path / "m.npz")
+    assert robomodel.load(tmp_path / "m.npz").robot_ is model.robot_  # the shared robot
+
+
+def test_a_malformed_robot_record_is_a_model_error():
+    from robomodel.errors import ModelError
+    from robomodel.models.inverse_dynamics import rebuild_robot
+
+    class Loaded:
+        robot_urdf_ = 3
+        robot_end_effector_ = "tool0"
+
+    with pytest.raises(ModelError, match="record of its robot"):
+        rebuild_robot(Loaded(), "ur10.urdf", ("j1",))
+    # A name without an embedded URDF is looked up in the registry, never opened as a file.
+    with pytest.raises(ConfigError, match="unknown robot"):
+        rebuild_robot(object(), "/etc/passwd", ("j1",))

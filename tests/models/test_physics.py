@@ -47,3 +47,20 @@ def test_the_forward_dynamics_study_knows_the_physics_learners():
         make_model("rbd")
     with pytest.raises(ConfigError, match="unknown learner"):
         StudySpec(learners=("residual:magic",))
+
+
+def test_residual_forward_dynamics_on_a_urdf_loads_without_it(tmp_path):
+    import shutil
+
+    from robomodel import robots
+
+    path = tmp_path / "ur10.urdf"
+    shutil.copy(robots.urdf_path("ur_description/urdf/ur10_robot.urdf"), path)
+    data = collect.babbling(str(path), 2, 100, seed=0, duration=1.0, span=0.3)
+    model = ResidualForwardDynamics(str(path), LinearRegression()).fit(data[1:])
+    expected = model.predict(data[0])
+    model.save(tmp_path / "m.npz")
+    path.unlink()
+    loaded = robomodel.load(tmp_path / "m.npz")
+    np.testing.assert_array_equal(loaded.predict(data[0]), expected)
+    assert loaded.robot_.n_joints == 6

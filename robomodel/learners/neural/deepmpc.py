@@ -16,17 +16,17 @@ from __future__ import annotations
 
 import math
 from collections.abc import Callable, Sequence
-from numbers import Integral, Real
-from typing import Any
+from typing import Any, ClassVar
 
 import numpy as np
 import torch
 from sklearn.base import BaseEstimator
 
 from robomodel.errors import ConfigError, DataError, ModelError
+from robomodel.learners._params import Boolean, Constraints, Integer, Real, check_params
 from robomodel.learners._validation import check_values, checked_predictions, in_range
-from robomodel.learners.neural.mlp import _torch_threads
 from robomodel.saving import Saveable
+from robomodel.threads import torch_threads
 
 __all__ = ["DeepMPC", "deepmpc_variant"]
 
@@ -187,9 +187,34 @@ class DeepMPC(Saveable, BaseEstimator):
     (8, 50, 2)
     """
 
+    _parameter_constraints: ClassVar[Constraints] = {
+        "block_size": [Integer(1, None)],
+        "n_latent_hidden": [Integer(1, None)],
+        "n_latent": [Integer(1, None)],
+        "n_output_hidden": [Integer(1, None)],
+        "warmup_blocks": [Integer(1, None)],
+        "horizon_blocks": [Integer(1, None)],
+        "pretrain": [Boolean()],
+        "recurrent": [Boolean()],
+        "pretrain_iter": [Integer(0, None)],
+        "one_block_iter": [Integer(0, None)],
+        "recurrent_iter": [Integer(0, None)],
+        "sparsity_target": [Real(0, 1, closed="neither")],
+        "sparsity_weight": [Real(0, None, closed="left")],
+        "weight_decay": [Real(0, None, closed="left")],
+        "max_rows": [Integer(1, None)],
+        "max_windows": [Integer(1, None)],
+        "window_stride": [Integer(1, None)],
+        "history_size": [Integer(1, None)],
+        "n_threads": [None, Integer(1, None)],
+        "warm_start": [Boolean()],
+        "random_state": [None, Integer(0, None)],  # a seed: torch draws from it too
+    }
+
     def __init__(
         self,
         block_size: int = 10,
+        *,
         n_latent_hidden: int = 50,
         n_latent: int = 50,
         n_output_hidden: int = 100,
@@ -235,46 +260,9 @@ class DeepMPC(Saveable, BaseEstimator):
 
     # ------------------------------------------------------------------ validation
     def _check_params(self) -> None:
-        for name, low in (
-            ("block_size", 1),
-            ("n_latent_hidden", 1),
-            ("n_latent", 1),
-            ("n_output_hidden", 1),
-            ("warmup_blocks", 1),
-            ("horizon_blocks", 1),
-            ("pretrain_iter", 0),
-            ("one_block_iter", 0),
-            ("recurrent_iter", 0),
-            ("max_rows", 1),
-            ("max_windows", 1),
-            ("window_stride", 1),
-            ("history_size", 1),
-        ):
-            value = getattr(self, name)
-            if isinstance(value, bool) or not isinstance(value, Integral) or value < low:
-                raise ConfigError(f"{name} must be an integer >= {low}; got {value!r}")
-        for name, low, high in (
-            ("sparsity_target", 0.0, 1.0),
-            ("sparsity_weight", 0.0, math.inf),
-            ("weight_decay", 0.0, math.inf),
-        ):
-            value = getattr(self, name)
-            ok = isinstance(value, Real) and not isinstance(value, bool) and math.isfinite(value)
-            if not ok or not low <= value < high or (name == "sparsity_target" and value == 0):
-                raise ConfigError(
-                    f"{name} must be a finite number in [{low}, {high}); got {value!r}"
-                )
-        for name in ("pretrain", "recurrent", "warm_start"):
-            if not isinstance(getattr(self, name), bool | np.bool_):
-                raise ConfigError(f"{name} must be a bool; got {getattr(self, name)!r}")
+        check_params(self)
         if not self.pretrain and not self.recurrent:
             raise ConfigError("pretrain=False and recurrent=False leave nothing to train")
-        nt = self.n_threads
-        if nt is not None and (isinstance(nt, bool) or not isinstance(nt, Integral) or nt < 1):
-            raise ConfigError(f"n_threads must be None or an integer >= 1; got {nt!r}")
-        rs = self.random_state
-        if rs is not None and (isinstance(rs, bool) or not isinstance(rs, Integral) or rs < 0):
-            raise ConfigError(f"random_state must be None or a non-negative int; got {rs!r}")
 
     # ------------------------------------------------------------------ sizes
     @property
@@ -592,7 +580,7 @@ class DeepMPC(Saveable, BaseEstimator):
             idx = np.sort(rng.choice(n, cap, replace=False)) if n > cap else np.arange(n)
             return [torch.tensor(a[idx], dtype=torch.float32) for a in arrays]
 
-        with _torch_threads(self.n_threads):
+        with torch_threads(self.n_threads):
             if warm:
                 p = {k: t.clone() for k, t in self.params_.items()}
                 previous = self.loss_curves_.get("recurrent", np.empty(0))
@@ -663,7 +651,7 @@ class DeepMPC(Saveable, BaseEstimator):
             fu = np.concatenate([fu, np.repeat(fu[:, -1:], hb * B - H, axis=1)], axis=1)
         V = np.stack([self._blocks(x, u)[0] for x, u in zip(px, pu, strict=True)])
         Uf = ((fu - self.u_mean_) / self.u_scale_).reshape(N, hb, -1)
-        with _torch_threads(self.n_threads), torch.inference_mode():
+        with torch_threads(self.n_threads), torch.inference_mode():
             rel = self._rollout(
                 self.params_,
                 torch.tensor(V, dtype=torch.float32),

@@ -9,10 +9,7 @@ from __future__ import annotations
 
 import copy
 import math
-from collections.abc import Iterator
-from contextlib import contextmanager
-from numbers import Integral, Real
-from typing import Any
+from typing import Any, ClassVar
 
 import numpy as np
 import torch
@@ -21,6 +18,16 @@ from sklearn.utils.validation import check_is_fitted, validate_data
 
 from robomodel.errors import ConfigError, ModelError
 from robomodel.learners._columns import standardisation
+from robomodel.learners._params import (
+    RANDOM_STATE,
+    Boolean,
+    Constraints,
+    Integer,
+    Options,
+    Real,
+    Sequence,
+    check_params,
+)
 from robomodel.learners._validation import (
     checked_predictions,
     checked_xy,
@@ -28,6 +35,7 @@ from robomodel.learners._validation import (
     validated_xy,
 )
 from robomodel.saving import Saveable
+from robomodel.threads import torch_threads
 
 __all__ = ["MLP"]
 
@@ -39,23 +47,6 @@ _ACTIVATIONS = {
 }
 # Rows per forward pass in predict (bounds the hidden activations' memory).
 _PREDICT_CHUNK = 65536
-
-
-@contextmanager
-def _torch_threads(n: int | None) -> Iterator[None]:
-    """Run the block with ``n`` intra-op torch threads, then restore the previous count.
-
-    The setting is process-wide: other threads that run torch during the block see it too.
-    """
-    if n is None:
-        yield
-        return
-    before = torch.get_num_threads()
-    torch.set_num_threads(int(n))
-    try:
-        yield
-    finally:
-        torch.set_num_threads(before)
 
 
 class MLP(Saveable, MultiOutputMixin, RegressorMixin, BaseEstimator):
@@ -151,9 +142,25 @@ class MLP(Saveable, MultiOutputMixin, RegressorMixin, BaseEstimator):
     True
     """
 
+    _parameter_constraints: ClassVar[Constraints] = {
+        "hidden_layers": [Sequence(Integer(1, None))],
+        "activation": [Options(*_ACTIVATIONS)],
+        "learning_rate": [Real(0, None, closed="neither")],
+        "weight_decay": [Real(0, None, closed="left")],
+        "batch_size": [Integer(1, None)],
+        "max_epochs": [Integer(1, None)],
+        "early_stopping": [Boolean()],
+        "validation_fraction": [Real(0, 1, closed="neither")],
+        "patience": [Integer(1, None)],
+        "partial_fit_epochs": [Integer(1, None)],
+        "n_threads": [None, Integer(1, None)],
+        "random_state": RANDOM_STATE,
+    }
+
     def __init__(
         self,
         hidden_layers: tuple[int, ...] = (64, 64),
+        *,
         activation: str = "relu",
         learning_rate: float = 1e-3,
         weight_decay: float = 0.0,
@@ -178,50 +185,6 @@ class MLP(Saveable, MultiOutputMixin, RegressorMixin, BaseEstimator):
         self.partial_fit_epochs = partial_fit_epochs
         self.n_threads = n_threads
         self.random_state = random_state
-
-    # ------------------------------------------------------------------ validation
-    def _check_params(self) -> None:
-        def integer(name: str, low: int, allow_none: bool = False) -> None:
-            value = getattr(self, name)
-            if allow_none and value is None:
-                return
-            if isinstance(value, bool) or not isinstance(value, Integral) or value < low:
-                none = "None or " if allow_none else ""
-                raise ConfigError(f"{name} must be {none}an integer >= {low}; got {value!r}")
-
-        def number(name: str, low: float, strict: bool) -> None:
-            value = getattr(self, name)
-            ok = isinstance(value, Real) and not isinstance(value, bool) and math.isfinite(value)
-            if not ok or value < low or (strict and value == low):
-                sign = ">" if strict else ">="
-                raise ConfigError(f"{name} must be a finite number {sign} {low}; got {value!r}")
-
-        hl = self.hidden_layers
-        if not isinstance(hl, tuple | list) or any(
-            isinstance(w, bool) or not isinstance(w, Integral) or w < 1 for w in hl
-        ):
-            raise ConfigError(f"hidden_layers must be a tuple of integers >= 1; got {hl!r}")
-        if self.activation not in _ACTIVATIONS:
-            raise ConfigError(
-                f"activation must be one of {sorted(_ACTIVATIONS)}; got {self.activation!r}"
-            )
-        number("learning_rate", 0.0, strict=True)
-        number("weight_decay", 0.0, strict=False)
-        for name in ("batch_size", "max_epochs", "patience", "partial_fit_epochs"):
-            integer(name, 1)
-        integer("n_threads", 1, allow_none=True)
-        if not isinstance(self.early_stopping, bool | np.bool_):
-            raise ConfigError(f"early_stopping must be a bool; got {self.early_stopping!r}")
-        vf = self.validation_fraction
-        if not isinstance(vf, Real) or isinstance(vf, bool) or not 0.0 < vf < 1.0:
-            raise ConfigError(f"validation_fraction must be a number in (0, 1); got {vf!r}")
-        rs = self.random_state
-        if not (rs is None or isinstance(rs, np.random.Generator)):
-            if isinstance(rs, bool) or not isinstance(rs, Integral) or rs < 0:
-                raise ConfigError(
-                    f"random_state must be None, a non-negative int or a numpy Generator; "
-                    f"got {rs!r}"
-                )
 
     # ------------------------------------------------------------------ saving
     def _state_to_save(self) -> dict[str, Any]:
@@ -330,7 +293,7 @@ class MLP(Saveable, MultiOutputMixin, RegressorMixin, BaseEstimator):
         self : MLP
             The fitted estimator.
         """
-        self._check_params()
+        check_params(self)
         X_checked, _ = checked_xy(X, y)
         n = len(X_checked)
         n_val = max(1, round(self.validation_fraction * n)) if self.early_stopping else 0
@@ -341,7 +304,7 @@ class MLP(Saveable, MultiOutputMixin, RegressorMixin, BaseEstimator):
             )
         X, y = validate_data(self, X, y, multi_output=True, y_numeric=True, dtype=np.float64)
         Y = y.reshape(len(y), -1)
-        with _torch_threads(self.n_threads):
+        with torch_threads(self.n_threads):
             self._start(X, Y, y.ndim)
             x, t = self._tensors(X, Y)
             if not n_val:
@@ -390,10 +353,10 @@ class MLP(Saveable, MultiOutputMixin, RegressorMixin, BaseEstimator):
         """
         first = not hasattr(self, "net_")
         if first:
-            self._check_params()
+            check_params(self)
         X, y = validated_xy(self, X, y, reset=first)
         Y = y.reshape(len(y), -1)
-        with _torch_threads(self.n_threads):
+        with torch_threads(self.n_threads):
             if first:
                 self._start(X, Y, y.ndim)
             elif Y.shape[1] != len(self.y_mean_):
@@ -424,7 +387,7 @@ class MLP(Saveable, MultiOutputMixin, RegressorMixin, BaseEstimator):
         X = validated_x(self, X)
         (x,) = self._tensors(X, None)
         self.net_.eval()
-        with _torch_threads(self.n_threads), torch.inference_mode():
+        with torch_threads(self.n_threads), torch.inference_mode():
             parts = [self.net_(x[s : s + _PREDICT_CHUNK]) for s in range(0, len(x), _PREDICT_CHUNK)]
             out = torch.cat(parts).numpy().astype(np.float64)
         out = checked_predictions(out * self.y_scale_ + self.y_mean_, "MLP (float32)")

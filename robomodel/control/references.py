@@ -1,4 +1,8 @@
-"""Joint-space references: minimum-jerk segments and paths made of them.
+"""Desired trajectories: minimum-jerk segments and paths made of them.
+
+Controllers follow them (the hand path of RMRC), data collection drives plants
+along them (pick-and-place, babbling between random goals); they live with the
+controllers, below collection, so that both can use them.
 
 A minimum-jerk move from q0 to q1 in time T (Flash and Hogan 1985) is
 
@@ -13,10 +17,10 @@ from collections.abc import Sequence
 
 import numpy as np
 
-from robomodel.control import Reference
 from robomodel.errors import ConfigError
+from robomodel.types import Reference
 
-__all__ = ["MinimumJerkPath", "minimum_jerk"]
+__all__ = ["PEAK_SPEED", "MinimumJerkPath", "minimum_jerk"]
 
 PEAK_SPEED = 1.875  # peak speed of a minimum-jerk move, in units of distance / duration
 

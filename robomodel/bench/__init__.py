@@ -1,0 +1,1 @@
+"""Benchmark studies: the engine, the cell store, each study and its report."""
