@@ -4,7 +4,7 @@ VENV := .venv
 BIN := $(VENV)/bin
 OUT ?= results/forward-dynamics
 
-.PHONY: demo test lint install clean
+.PHONY: demo test docs lint install clean
 
 $(BIN)/robomodel: pyproject.toml
 	$(PY) -m venv $(VENV)
@@ -23,5 +23,14 @@ test: install  ## lint, then the test suite
 	$(BIN)/ruff format --check robomodel tests benchmarks
 	$(BIN)/python -m pytest -n 2 -q
 
+# The guide and the API reference as a static site in site/, offline and strict: a
+# warning (a broken link, a cross-reference that does not resolve) fails the build. Not
+# --quiet: it drops the warnings before --strict counts them.
+docs: install  ## the documentation site: the guide and the API reference, in site/
+	$(BIN)/pip install -q -e ".[docs]"
+	$(BIN)/ruff check docs/api
+	$(BIN)/ruff format --check docs/api
+	NO_MKDOCS_2_WARNING=1 $(BIN)/mkdocs build --strict
+
 clean:
-	rm -rf $(VENV) results
+	rm -rf $(VENV) results site

@@ -20,22 +20,28 @@ Controllers:
 Per trial: ``peak_deviation_m`` (the signed largest distance of the hand from the straight
 start-goal line during the movement; positive to the left of the motion), ``final_error_m``,
 ``field_on``; per controller the compute time of a step and of a learning update.
+
+On the benchmark engine (:mod:`robomodel.bench.engine`) a cell is one controller's whole
+protocol (:class:`AdaptationStudy`): its trials stay in one cell because the adaptive
+controller learns from one trial to the next. The two cells share no random stream: the
+target order comes from a generator seeded with ``seed`` alone and every trial reseeds the
+environment (``seed * 10_000 + trial``), so each cell rebuilds exactly the targets and the
+sensor noise that the other sees. A cell gives its records and, as arrays, the hand paths of
+the trials the path figure shows.
 """
 
 from __future__ import annotations
 
 import time
+from collections.abc import Sequence
+from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
-import matplotlib
-
-matplotlib.use("Agg")
-import matplotlib.pyplot as plt
 import numpy as np
 
-from robomodel.bench.engine import write_json_atomic
-from robomodel.bench.report import select, write_markdown
+from robomodel.bench.engine import CellOutput, run
+from robomodel.bench.report import pyplot, save_figure, select, write_markdown
 from robomodel.bench.rmrc import Progress, run_trial
 from robomodel.bench.specs import SEED, check, integer, number, record, string
 from robomodel.control.rmrc import RMRC, AdaptiveRMRC, MinimumJerkReference, RobotKinematics
@@ -45,8 +51,10 @@ from robomodel.learners import registry
 from robomodel.robots import ViscousForceField
 
 __all__ = [
+    "CONTROLLERS",
     "RESIDUAL_SETTINGS",
     "AdaptationSettings",
+    "AdaptationStudy",
     "adaptation_learners",
     "residual_learner",
     "run_adaptation_bench",
@@ -154,63 +162,79 @@ def _signed_deviation(path: np.ndarray, start: np.ndarray, goal: np.ndarray) -> 
     return float(cross[np.argmax(np.abs(cross))])
 
 
-def run_adaptation_bench(
-    settings: AdaptationSettings, out: Path, progress: Progress | None = None
-) -> list[dict[str, Any]]:
-    """Run the protocol for the fixed and the adaptive controller; write results to ``out``."""
-    s = settings
-    out = Path(out)
-    out.mkdir(parents=True, exist_ok=True)
-    n_trials = s.baseline + s.field + s.after
-    env = ReachingEnv(
-        s.arm,
-        duration=s.duration,
-        n_targets=s.n_targets,
-        radius=s.radius,
-        field=ViscousForceField.curl(s.strength),
-        field_trials=(s.baseline, s.baseline + s.field),
-    )
-    robot = env.robot
-    gains = {"kp": s.kp, "kv": s.kv, "ki": s.ki}
-    kin = RobotKinematics(robot, env.axes)
-    controllers = {
-        "fixed": RMRC(kin, robot, **gains),
-        "adaptive": AdaptiveRMRC(
-            kin,
-            robot,
-            residual_learner(s.learner, robot.n_joints, s.seed),
-            dt=env.dt,
-            learn_every=max(1, round(1.0 / (s.learn_rate_hz * env.dt))),
-            **gains,
-        ),
-    }
-    # Both controllers reach the same targets in the same order (a fresh permutation of the
-    # targets every cycle) with the same sensor noise.
-    rng = np.random.default_rng(s.seed)
-    cycles = -(-n_trials // len(env.goals))
-    order = np.concatenate([rng.permutation(len(env.goals)) for _ in range(cycles)])[:n_trials]
-    goals = env.goals[order]
-    base = {"arm": s.arm, "seed": s.seed, "learner": s.learner}
-    records: list[dict[str, Any]] = []
-    paths: dict[str, dict[int, np.ndarray]] = {}
-    step_times: dict[str, list[np.ndarray]] = {}
-    update_times: list[float] = []
-    done = 0
-    for name, ctrl in controllers.items():
-        learn = name == "adaptive"
+CONTROLLERS = ("fixed", "adaptive")
+
+
+@dataclass(frozen=True)
+class Cell:
+    """One controller's whole protocol: baseline, field and after-effect trials in order."""
+
+    controller: str
+
+
+class AdaptationStudy:
+    """The adaptation study as the engine sees it: one cell per controller (see the module).
+
+    ``progress(done, total)``, if given, is called after every trial of a cell run in this
+    process (it does not travel to worker processes or Ray tasks).
+    """
+
+    name = "adaptation"
+
+    def __init__(self, settings: AdaptationSettings, progress: Progress | None = None) -> None:
+        self.settings = settings
+        self.progress = progress
+        self._done = 0
+
+    def __getstate__(self) -> dict[str, Any]:
+        # A worker reports nothing back: a callback (often a lambda) need not pickle.
+        return {**self.__dict__, "progress": None}
+
+    def spec_dict(self) -> dict[str, Any]:
+        return self.settings.to_dict()
+
+    def cells(self) -> list[Cell]:
+        return [Cell(name) for name in CONTROLLERS]
+
+    def groups(self, cells: Sequence[Cell]) -> list[list[Cell]]:
+        # Nothing expensive is shared: each cell builds its own (cheap) environment.
+        return [[c] for c in cells]
+
+    def cell_label(self, cell: Cell) -> str:
+        return cell.controller
+
+    def cell_inputs(self, cell: Cell) -> dict[str, Any]:
+        # Every setting: the fixed controller's records carry the learner's name too.
+        return self.settings.to_dict()
+
+    def data_checksum(self, cell: Cell) -> str:
+        return ""  # everything is simulated from the settings
+
+    def run_cell(self, cell: Cell) -> CellOutput:
+        s = self.settings
+        n_trials = s.baseline + s.field + s.after
+        env = _environment(s)
+        ctrl = _controller(cell.controller, env, s)
+        learn = cell.controller == "adaptive"
+        update_times: list[float] = []
         if learn:
             # Time the learning updates: wrap observe once, outside the trial loop.
             observe = ctrl.observe
 
-            def timed(t, state, tau, _observe=observe, _ctrl=ctrl):
-                before = _ctrl.n_updates
+            def timed(t, state, tau):
+                before = ctrl.n_updates
                 start = time.perf_counter()
-                _observe(t, state, tau)
-                if _ctrl.n_updates > before:
+                observe(t, state, tau)
+                if ctrl.n_updates > before:
                     update_times.append(time.perf_counter() - start)
 
             ctrl.observe = timed
-        for k, goal in enumerate(goals):
+        base = {"arm": s.arm, "seed": s.seed, "learner": s.learner}
+        records: list[dict[str, Any]] = []
+        arrays: dict[str, np.ndarray] = {}
+        step_times: list[np.ndarray] = []
+        shown = _shown_trials(s)
+        for k, goal in enumerate(_goals(env, s)):
             log = run_trial(
                 env,
                 ctrl,
@@ -222,7 +246,7 @@ def run_adaptation_bench(
             )
             start = env.centre
             dev = _signed_deviation(log["hand"][log["t"] <= s.movement_time], start, goal)
-            rec = {**base, "controller": name, "trial": k, "field_on": env.field_on(k)}
+            rec = {**base, "controller": cell.controller, "trial": k, "field_on": env.field_on(k)}
             records += [
                 {**rec, "metric": "peak_deviation_m", "value": dev},
                 {
@@ -231,33 +255,95 @@ def run_adaptation_bench(
                     "value": float(np.linalg.norm(log["hand"][-1] - goal)),
                 },
             ]
-            if k in _shown_trials(s):
-                paths.setdefault(name, {})[k] = log["hand"] - start
-            step_times.setdefault(name, []).append(log["step_s"])
-            done += 1
-            if progress:
-                progress(done, 2 * n_trials)
-    for name, chunks in step_times.items():
-        us = np.concatenate(chunks) * 1e6
-        rec = {**base, "controller": name, "trial": None, "field_on": None}
+            if k in shown:
+                arrays[f"path_{k}"] = log["hand"] - start
+            step_times.append(log["step_s"])
+            self._done += 1
+            if self.progress:
+                self.progress(self._done, len(CONTROLLERS) * n_trials)
+        us = np.concatenate(step_times) * 1e6
+        rec = {**base, "controller": cell.controller, "trial": None, "field_on": None}
         records += [
             {**rec, "metric": "step_time_us_median", "value": float(np.median(us))},
             {**rec, "metric": "step_time_us_p95", "value": float(np.percentile(us, 95))},
         ]
-    if update_times:
-        rec = {**base, "controller": "adaptive", "trial": None, "field_on": None}
-        records.append(
-            {
-                **rec,
-                "metric": "update_time_us_median",
-                "value": float(np.median(update_times) * 1e6),
-            }
+        if update_times:
+            records.append(
+                {
+                    **rec,
+                    "metric": "update_time_us_median",
+                    "value": float(np.median(update_times) * 1e6),
+                }
+            )
+        return CellOutput(records, arrays)
+
+    def write_outputs(
+        self,
+        records: list[dict[str, Any]],
+        out: Path,
+        arrays: dict[str, dict[str, np.ndarray]],
+    ) -> None:
+        s = self.settings
+        paths = {
+            name: {int(key.removeprefix("path_")): path for key, path in cell.items()}
+            for name, cell in arrays.items()
+        }
+        figures = _figures(out, s, records, paths)
+        write_markdown(out / "results.md", _results_md(s, records), figures)
+
+
+def _environment(s: AdaptationSettings) -> ReachingEnv:
+    """The reaching task: the field on from trial ``baseline`` to ``baseline + field``."""
+    return ReachingEnv(
+        s.arm,
+        duration=s.duration,
+        n_targets=s.n_targets,
+        radius=s.radius,
+        field=ViscousForceField.curl(s.strength),
+        field_trials=(s.baseline, s.baseline + s.field),
+    )
+
+
+def _controller(name: str, env: ReachingEnv, s: AdaptationSettings) -> RMRC:
+    """A fresh controller ``name`` (of :data:`CONTROLLERS`) for ``env``."""
+    robot = env.robot
+    gains = {"kp": s.kp, "kv": s.kv, "ki": s.ki}
+    kin = RobotKinematics(robot, env.axes)
+    if name == "fixed":
+        return RMRC(kin, robot, **gains)
+    if name == "adaptive":
+        return AdaptiveRMRC(
+            kin,
+            robot,
+            residual_learner(s.learner, robot.n_joints, s.seed),
+            dt=env.dt,
+            learn_every=max(1, round(1.0 / (s.learn_rate_hz * env.dt))),
+            **gains,
         )
-    write_json_atomic(out / "results.json", records)
-    write_json_atomic(out / "spec.json", {"study": "adaptation", **s.to_dict()})
-    figures = _figures(out, s, records, paths)
-    write_markdown(out / "results.md", _results_md(s, records), figures)
-    return records
+    raise ConfigError(f"unknown controller {name!r}; choose from {', '.join(CONTROLLERS)}")
+
+
+def _goals(env: ReachingEnv, s: AdaptationSettings) -> np.ndarray:
+    """The goal of every trial: a fresh permutation of the targets every cycle, from a
+    generator of its own, so that every controller reaches the same targets in the same order."""
+    n_trials = s.baseline + s.field + s.after
+    rng = np.random.default_rng(s.seed)
+    cycles = -(-n_trials // len(env.goals))
+    order = np.concatenate([rng.permutation(len(env.goals)) for _ in range(cycles)])[:n_trials]
+    return env.goals[order]
+
+
+def run_adaptation_bench(
+    settings: AdaptationSettings, out: Path, progress: Progress | None = None
+) -> list[dict[str, Any]]:
+    """Run the protocol for the fixed and the adaptive controller; write results to ``out``.
+
+    The study on the engine, in this process: the cells ``out`` already holds are not run
+    again (see :func:`robomodel.bench.engine.run` for the other engines and options).
+    Returns the records of every cell that finished.
+    """
+    summary = run(AdaptationStudy(settings, progress), Path(out), show_progress=False)
+    return summary.records
 
 
 def _shown_trials(s: AdaptationSettings) -> dict[int, str]:
@@ -288,8 +374,9 @@ def _phases(s: AdaptationSettings) -> dict[str, range]:
 
 
 def _figures(out: Path, s: AdaptationSettings, records, paths) -> list[str]:
+    plt = pyplot()
     fig, ax = plt.subplots(figsize=(7, 4))
-    for i, name in enumerate(("fixed", "adaptive")):
+    for i, name in enumerate(CONTROLLERS):
         trials, dev = _curve(records, name)
         ax.plot(trials, np.abs(dev) * 100, "o-", ms=3, color=f"C{i}", label=name)
     ax.axvspan(s.baseline - 0.5, s.baseline + s.field - 0.5, color="0.9", label="field on")
@@ -299,11 +386,10 @@ def _figures(out: Path, s: AdaptationSettings, records, paths) -> list[str]:
     ax.legend(fontsize=8)
     ax.grid(True, alpha=0.3)
     fig.tight_layout()
-    fig.savefig(out / "adaptation.png", dpi=120)
-    plt.close(fig)
+    save_figure(fig, out / "adaptation.png", dpi=120)
     shown = _shown_trials(s)
     fig, axes = plt.subplots(1, 2, figsize=(10, 4.5), sharex=True, sharey=True)
-    for ax, name in zip(axes, ("fixed", "adaptive"), strict=True):
+    for ax, name in zip(axes, CONTROLLERS, strict=True):
         for j, (k, label) in enumerate(shown.items()):
             if k in paths.get(name, {}):
                 p = paths[name][k] * 100
@@ -313,11 +399,11 @@ def _figures(out: Path, s: AdaptationSettings, records, paths) -> list[str]:
         ax.set_xlabel("x (cm, from the start)")
         ax.grid(True, alpha=0.3)
     axes[0].set_ylabel("y (cm)")
-    axes[1].legend(fontsize=7)
+    if axes[1].get_legend_handles_labels()[0]:  # none when the adaptive cell failed
+        axes[1].legend(fontsize=7)
     fig.suptitle("hand paths (the target of each shown trial is drawn by the env's order)")
     fig.tight_layout()
-    fig.savefig(out / "adaptation_paths.png", dpi=120)
-    plt.close(fig)
+    save_figure(fig, out / "adaptation_paths.png", dpi=120)
     return ["adaptation.png", "adaptation_paths.png"]
 
 
@@ -334,12 +420,15 @@ def _results_md(s: AdaptationSettings, records) -> list[str]:
         "| phase | fixed: mean signed peak deviation (cm) | adaptive (cm) |",
         "|---|---|---|",
     ]
-    curves = {
-        name: dict(zip(*_curve(records, name), strict=True)) for name in ("fixed", "adaptive")
-    }
+    curves = {name: dict(zip(*_curve(records, name), strict=True)) for name in CONTROLLERS}
+
+    def mean_cm(name: str, trials: range) -> str:
+        if not all(k in curves[name] for k in trials):
+            return "-"  # its cell failed: no value
+        return f"{np.mean([curves[name][k] for k in trials]) * 100:+.2f}"
+
     for phase, trials in _phases(s).items():
-        vals = [np.mean([curves[n][k] for k in trials]) * 100 for n in ("fixed", "adaptive")]
-        lines.append(f"| {phase} | {vals[0]:+.2f} | {vals[1]:+.2f} |")
+        lines.append(f"| {phase} | {mean_cm('fixed', trials)} | {mean_cm('adaptive', trials)} |")
     lines += ["", "| controller | metric | value |", "|---|---|---|"]
     for r in records:
         if r["trial"] is None:

@@ -10,25 +10,40 @@ position, the 2.5 and 97.5 percentiles of that distance over the windows (the
 study's "95 % interval" of the prediction error), and the prediction time per
 window. The validation cuts (10 %) are left to models that tune on them; the
 baselines here hold out a tenth of their training cuts for early stopping.
+
+The benchmark is a :class:`CuttingPredictionStudy` on the engine
+(:mod:`robomodel.bench.engine`): a cell is one model (its fit and its test),
+so a killed run resumes with the models it had not finished, and the models
+run in parallel (``--jobs``) or as Ray tasks. The cuts are collected once,
+before the cells, into the results folder; every cell reads them from there.
 """
 
 from __future__ import annotations
 
+import hashlib
 import inspect
 import time
 from collections.abc import Callable, Sequence
-from dataclasses import dataclass
+from dataclasses import asdict, dataclass
 from pathlib import Path
 from typing import Any
 
 import numpy as np
 
-from robomodel.bench.engine import write_json_atomic
-from robomodel.errors import ConfigError
+from robomodel.bench.specs import SEED, array, check, integer, record, string
+from robomodel.errors import ConfigError, DataError, RobomodelError
 
-__all__ = ["MODELS", "TEST_STRIDE", "run_cutting_prediction"]
+__all__ = [
+    "MODELS",
+    "TEST_STRIDE",
+    "CuttingPredictionSpec",
+    "CuttingPredictionStudy",
+    "prepare_cuts",
+    "run_cutting_prediction",
+]
 
 TEST_STRIDE = 10
+RATE = 100.0  # Hz, the cuts' observation rate
 METRICS = ("mean_l2_mm", "ci95_low_mm", "ci95_high_mm", "predict_seconds")
 
 
@@ -193,11 +208,9 @@ def _table(records: list[dict[str, Any]], models: Sequence[str], note: str) -> s
 
 
 def _figure(records: list[dict[str, Any]], models: Sequence[str], path: Path) -> Path:
-    import matplotlib
+    from robomodel.bench.report import pyplot, save_figure
 
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-
+    plt = pyplot()
     fig, ax = plt.subplots(figsize=(7, 4.5))
     for m in models:
         rs = sorted(
@@ -219,9 +232,204 @@ def _figure(records: list[dict[str, Any]], models: Sequence[str], path: Path) ->
     ax.grid(alpha=0.3)
     ax.legend(fontsize=8, ncol=2)
     fig.tight_layout()
-    fig.savefig(path, dpi=120)
-    plt.close(fig)
-    return path
+    return save_figure(fig, path, dpi=120)
+
+
+# -- the study on the engine --------------------------------------------------------------------
+
+SCHEMA = record(
+    {
+        "models": array(string()),
+        "seed": SEED,
+        "cuts_per_class": integer(4),
+        "data": string(),
+    }
+)
+
+
+@dataclass(frozen=True)
+class CuttingPredictionSpec:
+    """Everything a cutting-prediction run depends on.
+
+    ``data`` is a cuts ``.npz`` of :meth:`~robomodel.collect.cutting.CuttingData.save`
+    to use; None: the cuts collected with ``seed`` and ``cuts_per_class`` (kept in the
+    results folder as ``cuts.npz``).
+    """
+
+    models: tuple[str, ...] = DEFAULT_MODELS
+    seed: int = 0
+    cuts_per_class: int = 75
+    data: str | None = None
+
+    def __post_init__(self) -> None:
+        check(self.to_dict(), SCHEMA, "CuttingPredictionSpec")
+        unknown = [m for m in self.models if m not in MODELS]
+        if unknown:
+            raise ConfigError(f"unknown models {unknown}; known: {', '.join(MODELS)}")
+        if not self.models:
+            raise ConfigError("no model given")
+        if len(set(self.models)) != len(self.models):
+            raise ConfigError(f"a model is named more than once in {list(self.models)}")
+
+    def to_dict(self) -> dict[str, Any]:
+        out = asdict(self)
+        out["models"] = list(self.models)
+        if out["data"] is None:  # JSON Schema's string: leave the field out
+            del out["data"]
+        return out
+
+
+@dataclass(frozen=True)
+class _Cuts:
+    """What every cell reads of the cuts: the training cuts and the test windows."""
+
+    X: list[np.ndarray]
+    U: list[np.ndarray]
+    n_test_cuts: int
+    test: Any  # robomodel.models.sequence.Windows
+    digest: str
+
+
+def _digest(data: Any) -> str:
+    """SHA-256 of the arrays a cell reads (positions, forces, cut lengths, split)."""
+    sha = hashlib.sha256()
+    lengths = np.array([len(x) for x in data.X], dtype=np.int64)
+    for a in (np.concatenate(data.X), np.concatenate(data.U), lengths, data.split):
+        a = np.ascontiguousarray(a)
+        sha.update(f"{a.dtype.str}{a.shape}".encode())
+        sha.update(a.tobytes())
+    return sha.hexdigest()
+
+
+class CuttingPredictionStudy:
+    """The benchmark as the engine sees it: one cell per model.
+
+    A cell fits one model on the training cuts and scores it on the test
+    windows. The models share no random stream (each is built by its factory
+    from the seed), so a cell gives the records the one loop over the models
+    gave. The cuts are read from ``cuts`` (a file every worker can read),
+    once per process: the study keeps them while it lives and never sends
+    them to a worker (nor ``progress``, which only an in-process run can call).
+    """
+
+    name = "cutting-prediction"
+
+    def __init__(
+        self,
+        spec: CuttingPredictionSpec,
+        cuts: Path,
+        progress: Callable[[str], None] | None = None,
+    ) -> None:
+        self.spec = spec
+        self.cuts = Path(cuts).absolute()  # a Ray worker need not start in this folder
+        self.progress = progress
+        self._loaded: _Cuts | None = None
+        self._digest: str | None = None  # the driver's, sent along: a worker checks its file
+
+    def __getstate__(self) -> dict[str, Any]:
+        return self.__dict__ | {"_loaded": None, "progress": None}
+
+    def _data(self) -> _Cuts:
+        if self._loaded is None:
+            from robomodel.collect.cutting import load_cuts
+            from robomodel.models.sequence import cut_windows
+
+            data = load_cuts(self.cuts)
+            digest = _digest(data)
+            if self._digest is not None and digest != self._digest:
+                # Another run rewrote the file: this cell's key names other data.
+                raise DataError("the cuts changed while the run was going on", file=self.cuts)
+            X, U, _ = data.cuts("train")
+            Xt, Ut, _ = data.cuts("test")
+            test = cut_windows(Xt, Ut, stride=TEST_STRIDE)
+            self._loaded = _Cuts(X, U, len(Xt), test, digest)
+            self._digest = digest
+        return self._loaded
+
+    def spec_dict(self) -> dict[str, Any]:
+        return self.spec.to_dict()
+
+    def cells(self) -> list[str]:
+        return list(self.spec.models)
+
+    def groups(self, cells: Sequence[str]) -> list[list[str]]:
+        return [[c] for c in cells]
+
+    def cell_label(self, cell: str) -> str:
+        return cell
+
+    def cell_inputs(self, cell: str) -> dict[str, Any]:
+        # The data's settings are in its checksum; the models read the seed only.
+        return {"seed": self.spec.seed, "test_stride": TEST_STRIDE}
+
+    def data_checksum(self, cell: str) -> str:
+        return f"cuts:{self._data().digest}"
+
+    def run_cell(self, cell: str) -> list[dict[str, Any]]:
+        cuts = self._data()
+        say = self.progress or (lambda _msg: None)
+        say(f"fitting {cell}")
+        model = MODELS[cell](self.spec.seed)
+        options = {}
+        if "progress" in inspect.signature(model.fit).parameters:  # the long fits say how far
+            options["progress"] = lambda msg: say(f"fitting {cell}: {msg}")
+        t0 = time.perf_counter()
+        model.fit(cuts.X, cuts.U, **options)
+        fit_s = time.perf_counter() - t0
+        say(f"testing {cell}")
+        test = cuts.test
+        t0 = time.perf_counter()
+        pred = model.predict(test.past_x, test.past_u, test.future_u)
+        seconds = time.perf_counter() - t0
+        err = errors_by_horizon(pred, test.future_x)
+        records = _records(cell, err, seconds, RATE)
+        records.append({"model": cell, "horizon_s": None, "metric": "fit_seconds", "value": fit_s})
+        return records
+
+    def write_outputs(
+        self, records: list[dict[str, Any]], out: Path, arrays: dict[str, Any]
+    ) -> None:
+        from robomodel.bench.report import write_markdown
+
+        cuts = self._data()
+        done = {r["model"] for r in records}
+        models = [m for m in self.spec.models if m in done]  # a failed cell has no row
+        note = (
+            f"{len(cuts.X)} training and {cuts.n_test_cuts} test cuts (seed {self.spec.seed}); "
+            f"{len(cuts.test)} test windows (every {TEST_STRIDE} steps), 0.7 s past, 0.5 s "
+            "future, 100 Hz."
+        )
+        write_markdown(out / "results.md", _table(records, models, note))
+        _figure(records, models, out / "error_vs_horizon.png")
+
+
+CUTS_FILE = "cuts.npz"
+
+
+def prepare_cuts(
+    out: Path, spec: CuttingPredictionSpec, progress: Callable[[str], None] | None = None
+) -> Path:
+    """The cuts file of a run: ``spec.data``, or ``out/cuts.npz`` collected if need be.
+
+    The collected cuts are kept in ``out`` (with ``cuts.json``, their settings) and
+    reused by a later run with the same seed and cuts per class. Collecting holds
+    the folder's lock, as a run does.
+    """
+    from robomodel.bench.store import output_lock
+    from robomodel.collect.cutting import collect_cuts
+
+    if spec.data is not None:
+        return Path(spec.data)
+    cache = Path(out) / CUTS_FILE
+    with output_lock(Path(out)):
+        if not (cache.exists() and _cache_matches(cache, spec.seed, spec.cuts_per_class)):
+            (progress or (lambda _msg: None))("collecting cuts")
+            cuts = collect_cuts(spec.cuts_per_class, seed=spec.seed)
+            # The note goes first: a run killed while saving leaves no note, so the
+            # next run collects again instead of trusting half a file.
+            cache.with_suffix(".json").unlink(missing_ok=True)
+            cuts.save(cache)
+    return cache
 
 
 def run_cutting_prediction(
@@ -234,6 +442,10 @@ def run_cutting_prediction(
     progress: Callable[[str], None] | None = None,
 ) -> list[dict[str, Any]]:
     """Collect (or load) cuts, fit and test every model; write results.json, results.md, figure.
+
+    Runs :class:`CuttingPredictionStudy` in this process on the engine
+    (:func:`robomodel.bench.engine.run`): a rerun on ``out`` takes the models it
+    already holds from its store. The command line offers the other engines.
 
     Parameters
     ----------
@@ -251,56 +463,37 @@ def run_cutting_prediction(
         Called with a message before each stage (the command line's progress bar), and
         during the fit of each model whose ``fit`` takes a ``progress`` callback (DeepMPC,
         the recurrent nets).
-    """
-    from robomodel.collect.cutting import collect_cuts, load_cuts
-    from robomodel.models.sequence import cut_windows
 
-    unknown = [m for m in models if m not in MODELS]
-    if unknown:
-        raise ConfigError(f"unknown models {unknown}; known: {', '.join(MODELS)}")
-    if not models:
-        raise ConfigError("no model given")
-    out = Path(out)
-    out.mkdir(parents=True, exist_ok=True)
-    say = progress or (lambda _msg: None)
-    cache = out / "cuts.npz"
-    if data is not None:
-        cuts = load_cuts(data)
-    elif cache.exists() and _cache_matches(cache, seed, cuts_per_class):
-        cuts = load_cuts(cache)
-    else:
-        say("collecting cuts")
-        cuts = collect_cuts(cuts_per_class, seed=seed)
-        cuts.save(cache)
-    X, U, _ = cuts.cuts("train")
-    Xt, Ut, _ = cuts.cuts("test")
-    test = cut_windows(Xt, Ut, stride=TEST_STRIDE)
-    rate = 100.0
-    records: list[dict[str, Any]] = []
-    for name in models:
-        say(f"fitting {name}")
-        model = MODELS[name](seed)
-        options = {}
-        if "progress" in inspect.signature(model.fit).parameters:  # the long fits say how far
-            options["progress"] = lambda msg, name=name: say(f"fitting {name}: {msg}")
-        t0 = time.perf_counter()
-        model.fit(X, U, **options)
-        fit_s = time.perf_counter() - t0
-        say(f"testing {name}")
-        t0 = time.perf_counter()
-        pred = model.predict(test.past_x, test.past_u, test.future_u)
-        seconds = time.perf_counter() - t0
-        err = errors_by_horizon(pred, test.future_x)
-        records += _records(name, err, seconds, rate)
-        records.append({"model": name, "horizon_s": None, "metric": "fit_seconds", "value": fit_s})
-    write_json_atomic(out / "results.json", records)
-    note = (
-        f"{len(X)} training and {len(Xt)} test cuts (seed {seed}); {len(test)} test windows "
-        f"(every {TEST_STRIDE} steps), 0.7 s past, 0.5 s future, 100 Hz."
+    Returns
+    -------
+    list of dict
+        The records of every model (``results.json``).
+
+    Raises
+    ------
+    ConfigError
+        On an unknown model.
+    RobomodelError
+        When a model's cell failed: its traceback is in ``out/cells``, and the other
+        models' records are written.
+    """
+    from robomodel.bench.engine import machine_info, run
+
+    spec = CuttingPredictionSpec(
+        models=tuple(models),
+        seed=seed,
+        cuts_per_class=cuts_per_class,
+        data=None if data is None else str(data),
     )
-    (out / "results.md").write_text(_table(records, models, note))
-    _figure(records, models, out / "error_vs_horizon.png")
-    return records
+    study = CuttingPredictionStudy(spec, prepare_cuts(Path(out), spec, progress), progress)
+    summary = run(study, Path(out), show_progress=False, machine=machine_info())
+    if summary.failed:
+        first = next(iter(summary.failed.values())).strip().splitlines()[-1]
+        raise RobomodelError(
+            f"{len(summary.failed)} models failed ({', '.join(summary.failed)}): {first}; "
+            f"see {Path(out) / 'cells'}"
+        )
+    return summary.records
 
 
 def _cache_matches(path: Path, seed: int, cuts_per_class: int) -> bool:

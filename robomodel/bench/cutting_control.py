@@ -24,23 +24,34 @@ Controllers (section VII-C of the study), all on the same seeded items of each c
 Tuning uses its own seeded items (never the test items). Each trial is one item drawn from its
 class with a seeded generator shared by all controllers (paired trials). The cutting rate is
 the study's: vertical distance cut / time from first contact to the board (or to the end of
-the trial), reported for every trial, failed ones included; ``success`` is
+the trial), reported for every trial, failed ones included (``impact_speed_m_s`` is None, null
+in ``results.json``, where the knife never hit the board); ``success`` is
 :data:`~robomodel.collect.cutting.SUCCESS` (through within 15 s, board hit at <= 0.1 m/s,
 blade within 3 cm of the sawing range's centre).
+
+The study runs on the benchmark engine (:class:`CuttingControlStudy`): a cell is one
+controller on one class's test items, so a run resumes after a kill, runs on Ray and keeps
+finished cells. The paired trials survive the split: each class's items come from that
+class's own generator and each trial's observation noise from its own, so a cell rebuilds
+exactly the items and noise the other controllers of its class see. A stiffness cell keeps its
+trials together (they run as one batch on one noise generator). The stiffness settings are
+tuned in the cells that use them (see :class:`CuttingControlStudy`).
 """
 
 from __future__ import annotations
 
-import json
+import hashlib
 import time
 from collections.abc import Callable, Sequence
-from dataclasses import asdict
+from dataclasses import asdict, dataclass, field
 from pathlib import Path
 from typing import Any
 
 import numpy as np
 
-from robomodel.bench.engine import write_json_atomic
+from robomodel.bench.engine import CellOutput, Engine, write_json_atomic
+from robomodel.bench.report import pyplot, save_figure, values, write_markdown
+from robomodel.bench.specs import SEED, array, check, integer, mapping, number, record, string
 from robomodel.collect.cutting import (
     SAW_RANGE,
     SUCCESS,
@@ -60,7 +71,7 @@ from robomodel.envs.cutting import (
     CuttingPhysics,
     sample_items,
 )
-from robomodel.errors import ConfigError
+from robomodel.errors import ConfigError, RobomodelError
 
 __all__ = [
     "CONTROLLERS",
@@ -72,6 +83,8 @@ __all__ = [
     "SAW_GUARD",
     "SAW_PATTERN",
     "UNGUARDED_COST",
+    "CuttingControlSpec",
+    "CuttingControlStudy",
     "fixed_saw_cut",
     "haptic_categories",
     "hardest_classes",
@@ -166,11 +179,11 @@ def tune_controllers(
     classes = list(classes)
     kw = {"items_per_class": items_per_class, "max_seconds": max_seconds, "grid": grid}
     say("tuning the generic stiffness controller")
-    generic, _ = tune_stiffness(classes, seed=seed + 1000, **kw)
+    generic = _tune_generic(classes, seed, kw)
     tuned: dict[str, StiffnessParams] = {}
-    for i, c in enumerate(classes):
+    for c in classes:
         say(f"tuning stiffness for {c}")
-        tuned[c] = tune_stiffness([c], seed=seed + 1000 + 7 * (i + 1), **kw)[0]
+        tuned[c] = _tune_class(classes, c, seed, kw)
     categories = haptic_categories(classes, seed=seed)
     cluster: dict[str, StiffnessParams] = {}
     for k in sorted(set(categories.values())):
@@ -179,9 +192,22 @@ def tune_controllers(
             cluster[members[0]] = tuned[members[0]]
             continue
         say(f"tuning stiffness for category {k} ({', '.join(members)})")
-        setting, _ = tune_stiffness(members, seed=seed + 2000 + k, **kw)
-        cluster.update({c: setting for c in members})
+        cluster.update(dict.fromkeys(members, _tune_category(members, k, seed, kw)))
     return {"generic": generic, "tuned": tuned, "categories": categories, "cluster": cluster}
+
+
+# The seeds of the tuning items: the generic setting's, each class's (by its index in the
+# run's classes) and each category's; never those of the test items ([seed, 31, class]).
+def _tune_generic(classes: list[str], seed: int, kw: dict[str, Any]) -> StiffnessParams:
+    return tune_stiffness(classes, seed=seed + 1000, **kw)[0]
+
+
+def _tune_class(classes: list[str], c: str, seed: int, kw: dict[str, Any]) -> StiffnessParams:
+    return tune_stiffness([c], seed=seed + 1000 + 7 * (classes.index(c) + 1), **kw)[0]
+
+
+def _tune_category(members: list[str], k: int, seed: int, kw: dict[str, Any]) -> StiffnessParams:
+    return tune_stiffness(members, seed=seed + 2000 + k, **kw)[0]
 
 
 def _guarded_cut(
@@ -385,10 +411,8 @@ def summarise(
     out: dict[str, dict[str, dict[str, float]]] = {}
     for ctl in controllers:
         for c in classes:
-            rate = [r["value"] for r in records if r["controller"] == ctl and r["class"] == c
-                    and r["metric"] == "cut_rate_cm_s"]  # fmt: skip
-            succ = [r["value"] for r in records if r["controller"] == ctl and r["class"] == c
-                    and r["metric"] == "success"]  # fmt: skip
+            rate = values(records, controller=ctl, metric="cut_rate_cm_s", **{"class": c})
+            succ = values(records, controller=ctl, metric="success", **{"class": c})
             if rate:
                 out.setdefault(ctl, {})[c] = {
                     "mean": float(np.mean(rate)),
@@ -417,8 +441,9 @@ def _failure_table(records: list[dict[str, Any]], controllers: Sequence[str]) ->
         if not t:
             continue
         late = sum(v["through"] < 1 or v["seconds"] > SUCCESS["max_seconds"] for v in t)
-        fast = sum(np.nan_to_num(v["impact_speed_m_s"], nan=0.0) > SUCCESS["max_impact_speed"]
-                   for v in t)  # fmt: skip
+        # No impact speed (NaN, or null as stored): the knife never hit the board.
+        fast = sum(np.nan_to_num(_number(v["impact_speed_m_s"]), nan=0.0)
+                   > SUCCESS["max_impact_speed"] for v in t)  # fmt: skip
         wide = sum(v["excursion_cm"] > 100 * SUCCESS["max_excursion"] for v in t)
         lines.append(
             f"| {ctl} | {len(t)} | {sum(v['success'] < 1 for v in t)} | {late} "
@@ -470,23 +495,33 @@ def _table(
             lines.append(f"| {ctl} | {m:.2f} | {ok:.0%} | {m / g:.2f} |")
     lines += ["", *_failure_table(records, controllers)]
     lines += ["", "Stiffness settings [cut rate m/s, sawing speed m/s, kx N/m, kz N/m]:", ""]
-    lines.append(f"- generic: {settings['generic']}")
-    for c in classes:
+    lines.append(f"- generic: {_or_dash(settings['generic'])}")
+    for c in classes:  # "-": the cell that tunes it failed
         lines.append(
-            f"- {c}: tuned {settings['tuned'][c]}, category {settings['categories'][c]} "
-            f"{settings['cluster'][c]}"
+            f"- {c}: tuned {_or_dash(settings['tuned'].get(c))}, category "
+            f"{_or_dash(settings['categories'].get(c))} {_or_dash(settings['cluster'].get(c))}"
         )
     return "\n".join(lines) + "\n"
+
+
+def _stored(value: float) -> float | None:
+    """A trial's figure as a record keeps it: NaN (no impact speed: the knife never hit the
+    board) as None, since the store would keep a non-finite value as a diverged one."""
+    return None if np.isnan(value) else value
+
+
+def _number(value: float | None) -> float:
+    return np.nan if value is None else value
+
+
+def _or_dash(value: Any) -> str:
+    return "-" if value is None else str(value)
 
 
 def _figure(
     records: list[dict[str, Any]], controllers: Sequence[str], classes: Sequence[str], path: Path
 ) -> Path:
-    import matplotlib
-
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-
+    plt = pyplot()
     s = summarise(records, controllers, classes)
     colours = {"generic": "tab:red", "cluster": "tab:blue", "tuned": "tab:purple",
                "saw-guarded": "tab:gray", "deepmpc": "tab:green",
@@ -505,9 +540,317 @@ def _figure(
     ax.grid(axis="y", alpha=0.3)
     ax.legend(fontsize=8)
     fig.tight_layout()
-    fig.savefig(path, dpi=120)
-    plt.close(fig)
-    return path
+    return save_figure(fig, path, dpi=120)
+
+
+# The spec's settings, their types and ranges (class names and counts are checked below).
+SCHEMA = record(
+    {
+        "seed": SEED,
+        "trials": integer(1),
+        "classes": array(string()),
+        "model": {"type": ["string", "null"]},
+        "items_per_class": integer(1),
+        "horizon": integer(1),
+        "iterations_per_step": integer(1),
+        "cost": mapping(number()),
+        "max_seconds": number(exclusive_minimum=0),
+        "grid": mapping(array(number()), keys=("cut_rate", "saw_speed", "stiffness")),
+    }
+)
+
+
+@dataclass(frozen=True)
+class CuttingControlSpec:
+    """Everything a cutting-control run depends on (the fields of ``spec.json``).
+
+    ``model``: the path of a saved DeepMPC (None: no ``deepmpc`` rows); ``cost``:
+    :class:`~robomodel.control.mpc.CuttingCost` fields over :data:`DEEPMPC_COST`;
+    ``grid``: the stiffness candidates of the tuning.
+    """
+
+    seed: int = 0
+    trials: int = 5
+    classes: tuple[str, ...] = CONTROL_CLASSES
+    model: str | None = None
+    items_per_class: int = 5
+    horizon: int = 50
+    iterations_per_step: int = 12
+    cost: dict[str, float] = field(default_factory=dict)
+    max_seconds: float = 15.0
+    grid: dict[str, tuple[float, ...]] = field(default_factory=lambda: dict(TUNING_GRID))
+
+    def __post_init__(self) -> None:
+        # Lists (from JSON or YAML) as tuples: one spec, one set of cell keys.
+        object.__setattr__(self, "classes", tuple(self.classes))
+        object.__setattr__(self, "grid", {k: tuple(v) for k, v in self.grid.items()})
+        for c in self.classes:
+            if c not in MATERIALS:
+                raise ConfigError(f"unknown material {c!r}; known: {', '.join(MATERIALS)}")
+        if len(self.classes) < N_CATEGORIES:
+            raise ConfigError(f"at least {N_CATEGORIES} classes are needed (one per category)")
+        if self.trials < 1 or self.items_per_class < 1:
+            raise ConfigError("trials and items_per_class must be >= 1")
+        check(self.to_dict(), SCHEMA, "CuttingControlSpec")
+
+    def to_dict(self) -> dict[str, Any]:
+        out = asdict(self)
+        out["classes"] = list(self.classes)
+        out["grid"] = {k: list(v) for k, v in self.grid.items()}
+        return out
+
+    @property
+    def controllers(self) -> list[str]:
+        """The controllers this run compares: the model's two only when there is a model."""
+        extra = ["deepmpc", "deepmpc-unguarded"] if self.model is not None else []
+        return ["generic", "cluster", "tuned", "saw-guarded", *extra]
+
+
+@dataclass(frozen=True)
+class Cell:
+    """One controller on the ``trials`` test items of one class."""
+
+    material: str
+    controller: str
+
+    @property
+    def label(self) -> str:
+        return f"{self.material}/{self.controller}"
+
+
+class CuttingControlStudy:
+    """The benchmark as the engine sees it.
+
+    A cell is (class, controller): the controller cuts the class's ``trials`` test items. The
+    items and start heights come from the class's own generator ([seed, 31, class index]) and
+    the observation noise of trial i from [seed, 53, class index, i], so every cell rebuilds
+    exactly the paired trials of the old single loop; a stiffness cell runs its trials as one
+    batch (one noise generator [seed, 7] across them), so trials are not split further. The
+    stiffness settings are tuned inside the cells that need them (the generic setting by
+    every cell: it is the warm-up of the sawing and DeepMPC cuts) and kept on the study while
+    it lives, so the cells of a group, and of a run in one process, tune each setting once;
+    a group is one class's cells. Each cell returns the settings it used as arrays, from which
+    ``settings.json`` and the table's settings are written, also after a resume.
+    """
+
+    name = "cutting-control"
+
+    def __init__(self, spec: CuttingControlSpec) -> None:
+        self.spec = spec
+        # Tuned settings and the loaded model, per process: (value, seconds it took).
+        self._memo: dict[Any, Any] = {}
+
+    def __getstate__(self) -> dict[str, Any]:  # a worker starts with nothing memoised
+        return {"spec": self.spec, "_memo": {}}
+
+    def spec_dict(self) -> dict[str, Any]:
+        return self.spec.to_dict()
+
+    def cells(self) -> list[Cell]:
+        return [Cell(c, ctl) for c in self.spec.classes for ctl in self.spec.controllers]
+
+    def groups(self, cells: Sequence[Cell]) -> list[list[Cell]]:
+        by_class: dict[str, list[Cell]] = {}
+        for cell in cells:
+            by_class.setdefault(cell.material, []).append(cell)
+        return list(by_class.values())
+
+    def cell_label(self, cell: Cell) -> str:
+        return cell.label
+
+    def cell_inputs(self, cell: Cell) -> dict[str, Any]:
+        # Every cell reads the generic setting, tuned on all classes, and its class's index.
+        s = self.spec.to_dict()
+        inputs = {k: s[k] for k in ("seed", "trials", "classes", "items_per_class", "grid")}
+        inputs["max_seconds"] = s["max_seconds"]
+        if cell.controller == "saw-guarded":
+            inputs |= {"saw_pattern": SAW_PATTERN, "guard": SAW_GUARD.as_dict()}
+        elif cell.controller.startswith("deepmpc"):
+            inputs |= {"horizon": s["horizon"], "iterations_per_step": s["iterations_per_step"]}
+            inputs |= self._mpc_settings(cell.controller)
+        return inputs
+
+    def data_checksum(self, cell: Cell) -> str:
+        if not cell.controller.startswith("deepmpc") or self.spec.model is None:
+            return ""
+        with open(self.spec.model, "rb") as fh:  # the model's content, not its path
+            return hashlib.file_digest(fh, "sha256").hexdigest()
+
+    def _mpc_settings(self, controller: str) -> dict[str, Any]:
+        if controller == "deepmpc":
+            return {
+                "cost": {**DEEPMPC_COST, **self.spec.cost},
+                "guard": DEEPMPC_GUARD.as_dict(),
+                "saw_starts": asdict(DEEPMPC_SAW_STARTS),
+            }
+        return {"cost": UNGUARDED_COST}
+
+    def _once(self, key: Any, make: Callable[[], Any]) -> tuple[Any, float]:
+        if key not in self._memo:
+            start = time.perf_counter()
+            value = make()
+            self._memo[key] = (value, time.perf_counter() - start)
+        return self._memo[key]
+
+    def _tune_kw(self) -> dict[str, Any]:
+        s = self.spec
+        return {"items_per_class": s.items_per_class, "max_seconds": s.max_seconds, "grid": s.grid}
+
+    def _generic(self) -> tuple[StiffnessParams, float]:
+        classes, seed = list(self.spec.classes), self.spec.seed
+        return self._once("generic", lambda: _tune_generic(classes, seed, self._tune_kw()))
+
+    def _tuned(self, c: str) -> tuple[StiffnessParams, float]:
+        classes, seed = list(self.spec.classes), self.spec.seed
+        return self._once(("tuned", c), lambda: _tune_class(classes, c, seed, self._tune_kw()))
+
+    def _cluster(self, c: str) -> tuple[StiffnessParams, int, float]:
+        """The setting of ``c``'s category, the category, and the seconds its tuning took
+        (0 where the category is ``c`` alone: its setting is the class's)."""
+        classes = list(self.spec.classes)
+        categories, _ = self._once(
+            "categories", lambda: haptic_categories(classes, seed=self.spec.seed)
+        )
+        k = categories[c]
+        members = [m for m in classes if categories[m] == k]
+        if len(members) == 1:
+            return self._tuned(c)[0], k, 0.0
+        setting, seconds = self._once(
+            ("category", k),
+            lambda: _tune_category(members, k, self.spec.seed, self._tune_kw()),
+        )
+        return setting, k, seconds
+
+    def _model(self) -> Any:
+        def load_model() -> Any:
+            from robomodel import load
+
+            return load(Path(str(self.spec.model)))
+
+        return self._once("model", load_model)[0]
+
+    def run_cell(self, cell: Cell) -> CellOutput:
+        s = self.spec
+        ci = s.classes.index(cell.material)
+        generic, generic_seconds = self._generic()
+        arrays: dict[str, Any] = {
+            "generic": generic.as_array(),
+            "generic_tuning_seconds": np.array([generic_seconds]),
+        }
+        items, heights = _trial_items(cell.material, ci, s.seed, s.trials)
+        if cell.controller in ("generic", "cluster", "tuned"):
+            setting = generic
+            if cell.controller == "tuned":
+                setting, seconds = self._tuned(cell.material)
+                arrays["tuning_seconds"] = np.array([seconds])
+            elif cell.controller == "cluster":
+                setting, k, seconds = self._cluster(cell.material)
+                arrays["category"] = np.array([k])
+                arrays["category_tuning_seconds"] = np.array([seconds])
+            arrays["setting"] = setting.as_array()
+            trials = _stiffness_trials(items, heights, setting, s.seed, s.max_seconds)
+        else:
+            trials = [self._cut(cell.controller, items, heights, ci, i, generic)
+                      for i in range(s.trials)]  # fmt: skip
+        records = [
+            {"controller": cell.controller, "class": cell.material, "trial": i, "metric": m,
+             "value": _stored(figures[m])}
+            for i, figures in enumerate(trials)
+            for m in METRICS
+        ]  # fmt: skip
+        return CellOutput(records, arrays)
+
+    def _cut(
+        self, controller: str, items: dict[str, np.ndarray], heights: np.ndarray, ci: int,
+        i: int, warmup: StiffnessParams,
+    ) -> dict[str, float]:  # fmt: skip
+        """Trial ``i`` of a sawing or DeepMPC cell (each trial its own noise generator)."""
+        s = self.spec
+        one = {k: v[i : i + 1] for k, v in items.items()}
+        h = float(heights[i])
+        rng = np.random.default_rng([s.seed, 53, ci, i])  # the same noise for every controller
+        if controller == "saw-guarded":
+            return fixed_saw_cut(
+                one, warmup, h, rng, **SAW_PATTERN, guard=SAW_GUARD, max_seconds=s.max_seconds
+            )
+        from robomodel.control.mpc import CuttingCost
+
+        settings = self._mpc_settings(controller)
+        kw: dict[str, Any] = {"cost": CuttingCost(**{"saw_center": 0.0, **settings["cost"]})}
+        if controller == "deepmpc":
+            kw |= {"guard": DEEPMPC_GUARD, "saw_starts": DEEPMPC_SAW_STARTS}
+        return mpc_cut(
+            self._model(), one, warmup, h, rng, horizon=s.horizon,
+            iterations_per_step=s.iterations_per_step, max_seconds=s.max_seconds, **kw,
+        )  # fmt: skip
+
+    def settings(self, arrays: dict[str, dict[str, np.ndarray]]) -> dict[str, Any]:
+        """``settings.json``: the tuned settings from the cells' arrays (None where the cell
+        that tunes one failed), the categories and the run's settings."""
+        s = self.spec
+        classes = list(s.classes)
+
+        def of(c: str, ctl: str) -> dict[str, np.ndarray]:
+            return arrays.get(Cell(c, ctl).label, {})
+
+        generic = next((a["generic"].tolist() for a in arrays.values()), None)
+        generic_s = next((float(a["generic_tuning_seconds"][0]) for a in arrays.values()), 0.0)
+        tuned = {c: of(c, "tuned")["setting"].tolist() for c in classes if of(c, "tuned")}
+        categories = {c: int(of(c, "cluster")["category"][0]) for c in classes
+                      if of(c, "cluster")}  # fmt: skip
+        # In order of category, as the tuning made them.
+        in_order = sorted(categories, key=lambda c: (categories[c], classes.index(c)))
+        cluster = {c: of(c, "cluster")["setting"].tolist() for c in in_order}
+        seconds = generic_s + sum(float(of(c, "tuned")["tuning_seconds"][0]) for c in tuned)
+        seconds += sum(
+            {categories[c]: float(of(c, "cluster")["category_tuning_seconds"][0])
+             for c in categories}.values()
+        )  # fmt: skip
+        mpc = s.model is not None
+        return {
+            "generic": generic,
+            "tuned": tuned,
+            "categories": categories,
+            "cluster": cluster,
+            "seed": s.seed,
+            "trials": s.trials,
+            "tuning_items_per_class": s.items_per_class,
+            "tuning_seconds": seconds,
+            "model": s.model,
+            "guard": DEEPMPC_GUARD.as_dict(),
+            "saw_guard": SAW_GUARD.as_dict(),
+            "saw_pattern": SAW_PATTERN,
+            "deepmpc": None if not mpc else {  # its guard is the "guard" above
+                "horizon": s.horizon, "iterations_per_step": s.iterations_per_step,
+                "cost": {**DEEPMPC_COST, **s.cost}, "saw_starts": asdict(DEEPMPC_SAW_STARTS),
+            },
+            "deepmpc-unguarded": None if not mpc else {
+                "horizon": s.horizon, "iterations_per_step": s.iterations_per_step,
+                "cost": UNGUARDED_COST,
+            },
+        }  # fmt: skip
+
+    def write_outputs(
+        self,
+        records: list[dict[str, Any]],
+        out: Path,
+        arrays: dict[str, dict[str, np.ndarray]],
+    ) -> None:
+        s = self.spec
+        plain = self.settings(arrays)
+        write_json_atomic(out / "settings.json", plain)
+        note = (
+            f"{s.trials} trials per class (seed {s.seed}); stiffness settings tuned on "
+            f"{s.items_per_class} other items per class (>= 90 % success); "
+            + (f"DeepMPC from {Path(s.model).name}, horizon {s.horizon} steps, "
+               f"{s.iterations_per_step} AdaGrad iterations per 10 ms step; deepmpc and "
+               "saw-guarded through the 1 kHz guard, deepmpc-unguarded without it (the "
+               "study's loop)."
+               if s.model is not None else "DeepMPC skipped (no --model given).")
+        )  # fmt: skip
+        text = _table(records, s.controllers, s.classes, plain, note)
+        write_markdown(out / "results.md", text)
+        _figure(records, s.controllers, s.classes, out / "cutting_rate.png")
 
 
 def run_cutting_control(
@@ -524,121 +867,50 @@ def run_cutting_control(
     max_seconds: float = 15.0,
     grid: dict[str, tuple[float, ...]] = TUNING_GRID,
     progress: Callable[[str], None] | None = None,
+    engine: Engine = "local",
+    jobs: int = 1,
+    resume: bool = True,
 ) -> list[dict[str, Any]]:
     """Tune the stiffness controllers, cut ``trials`` items of each class with every controller.
 
-    Writes ``results.json`` (records: controller, class, trial, metric, value), ``results.md``,
-    ``settings.json`` (the tuned stiffness settings and the haptic categories) and
-    ``cutting_rate.png``. ``model``: a saved DeepMPC (``model.save``); None skips ``deepmpc``
-    and ``deepmpc-unguarded`` (``saw-guarded`` needs no model and always runs).
+    Runs :class:`CuttingControlStudy` on the benchmark engine (resumable: a rerun on ``out``
+    takes the finished cells from its store). Writes ``results.json`` (records: controller,
+    class, trial, metric, value), ``results.md``, ``settings.json`` (the tuned stiffness
+    settings and the haptic categories), ``cutting_rate.png`` and the engine's files.
+    ``model``: a saved DeepMPC (``model.save``); None skips ``deepmpc`` and
+    ``deepmpc-unguarded`` (``saw-guarded`` needs no model and always runs).
     ``cost``: :class:`~robomodel.control.mpc.CuttingCost` fields over :data:`DEEPMPC_COST`
     (the guarded ``deepmpc``'s).
     ``grid``: the stiffness candidates of the tuning (a smaller grid for quick checks).
+    ``progress`` is told when the run starts and ends.
+    Raises :class:`~robomodel.errors.RobomodelError` when a cell failed.
     """
-    classes = list(classes)
-    for c in classes:
-        if c not in MATERIALS:
-            raise ConfigError(f"unknown material {c!r}; known: {', '.join(MATERIALS)}")
-    if len(classes) < N_CATEGORIES:
-        raise ConfigError(f"at least {N_CATEGORIES} classes are needed (one per category)")
-    if trials < 1 or items_per_class < 1:
-        raise ConfigError("trials and items_per_class must be >= 1")
+    from robomodel.bench.engine import run
+
+    spec = CuttingControlSpec(
+        seed=seed,
+        trials=trials,
+        classes=tuple(classes),
+        model=None if model is None else str(model),
+        items_per_class=items_per_class,
+        horizon=horizon,
+        iterations_per_step=iterations_per_step,
+        cost=dict(cost or {}),
+        max_seconds=max_seconds,
+        grid={k: tuple(v) for k, v in grid.items()},
+    )
     say = progress or (lambda _msg: None)
-    mpc_model = None
-    mpc_cost = unguarded_cost = None
-    if model is not None:
-        import torch
-
-        from robomodel import load
-        from robomodel.control.mpc import CuttingCost
-
-        torch.set_num_threads(1)
-        mpc_model = load(model)
-        mpc_cost = CuttingCost(**{"saw_center": 0.0, **DEEPMPC_COST, **(cost or {})})
-        unguarded_cost = CuttingCost(**{"saw_center": 0.0, **UNGUARDED_COST})
-    out = Path(out)
-    out.mkdir(parents=True, exist_ok=True)
-    t0 = time.perf_counter()
-    settings = tune_controllers(
-        classes, seed=seed, items_per_class=items_per_class, max_seconds=max_seconds,
-        grid=grid, progress=say,
+    say("cutting-control: tuning and cutting")
+    summary = run(
+        CuttingControlStudy(spec), Path(out), engine=engine, jobs=jobs, resume=resume,
+        show_progress=False,
     )  # fmt: skip
-    tune_s = time.perf_counter() - t0
-    controllers = ["generic", "cluster", "tuned", "saw-guarded"]
-    if mpc_model is not None:
-        controllers += ["deepmpc", "deepmpc-unguarded"]
-    records: list[dict[str, Any]] = []
-
-    def add(ctl: str, c: str, i: int, figures: dict[str, float]) -> None:
-        records.extend(
-            {"controller": ctl, "class": c, "trial": i, "metric": m, "value": figures[m]}
-            for m in METRICS
+    say("cutting-control: done")
+    if summary.failed:
+        label, error = next(iter(summary.failed.items()))
+        last = error.strip().splitlines()[-1] if error.strip() else "no traceback"
+        raise RobomodelError(
+            f"{len(summary.failed)} cutting-control cells failed (see {out}/cells); "
+            f"the first, {label}: {last}"
         )
-
-    for ci, c in enumerate(classes):
-        items, heights = _trial_items(c, ci, seed, trials)
-        for ctl in ("generic", "cluster", "tuned"):
-            setting = settings["generic"] if ctl == "generic" else settings[ctl][c]
-            say(f"{ctl} stiffness on {c}")
-            for i, fig in enumerate(_stiffness_trials(items, heights, setting, seed, max_seconds)):
-                add(ctl, c, i, fig)
-        for i in range(trials):
-            one = {k: v[i : i + 1] for k, v in items.items()}
-            h = float(heights[i])
-            noise = [seed, 53, ci, i]  # the same observation noise for every controller
-            say(f"saw-guarded on {c} ({i + 1}/{trials})")
-            fig = fixed_saw_cut(
-                one, settings["generic"], h, np.random.default_rng(noise), **SAW_PATTERN,
-                guard=SAW_GUARD, max_seconds=max_seconds,
-            )  # fmt: skip
-            add("saw-guarded", c, i, fig)
-            if mpc_model is None:
-                continue
-            for ctl, kw in (
-                ("deepmpc", {"cost": mpc_cost, "guard": DEEPMPC_GUARD,
-                             "saw_starts": DEEPMPC_SAW_STARTS}),
-                ("deepmpc-unguarded", {"cost": unguarded_cost}),
-            ):  # fmt: skip
-                say(f"{ctl} on {c} ({i + 1}/{trials})")
-                fig = mpc_cut(
-                    mpc_model, one, settings["generic"], h, np.random.default_rng(noise),
-                    horizon=horizon, iterations_per_step=iterations_per_step,
-                    max_seconds=max_seconds, **kw,
-                )  # fmt: skip
-                add(ctl, c, i, fig)
-    write_json_atomic(out / "results.json", records)
-    plain = {
-        "generic": settings["generic"].as_array().tolist(),
-        "tuned": {c: p.as_array().tolist() for c, p in settings["tuned"].items()},
-        "categories": settings["categories"],
-        "cluster": {c: p.as_array().tolist() for c, p in settings["cluster"].items()},
-        "seed": seed,
-        "trials": trials,
-        "tuning_items_per_class": items_per_class,
-        "tuning_seconds": tune_s,
-        "model": str(model) if model is not None else None,
-        "guard": DEEPMPC_GUARD.as_dict(),
-        "saw_guard": SAW_GUARD.as_dict(),
-        "saw_pattern": SAW_PATTERN,
-        "deepmpc": None if mpc_model is None else {
-            "horizon": horizon, "iterations_per_step": iterations_per_step,
-            "cost": {**DEEPMPC_COST, **(cost or {})},
-            "saw_starts": asdict(DEEPMPC_SAW_STARTS),
-        },
-        "deepmpc-unguarded": None if mpc_model is None else {
-            "horizon": horizon, "iterations_per_step": iterations_per_step,
-            "cost": UNGUARDED_COST,
-        },
-    }  # fmt: skip
-    (out / "settings.json").write_text(json.dumps(plain, indent=1) + "\n")
-    note = (
-        f"{trials} trials per class (seed {seed}); stiffness settings tuned on "
-        f"{items_per_class} other items per class (>= 90 % success); "
-        + (f"DeepMPC from {Path(model).name}, horizon {horizon} steps, "
-           f"{iterations_per_step} AdaGrad iterations per 10 ms step; deepmpc and saw-guarded "
-           "through the 1 kHz guard, deepmpc-unguarded without it (the study's loop)."
-           if mpc_model is not None else "DeepMPC skipped (no --model given).")
-    )  # fmt: skip
-    (out / "results.md").write_text(_table(records, controllers, classes, plain, note))
-    _figure(records, controllers, classes, out / "cutting_rate.png")
-    return records
+    return summary.records

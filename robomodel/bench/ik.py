@@ -17,9 +17,16 @@ limits (seeded), so every one is reachable. Solvers:
   seeded at the middle of the limits; it takes some 10 ms a pose, so it runs
   on the first ``ikpy_poses`` poses only (its records say how many).
 
-``batch`` and ``hybrid`` split the poses across ``workers`` processes (each on
-one thread) when asked; the pool is started and the model loaded before the
-clock starts, as for every solver.
+``batch`` and ``hybrid`` split the poses across ``solver_processes`` processes
+(torch on one thread each) when asked; the pool is started and the model loaded
+before the clock starts, as for every solver.
+
+The bench is an :class:`~robomodel.bench.engine.Study` (:class:`IkBenchStudy`):
+a cell is one solver on all the poses, so a run resumes where a killed one
+stopped and runs on Ray. Every cell draws the same poses from the seed, so
+splitting the old loop into cells changed no number. It measures speed: the
+cells run one at a time unless the engine is told otherwise (``jobs``), and
+cells run side by side compete for the cores.
 
 Success is TRAC-IK's test: position error <= 1e-5 m and rotation angle
 <= 1e-5 rad; the looser 1 mm / 0.01 rad is reported too.
@@ -27,21 +34,25 @@ Success is TRAC-IK's test: position error <= 1e-5 m and rotation angle
 
 from __future__ import annotations
 
+import hashlib
 import time
+from collections.abc import Sequence
+from dataclasses import asdict, dataclass
 from pathlib import Path
 from typing import Any
 
 import numpy as np
 from scipy.spatial.transform import Rotation
 
-from robomodel import ik
-from robomodel.bench.engine import write_json_atomic
-from robomodel.bench.report import pyplot, save_figure, write_markdown
-from robomodel.errors import ConfigError
+from robomodel import ik, robots
+from robomodel.bench.engine import CellOutput
+from robomodel.bench.report import pyplot, save_figure, select, write_markdown
+from robomodel.bench.specs import SEED, array, check, integer, number, record, string
+from robomodel.errors import ConfigError, RobomodelError
 from robomodel.robots import Robot
 from robomodel.robots import resolve as load_robot  # a registry name or a URDF path
 
-__all__ = ["SOLVERS", "make_solver", "run_ik_bench"]
+__all__ = ["SOLVERS", "IkBenchSpec", "IkBenchStudy", "check_solver", "make_solver", "run_ik_bench"]
 
 SOLVERS = (
     "nr",
@@ -174,13 +185,16 @@ def _pool_solve(chunk: tuple[np.ndarray, np.ndarray, int]) -> np.ndarray:
     return _POOL["solve"](pose, rotations, seed)
 
 
-def _parallel(name: str, robot: Robot, workers: int) -> tuple[Any, Any]:
-    """A solver that splits the poses across ``workers`` processes, and the pool to close."""
+def _parallel(name: str, robot: str, workers: int) -> tuple[Any, Any]:
+    """A solver that splits the poses across ``workers`` processes, and the pool to close.
+
+    ``robot``: as the spec names it (a registry name or a URDF path), for the workers to load.
+    """
     import multiprocessing as mp
     from concurrent.futures import ProcessPoolExecutor
 
     pool = ProcessPoolExecutor(
-        workers, mp.get_context("spawn"), initializer=_pool_start, initargs=(robot.name, name)
+        workers, mp.get_context("spawn"), initializer=_pool_start, initargs=(robot, name)
     )
     list(pool.map(_pool_solve, [(np.zeros((0, 7)), np.zeros((0, 3, 3)), 0)] * workers))  # warm
 
@@ -235,6 +249,31 @@ def make_solver(name: str, robot: Robot, tracik_timeout: float = 0.005) -> Any:
     raise ConfigError(f"unknown solver {name!r}; choose from {', '.join(SOLVERS)}")
 
 
+def check_solver(name: str) -> None:
+    """ConfigError unless ``name`` is one of :data:`SOLVERS` (``MODEL``: a path)."""
+    kind, _, path = name.partition(":")
+    if name in ("nr", "lm", "batch", "tracik", "ikpy"):
+        return
+    if kind in ("nr", "lm") and path.startswith("learned:") and len(path) > len("learned:"):
+        return
+    if kind in ("learned", "hybrid") and path:
+        return
+    raise ConfigError(f"unknown solver {name!r}; choose from {', '.join(SOLVERS)}")
+
+
+def model_path(name: str) -> str | None:
+    """The MODEL file of solver ``name`` (``hybrid:MODEL``, ``nr:learned:MODEL`` ...), or None."""
+    kind, _, path = name.partition(":")
+    if kind in ("nr", "lm"):
+        return path.partition(":")[2] or None
+    return path if kind in ("learned", "hybrid") else None
+
+
+def _split_across_processes(name: str) -> bool:
+    """Whether solver ``name`` can split its poses across processes (batch and hybrid)."""
+    return name == "batch" or name.startswith("hybrid:")
+
+
 def _records(
     name: str, robot: Robot, q_true, q, pose, rotations, seconds, workers: int = 1
 ) -> list[dict]:
@@ -258,6 +297,198 @@ def _records(
     return [{**base, "metric": k, "value": v} for k, v in values.items()]
 
 
+# The settings of an IK bench run, their types and ranges (solver names by name, below).
+SCHEMA = record(
+    {
+        "robot": string(),
+        "n_poses": integer(1),
+        "seed": SEED,
+        "solvers": array(string()),
+        "solver_processes": integer(1),
+        "ikpy_poses": integer(1),
+        "tracik_timeout": number(exclusive_minimum=0),
+    }
+)
+
+
+@dataclass(frozen=True)
+class IkBenchSpec:
+    """Everything an IK bench run depends on.
+
+    ``solver_processes``: how many processes ``batch`` and ``hybrid:MODEL``
+    split their poses across, inside their cell (a setting of the solver
+    measured: the records' ``workers``); ``ikpy_poses``: how many of the poses
+    ikpy gets; ``tracik_timeout``: TRAC-IK's wall-clock budget a pose (s).
+    """
+
+    robot: str = "tiago-arm"
+    n_poses: int = 1000
+    seed: int = 0
+    solvers: tuple[str, ...] = ("nr", "lm", "batch")
+    solver_processes: int = 1
+    ikpy_poses: int = 500
+    tracik_timeout: float = 0.005
+
+    def __post_init__(self) -> None:
+        check(self.to_dict(), SCHEMA, "IkBenchSpec")
+        for name in self.solvers:
+            check_solver(name)
+
+    def to_dict(self) -> dict[str, Any]:
+        return asdict(self)
+
+
+class IkBenchStudy:
+    """The IK bench as the engine sees it: one cell per solver.
+
+    A cell is one solver on every pose: the poses are drawn from the spec's
+    seed alone, so each cell rebuilds the same ones and the cells are
+    independent. Each cell is its own group (the shared work, sampling the
+    poses, is cheap and is memoised on the study for the cells of a process).
+    The solver's setup (a model loaded, a pool started) is outside its clock.
+    """
+
+    name = "ik-bench"
+
+    def __init__(self, spec: IkBenchSpec) -> None:
+        self.spec = spec
+        self._setup: tuple[Robot, np.ndarray, np.ndarray, np.ndarray] | None = None
+
+    def __getstate__(self) -> dict[str, Any]:
+        # A worker rebuilds the robot and the poses: a Pinocchio model does not travel.
+        return {"spec": self.spec, "_setup": None}
+
+    def spec_dict(self) -> dict[str, Any]:
+        return self.spec.to_dict()
+
+    def cells(self) -> list[str]:
+        return list(self.spec.solvers)
+
+    def groups(self, cells: Sequence[str]) -> list[list[str]]:
+        return [[c] for c in cells]
+
+    def cell_label(self, cell: str) -> str:
+        return cell
+
+    def _processes(self, cell: str) -> int:
+        return self.spec.solver_processes if _split_across_processes(cell) else 1
+
+    def cell_inputs(self, cell: str) -> dict[str, Any]:
+        s = self.spec
+        inputs: dict[str, Any] = {"robot": s.robot, "n_poses": s.n_poses, "seed": s.seed}
+        inputs["workers"] = self._processes(cell)  # the split changes the restarts' seeds
+        if cell == "ikpy":
+            inputs["ikpy_poses"] = min(s.n_poses, s.ikpy_poses)
+        if cell == "tracik":
+            inputs["tracik_timeout"] = s.tracik_timeout
+        if not robots.is_registered(s.robot) and Path(s.robot).is_file():
+            # A URDF file's cells are those of its content, not of its path.
+            with open(s.robot, "rb") as f:
+                text = f.read(robots.MAX_URDF_BYTES + 1)
+            inputs["robot_sha256"] = hashlib.sha256(text).hexdigest()
+        return inputs
+
+    def data_checksum(self, cell: str) -> str:
+        path = model_path(cell)
+        if path is None:
+            return ""  # the poses come from the settings in cell_inputs
+        if not Path(path).is_file():
+            raise ConfigError(f"solver {cell!r}: no model file {path}")
+        with open(path, "rb") as fh:
+            return hashlib.file_digest(fh, "sha256").hexdigest()
+
+    def poses(self) -> tuple[Robot, np.ndarray, np.ndarray, np.ndarray]:
+        """The robot, and the joints (N, n), poses (N, 7) and rotations (N, 3, 3) to reach."""
+        if self._setup is None:
+            robot = load_robot(self.spec.robot)
+            rng = np.random.default_rng(self.spec.seed)
+            q_true = robot.limits.sample(rng, self.spec.n_poses, margin=0.0)
+            pose = robot.fk(q_true).as_array()
+            rotations = Rotation.from_quat(pose[:, 3:7]).as_matrix()
+            self._setup = robot, q_true, pose, rotations
+        return self._setup
+
+    def run_cell(self, cell: str) -> CellOutput:
+        robot, q_true, pose, rotations = self.poses()
+        n = min(self.spec.n_poses, self.spec.ikpy_poses) if cell == "ikpy" else self.spec.n_poses
+        workers = self._processes(cell)
+        pool = None
+        if workers > 1:
+            solve, pool = _parallel(cell, self.spec.robot, workers)
+        else:
+            solve = make_solver(cell, robot, self.spec.tracik_timeout)
+        try:
+            start, cpu = time.perf_counter(), time.process_time()
+            q = solve(pose[:n], rotations[:n])
+            seconds, cpu = time.perf_counter() - start, time.process_time() - cpu
+        finally:
+            if pool is not None:
+                pool.shutdown()
+        records = _records(cell, robot, q_true[:n], q, pose[:n], rotations[:n], seconds, workers)
+        reached = robot.fk(q)
+        angle = Rotation.from_matrix(rotations[:n] @ np.swapaxes(reached.rotation, 1, 2))
+        error = np.maximum(
+            np.linalg.norm(reached.position - pose[:n, :3], axis=1), angle.magnitude()
+        )
+        if workers == 1:  # in-process: the CPU time is this process's, whatever else runs
+            base = {k: v for k, v in records[-1].items() if k not in ("metric", "value")}
+            records += [
+                {**base, "metric": "cpu_seconds", "value": cpu},
+                {**base, "metric": "solves_per_cpu_second", "value": n / max(cpu, 1e-9)},
+            ]
+        return CellOutput(records, {"error": error})
+
+    def write_outputs(
+        self,
+        records: list[dict[str, Any]],
+        out: Path,
+        arrays: dict[str, dict[str, np.ndarray]],
+    ) -> None:
+        s = self.spec
+        columns = (
+            "n_poses",
+            "success_rate",
+            "failures",
+            "success_rate_1mm",
+            "position_error_m_median",
+            "orientation_error_rad_mean",
+            "joint_mse",
+            "solves_per_second",
+            "solves_per_cpu_second",
+        )
+        lines = [
+            f"# IK solvers on {s.n_poses} random reachable {s.robot} poses (seed {s.seed})",
+            "",
+            "| solver | workers | " + " | ".join(columns) + " |",
+            "|---" * (len(columns) + 2) + "|",
+        ]
+        missing = []
+        for name in s.solvers:
+            rows = select(records, solver=name)
+            if not rows:  # its cell failed: the others still have their rows
+                missing.append(name)
+                continue
+            row = {r["metric"]: r["value"] for r in rows} | {"n_poses": rows[0]["n_poses"]}
+            lines.append(
+                f"| {name} | {rows[0]['workers']} | "
+                + " | ".join(f"{row[c]:.4g}" if c in row else "-" for c in columns)
+                + " |"
+            )
+        lines += [
+            "",
+            "Success: position error <= 1e-5 m and rotation angle <= 1e-5 rad (TRAC-IK's "
+            "test); success_rate_1mm: 1 mm and 0.01 rad. Poses: joints uniform within the "
+            "limits. solves_per_second: wall clock; solves_per_cpu_second: per second of this "
+            "process's CPU time (in-process solvers only), which a loaded machine does not "
+            "inflate.",
+        ]
+        if missing:
+            lines += ["", f"No result (the cell failed, see cells/): {', '.join(missing)}."]
+        write_markdown(out / "results.md", lines)
+        errors = {name: arrays[name]["error"] for name in s.solvers if name in arrays}
+        _error_figure(errors, out / "ik_errors.png", s.robot)
+
+
 def run_ik_bench(
     robot_name: str,
     n_poses: int,
@@ -269,86 +500,45 @@ def run_ik_bench(
     ikpy_poses: int = 500,
     tracik_timeout: float = 0.005,
 ) -> list[dict[str, Any]]:
-    """Run every solver on the same poses; write results.json and results.md to ``out``.
+    """Run every solver on the same poses, one at a time; write the results folder ``out``.
 
-    ``workers``: processes for ``batch`` and ``hybrid:MODEL``; ``ikpy_poses``:
-    how many of the poses ikpy gets; ``tracik_timeout``: TRAC-IK's budget a pose (s).
+    The cells of :class:`IkBenchSpec` run in this process through
+    :func:`robomodel.bench.engine.run` (cells that ``out`` holds from an
+    earlier run of the same settings and code are not measured again).
+    ``workers``: processes for ``batch`` and ``hybrid:MODEL`` (the spec's
+    ``solver_processes``); ``ikpy_poses``: how many of the poses ikpy gets;
+    ``tracik_timeout``: TRAC-IK's budget a pose (s). Returns the records.
+
+    Raises
+    ------
+    ConfigError
+        A setting is out of range or a solver unknown.
+    RobomodelError
+        A solver's cell failed (its traceback is in ``out/cells``).
     """
+    from robomodel.bench.engine import machine_info, run
+
     if n_poses < 1:
         raise ConfigError("need at least one pose")
     if workers < 1 or ikpy_poses < 1:
         raise ConfigError("workers and ikpy_poses must be >= 1")
-    robot = load_robot(robot_name)
-    q_true = robot.limits.sample(np.random.default_rng(seed), n_poses, margin=0.0)
-    pose = robot.fk(q_true).as_array()
-    rotations = Rotation.from_quat(pose[:, 3:7]).as_matrix()
-    records, errors = [], {}
-    for name in solvers:
-        n = min(n_poses, ikpy_poses) if name == "ikpy" else n_poses
-        parallel = workers > 1 and (name == "batch" or name.startswith("hybrid:"))
-        pool = None
-        if parallel:
-            solve, pool = _parallel(name, robot, workers)
-        else:
-            solve = make_solver(name, robot, tracik_timeout)
-        try:
-            start, cpu = time.perf_counter(), time.process_time()
-            q = solve(pose[:n], rotations[:n])
-            seconds, cpu = time.perf_counter() - start, time.process_time() - cpu
-        finally:
-            if pool is not None:
-                pool.shutdown()
-        records += _records(
-            name, robot, q_true[:n], q, pose[:n], rotations[:n], seconds, workers if parallel else 1
-        )
-        reached = robot.fk(q)
-        angle = Rotation.from_matrix(rotations[:n] @ np.swapaxes(reached.rotation, 1, 2))
-        errors[name] = np.maximum(
-            np.linalg.norm(reached.position - pose[:n, :3], axis=1), angle.magnitude()
-        )
-        if not parallel:  # in-process: the CPU time is this process's, whatever else runs
-            base = {k: v for k, v in records[-1].items() if k not in ("metric", "value")}
-            records += [
-                {**base, "metric": "cpu_seconds", "value": cpu},
-                {**base, "metric": "solves_per_cpu_second", "value": n / max(cpu, 1e-9)},
-            ]
-    out = Path(out)
-    write_json_atomic(out / "results.json", records)
-    columns = (
-        "n_poses",
-        "success_rate",
-        "failures",
-        "success_rate_1mm",
-        "position_error_m_median",
-        "orientation_error_rad_mean",
-        "joint_mse",
-        "solves_per_second",
-        "solves_per_cpu_second",
+    spec = IkBenchSpec(
+        robot=robot_name,
+        n_poses=n_poses,
+        seed=seed,
+        solvers=tuple(solvers),
+        solver_processes=workers,
+        ikpy_poses=ikpy_poses,
+        tracik_timeout=tracik_timeout,
     )
-    lines = [
-        f"# IK solvers on {n_poses} random reachable {robot_name} poses (seed {seed})",
-        "",
-        "| solver | workers | " + " | ".join(columns) + " |",
-        "|---" * (len(columns) + 2) + "|",
-    ]
-    for name in solvers:
-        rows = [r for r in records if r["solver"] == name]
-        row = {r["metric"]: r["value"] for r in rows} | {"n_poses": rows[0]["n_poses"]}
-        lines.append(
-            f"| {name} | {rows[0]['workers']} | "
-            + " | ".join(f"{row[c]:.4g}" if c in row else "-" for c in columns)
-            + " |"
-        )
-    lines += [
-        "",
-        "Success: position error <= 1e-5 m and rotation angle <= 1e-5 rad (TRAC-IK's "
-        "test); success_rate_1mm: 1 mm and 0.01 rad. Poses: joints uniform within the limits. "
-        "solves_per_second: wall clock; solves_per_cpu_second: per second of this process's "
-        "CPU time (in-process solvers only), which a loaded machine does not inflate.",
-    ]
-    write_markdown(out / "results.md", lines)
-    _error_figure(errors, out / "ik_errors.png", robot_name)
-    return records
+    summary = run(
+        IkBenchStudy(spec), Path(out), fail_fast=True, show_progress=False, machine=machine_info()
+    )
+    if summary.failed:
+        label, error = next(iter(summary.failed.items()))
+        last = error.strip().splitlines()[-1] if error.strip() else "no traceback"
+        raise RobomodelError(f"ik bench: solver {label} failed: {last} (see {out}/cells)")
+    return summary.records
 
 
 def _error_figure(errors: dict[str, np.ndarray], path: Path, robot_name: str) -> None:
@@ -364,6 +554,7 @@ def _error_figure(errors: dict[str, np.ndarray], path: Path, robot_name: str) ->
     ax.set_xlabel("tolerance: max(position error (m), rotation angle (rad))")
     ax.set_ylabel("fraction of poses within")
     ax.set_title(f"IK solvers on random reachable {robot_name} poses")
-    ax.legend(fontsize=7)
+    if errors:  # none when every solver's cell failed
+        ax.legend(fontsize=7)
     fig.tight_layout()
     save_figure(fig, path, dpi=120)

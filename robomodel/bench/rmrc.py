@@ -57,6 +57,14 @@ Protocol (every number seeded):
    an incompatible one (a full posture, all joints to another random configuration: the null
    space cannot reach it).
 
+On the benchmark engine (:mod:`robomodel.bench.engine`), a cell is one controller's trials
+of one experiment (``reaching/NAME``, ``redundancy/NAME``, ``practice/NAME``) or the models'
+accuracy (``models``): a controller is built once and reset for each of its trials, and every
+trial is seeded on its own, so the cells give the same records in any order, in any process.
+The cells that need the learned models form one group, which fits them once (and lets the
+online models practise before any test trial); the true and constant-J controllers' cells run
+alone. A rerun on the same folder runs only the cells it lacks.
+
 Records: arm, controller, experiment (``reaching`` | ``redundancy`` | ``practice`` |
 ``models`` | ``timing``), goal_set, goal, task (``none`` | ``compatible`` | ``incompatible``),
 metric, value. Metrics: ``final_error_m`` (hand to goal at the end of the trial),
@@ -67,22 +75,19 @@ metric, value. Metrics: ``final_error_m`` (hand to goal at the end of the trial)
 
 from __future__ import annotations
 
+import hashlib
 import itertools
 import time
-from collections.abc import Callable
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
-import matplotlib
-
-matplotlib.use("Agg")
-import matplotlib.pyplot as plt
 import numpy as np
 import pinocchio as pin
 
-from robomodel.bench.engine import write_json_atomic
-from robomodel.bench.report import fmt, values, write_markdown
+from robomodel.bench.engine import CellOutput, run
+from robomodel.bench.report import fmt, pyplot, save_figure, values, write_markdown
 from robomodel.bench.specs import (
     SEED,
     array,
@@ -106,7 +111,7 @@ from robomodel.control.rmrc import (
     null_space_projector,
 )
 from robomodel.envs import ReachingEnv
-from robomodel.errors import ConfigError
+from robomodel.errors import ConfigError, ModelError
 from robomodel.learners import registry
 from robomodel.models import (
     ForwardKinematics,
@@ -124,7 +129,9 @@ __all__ = [
     "GOAL_SETS",
     "REFERENCES",
     "ArmConstants",
+    "Cell",
     "RMRCSettings",
+    "RMRCStudy",
     "jacobian_learner",
     "perturbed_robot",
     "run_rmrc_bench",
@@ -678,65 +685,238 @@ def _min_singular(robot: Robot, axes: tuple[int, ...], q: np.ndarray) -> float:
     return float(np.linalg.svd(robot.jacobian(q)[list(axes)], compute_uv=False)[-1])
 
 
-def run_rmrc_bench(
-    settings: RMRCSettings, out: Path, progress: Progress | None = None, data: list | None = None
-) -> list[dict[str, Any]]:
-    """Run the study; write results.json, results.md and figures into ``out``.
+@dataclass(frozen=True)
+class Cell:
+    """One unit of the study: ``kind`` (``models``, ``practice``, ``reaching`` or
+    ``redundancy``) of one controller (``models`` for the models' accuracy)."""
 
-    ``data``: babbling trajectories to use instead of collecting them (the last is held out).
+    kind: str
+    controller: str = "models"
+
+    @property
+    def label(self) -> str:
+        return self.kind if self.kind == "models" else f"{self.kind}/{self.controller}"
+
+    @property
+    def needs_models(self) -> bool:
+        return self.kind in ("models", "practice") or self.controller.startswith("learned")
+
+
+@dataclass
+class _Setup:
+    """What every cell of a run shares and builds cheaply from the settings: the reaching
+    environment and the goals (test, redundancy and practice goals, each from its own
+    seeded stream, drawn in the order the study always drew them)."""
+
+    env: ReachingEnv
+    goals: dict[str, list[tuple[np.ndarray, np.ndarray]]]
+    red_goals: list[tuple[np.ndarray, np.ndarray]]
+    practice_goals: list[tuple[np.ndarray, np.ndarray]]
+
+    @classmethod
+    def build(cls, settings: RMRCSettings) -> _Setup:
+        env = ReachingEnv(settings.robot, duration=settings.duration, home=settings.home())
+        rng = np.random.default_rng(settings.seed + 1)
+        goals = {g: _goals(env, settings, g, settings.n_goals, rng) for g in settings.goal_sets}
+        red_goals = (
+            _goals(env, settings, settings.goal_sets[0], settings.n_redundancy_goals, rng)
+            if _redundant(settings, env)
+            else []
+        )
+        practice_goals: list[tuple[np.ndarray, np.ndarray]] = []
+        per_set = -(-settings.practice // len(settings.goal_sets)) if _online(settings) else 0
+        if per_set:
+            # Alternating between the goal sets, so a short practice sees every one.
+            practice_rng = np.random.default_rng(settings.seed + 2)
+            per_goal_set = [_goals(env, settings, g, per_set, practice_rng) for g in goals]
+            practice_goals = [item for pair in zip(*per_goal_set, strict=True) for item in pair][
+                : settings.practice
+            ]
+        return cls(env, goals, red_goals, practice_goals)
+
+
+def _redundant(settings: RMRCSettings, env: ReachingEnv) -> bool:
+    return env.robot.n_joints > len(env.axes) and settings.n_redundancy_goals > 0
+
+
+def _online(settings: RMRCSettings) -> list[str]:
+    """The controllers whose dynamics learn during the practice trials."""
+    return [
+        n for n in settings.controller_names() if n.startswith("learned:") and n.endswith("+online")
+    ]
+
+
+# Settings that only the learned models read: a cell of the true or constant-J controller
+# does not depend on them (adding a dynamics model does not rerun it).
+_LEARNING_SETTINGS = frozenset(
+    {
+        "controllers",
+        "controller_names",
+        "jacobian",
+        "dynamics",
+        "trajectories",
+        "trajectory_duration",
+        "rate_hz",
+        "practice",
+        "prior_error",
+        "broyden",
+    }
+)
+# Figures draw the hand paths of this many goals per goal set.
+SHOWN_PATHS = 8
+
+
+def _finite(record: dict[str, Any]) -> dict[str, Any]:
+    """A goal never reached within 1 cm has no time to it: null (JSON has no NaN)."""
+    value = record["value"]
+    return {**record, "value": None} if isinstance(value, float) and value != value else record
+
+
+def _timing_records(base: dict[str, Any], name: str, step_s: list[np.ndarray]) -> list[dict]:
+    us = np.concatenate(step_s) * 1e6
+    rec = {**base, "controller": name, "experiment": "timing"}
+    return [
+        {**rec, "metric": "step_time_us_median", "value": float(np.median(us))},
+        {**rec, "metric": "step_time_us_p95", "value": float(np.percentile(us, 95))},
+    ]
+
+
+def _median_curve(t: list[np.ndarray], y: list[np.ndarray]) -> tuple[np.ndarray, np.ndarray]:
+    """The first trial's times and the median over trials, both cut to the shortest trial."""
+    m = min(len(v) for v in y)
+    return t[0][:m], np.median(np.array([v[:m] for v in y]), axis=0)
+
+
+class RMRCStudy:
+    """The study as the engine sees it.
+
+    A cell is one controller's trials of one experiment: ``reaching/NAME`` (every test goal
+    of every goal set), ``redundancy/NAME`` (every redundancy goal with no, a compatible and
+    an incompatible secondary task), ``practice/NAME`` (an online model's practice trials and
+    its accuracy after them), and ``models`` (the learned models' held-out accuracy). A
+    controller is one cell because it is built once and reset for each of its trials, and its
+    step times are summarised over all of them. Every trial is seeded on its own, so a cell
+    gives the records the one loop gave, whichever cells run before it.
+
+    The cells that need the learned models (``models``, ``practice`` and every learned
+    controller) are one group: the models are fitted once in the group's worker, and the
+    online models practise before any test trial, as the practice changes them. The true
+    and constant-J controllers need no model: each of their cells is a group of its own.
     """
-    out = Path(out)
-    out.mkdir(parents=True, exist_ok=True)
-    env = ReachingEnv(settings.robot, duration=settings.duration, home=settings.home())
-    robot, axes = env.robot, env.axes
-    names = settings.controller_names()
-    learned = any(c.startswith("learned") for c in settings.controllers)
-    redundant = robot.n_joints > len(axes) and settings.n_redundancy_goals > 0
-    rng = np.random.default_rng(settings.seed + 1)
-    goals = {g: _goals(env, settings, g, settings.n_goals, rng) for g in settings.goal_sets}
-    first_set = settings.goal_sets[0]
-    red_goals = (
-        _goals(env, settings, first_set, settings.n_redundancy_goals, rng) if redundant else []
-    )
-    red_controllers = [c for c in names if c == "true" or c.startswith("learned:")]
-    online = [n for n in names if n.startswith("learned:") and n.endswith("+online")]
-    practice_rng = np.random.default_rng(settings.seed + 2)
-    per_set = -(-settings.practice // len(settings.goal_sets)) if online else 0
-    practice_goals = (
-        [
-            item
-            for pair in zip(
-                *(_goals(env, settings, g, per_set, practice_rng) for g in settings.goal_sets),
-                strict=True,
-            )
-            for item in pair
-        ][: settings.practice]
-        if per_set
-        else []
-    )
-    total = (
-        int(learned)
-        + len(online) * len(practice_goals)
-        + sum(len(v) for v in goals.values()) * len(names)
-        + len(red_goals) * len(red_controllers) * 3
-    )
-    done = 0
 
-    def tick() -> None:
-        nonlocal done
-        done += 1
-        if progress:
-            progress(done, total)
+    name = "rmrc"
 
-    models = _Models(robot, settings, data) if learned else None
-    if learned:
-        tick()
-    base = {"arm": settings.arm, "seed": settings.seed}
-    records: list[dict[str, Any]] = []
+    def __init__(
+        self, settings: RMRCSettings, data: list | None = None, progress: Progress | None = None
+    ) -> None:
+        self.settings = settings
+        self.data = data
+        self.progress = progress
+        self._done = 0
+        self._memo: dict[str, Any] = {}
 
-    def model_record(model: str, metric: str, value: float) -> dict[str, Any]:
+    def __getstate__(self) -> dict[str, Any]:
+        # A worker builds its own models and reports nothing back: neither the memo nor a
+        # callback (often a lambda) travels.
+        return {**self.__dict__, "progress": None, "_memo": {}}
+
+    def spec_dict(self) -> dict[str, Any]:
+        return self.settings.to_dict()
+
+    def cells(self) -> list[Cell]:
+        s = self.settings
+        names = s.controller_names()
+        cells = [Cell("models")] if any(c.startswith("learned") for c in s.controllers) else []
+        cells += [Cell("practice", n) for n in _online(s)]
+        cells += [Cell("reaching", n) for n in names]
+        if _redundant(s, self._setup().env):
+            red = [n for n in names if n == "true" or n.startswith("learned:")]
+            cells += [Cell("redundancy", n) for n in red]
+        return cells
+
+    def groups(self, cells: Sequence[Cell]) -> list[list[Cell]]:
+        learned = [c for c in cells if c.needs_models]
+        return ([learned] if learned else []) + [[c] for c in cells if not c.needs_models]
+
+    def cell_label(self, cell: Cell) -> str:
+        return cell.label
+
+    def cell_inputs(self, cell: Cell) -> dict[str, Any]:
+        inputs = self.settings.to_dict()
+        if not cell.needs_models:
+            inputs = {k: v for k, v in inputs.items() if k not in _LEARNING_SETTINGS}
+        arm = self.settings.arm
+        if not is_registered(arm) and Path(arm).is_file():
+            # A URDF file's cells are those of its content, not of its path.
+            inputs["robot_sha256"] = hashlib.sha256(Path(arm).read_bytes()).hexdigest()
+        return inputs
+
+    def data_checksum(self, cell: Cell) -> str:
+        if self.data is None or not cell.needs_models:
+            return ""  # babbling is simulated from the settings
+        sha = hashlib.sha256()
+        for traj in self.data:
+            for name in ("t", "q", "dq", "tau", "ddq"):
+                value = getattr(traj, name, None)
+                if value is not None:
+                    sha.update(np.ascontiguousarray(value, dtype=np.float64).tobytes())
+        return sha.hexdigest()
+
+    def run_cell(self, cell: Cell) -> list[dict[str, Any]] | CellOutput:
+        if cell.kind == "models":
+            out: list[dict[str, Any]] | CellOutput = self._models_cell()
+        elif cell.kind == "practice":
+            out = self._practice_cell(cell.controller)
+        elif cell.kind == "reaching":
+            out = self._reaching_cell(cell.controller)
+        else:
+            out = self._redundancy_cell(cell.controller)
+        if self.progress is not None:  # in this process only (a worker has no callback)
+            self._done += 1
+            self.progress(self._done, len(self.cells()))
+        return out
+
+    def write_outputs(
+        self,
+        records: list[dict[str, Any]],
+        out: Path,
+        arrays: dict[str, dict[str, np.ndarray]],
+    ) -> None:
+        figures = _figures(out, self.settings, self._setup(), records, arrays)
+        write_markdown(out / "results.md", _results_md(records, self.settings), figures)
+        self._memo.clear()  # the run is over: its models need not stay in memory
+
+    # -- shared work, memoised on the study for the run's duration ----------------------------
+
+    def _setup(self) -> _Setup:
+        if "setup" not in self._memo:
+            self._memo["setup"] = _Setup.build(self.settings)
+        return self._memo["setup"]
+
+    def _base(self) -> dict[str, Any]:
+        return {"arm": self.settings.arm, "seed": self.settings.seed}
+
+    def _models(self) -> _Models:
+        """The learned models, fitted once (a failed fit fails every cell that needs them)."""
+        if "models" not in self._memo:
+            try:
+                models: Any = _Models(self._setup().env.robot, self.settings, self.data)
+            except Exception as err:  # each cell of the group reports it, none refits
+                models = err
+            self._memo["models"] = (models, self._models_records(models))
+        models, _ = self._memo["models"]
+        if isinstance(models, Exception):
+            raise models
+        return models
+
+    def _models_records(self, models: _Models | Exception) -> list[dict[str, Any]]:
+        if isinstance(models, Exception):
+            return []
+        return [self._model_record(*acc) for acc in models.accuracy]  # before any practice
+
+    def _model_record(self, model: str, metric: str, value: float) -> dict[str, Any]:
         return {
-            **base,
+            **self._base(),
             "controller": "models",
             "experiment": "models",
             "model": model,
@@ -744,118 +924,145 @@ def run_rmrc_bench(
             "value": value,
         }
 
-    if models is not None:
-        records += [model_record(*acc) for acc in models.accuracy]
-    step_times: dict[str, list[np.ndarray]] = {}
-    practice_curves: dict[str, list[float]] = {}
-    # Practice: the online models learn on their own reaches to practice goals, then freeze.
-    for name in online:
-        assert models is not None
-        spec = name.partition(":")[2]
-        ctrl = _controller(name, env, models, broyden=settings.broyden)
-        for k, (goal, _) in enumerate(practice_goals):
-            log = run_trial(
-                env,
-                ctrl,
-                settings.reference_for(env.centre, goal),
-                goal=goal,
-                learn=True,
-                seed=settings.seed + 1000 + k,
-            )
+    def _models_cell(self) -> list[dict[str, Any]]:
+        self._models()
+        return self._memo["models"][1]
+
+    def _practised(self) -> dict[str, list[dict[str, Any]] | Exception]:
+        """The practice of every online model, before any test trial uses the models: each
+        one's records (or the error that stopped it), by controller."""
+        models = self._models()
+        if "practice" not in self._memo:
+            # Memoised before it runs: a failed practice is not run again on a changed model.
+            done = self._memo["practice"] = {}
+            for name in _online(self.settings):
+                try:
+                    done[name] = self._practice(name, models)
+                except Exception as err:  # that model's cells fail; the others go on
+                    done[name] = err
+        return self._memo["practice"]
+
+    def _practice_cell(self, name: str) -> list[dict[str, Any]]:
+        result = self._practised()[name]
+        if isinstance(result, Exception):
+            raise result
+        return result
+
+    def _practice(self, name: str, models: _Models) -> list[dict[str, Any]]:
+        """The online model of ``name`` learns on its own reaches to practice goals, then
+        freezes."""
+        s, setup = self.settings, self._setup()
+        env, spec = setup.env, name.partition(":")[2]
+        ctrl = _controller(name, env, models, broyden=s.broyden)
+        records = []
+        rec = {**self._base(), "controller": name, "experiment": "practice", "task": "none"}
+        for k, (goal, _) in enumerate(setup.practice_goals):
+            reference = s.reference_for(env.centre, goal)
+            log = run_trial(env, ctrl, reference, goal=goal, learn=True, seed=s.seed + 1000 + k)
             err = float(np.linalg.norm(log["hand"][-1] - goal))
-            practice_curves.setdefault(name, []).append(err)
-            records.append(
-                {
-                    **base,
-                    "controller": name,
-                    "experiment": "practice",
-                    "goal": k,
-                    "task": "none",
-                    "metric": "final_error_m",
-                    "value": err,
-                }
-            )
-            tick()
-        models.dynamics[spec].learning = False
-        records.append(model_record(f"{spec} (after practice)", "id_nmse", models.id_nmse(spec)))
-        records.append(
-            model_record(f"{spec} (after practice)", "n_updates", models.dynamics[spec].n_updates)
-        )
-    paths: dict[str, dict[str, list[np.ndarray]]] = {}
-    errors_t: dict[str, dict[str, list[tuple[np.ndarray, np.ndarray]]]] = {}
-    for name in names:
-        ctrl = _controller(name, env, models, broyden=settings.broyden)
-        for goal_set, set_goals in goals.items():
+            records.append({**rec, "goal": k, "metric": "final_error_m", "value": err})
+        online = models.dynamics[spec]
+        online.learning = False
+        after = f"{spec} (after practice)"
+        records.append(self._model_record(after, "id_nmse", models.id_nmse(spec)))
+        records.append(self._model_record(after, "n_updates", online.n_updates))
+        return records
+
+    def _trial_models(self, name: str) -> _Models | None:
+        """The models a controller's test trials use: after practice, for a learned one."""
+        if not name.startswith("learned"):
+            return None
+        practised = self._practised()
+        spec = name.partition(":")[2]
+        failed = practised.get(f"learned:{spec}")
+        if isinstance(failed, Exception):
+            raise ModelError(f"{name}: the practice of {spec} failed") from failed
+        return self._models()
+
+    # -- the test trials -----------------------------------------------------------------------
+
+    def _reaching_cell(self, name: str) -> CellOutput:
+        """Every test goal of every goal set, reached by ``name`` from the home posture."""
+        s, setup = self.settings, self._setup()
+        env = setup.env
+        ctrl = _controller(name, env, self._trial_models(name), broyden=s.broyden)
+        records: list[dict[str, Any]] = []
+        arrays: dict[str, np.ndarray] = {}
+        step_s: list[np.ndarray] = []
+        for goal_set, set_goals in setup.goals.items():
+            ts, dists = [], []
             for g, (goal, q_goal) in enumerate(set_goals):
-                log = run_trial(
-                    env,
-                    ctrl,
-                    settings.reference_for(env.centre, goal),
-                    goal=goal,
-                    seed=settings.seed + g,
-                )
+                reference = s.reference_for(env.centre, goal)
+                log = run_trial(env, ctrl, reference, goal=goal, seed=s.seed + g)
                 dist = np.linalg.norm(log["hand"] - goal, axis=1)
-                step_times.setdefault(name, []).append(log["step_s"])
-                paths.setdefault(goal_set, {}).setdefault(name, []).append(log["hand"])
-                errors_t.setdefault(goal_set, {}).setdefault(name, []).append((log["t"], dist))
+                step_s.append(log["step_s"])
+                ts.append(log["t"])
+                dists.append(dist)
+                if g < SHOWN_PATHS:
+                    arrays[f"hand_{goal_set}_{g}"] = log["hand"]
                 rec = {
-                    **base,
+                    **self._base(),
                     "controller": name,
                     "experiment": "reaching",
                     "goal_set": goal_set,
                     "goal": g,
                     "task": "none",
                 }
-                records += [
-                    {**rec, "metric": "final_error_m", "value": float(dist[-1])},
-                    {**rec, "metric": "reached_1cm", "value": float(dist[-1] < 0.01)},
-                    {**rec, "metric": "time_to_1cm_s", "value": _time_to(log["t"], dist, 0.01)},
-                    {**rec, "metric": "start_distance_m", "value": float(dist[0])},
-                    {
-                        **rec,
-                        "metric": "goal_min_singular_value",
-                        "value": _min_singular(robot, axes, q_goal),
-                    },
-                ]
-                tick()
-    red_logs: dict[tuple[str, str], list[dict]] = {}
-    for name in red_controllers:
-        task_rng = np.random.default_rng(settings.seed + 3)
-        for g, (goal, q_goal) in enumerate(red_goals):
+                records += self._reaching_records(rec, log["t"], dist, q_goal)
+            arrays[f"t_{goal_set}"], arrays[f"distance_{goal_set}"] = _median_curve(ts, dists)
+        records += _timing_records(self._base(), name, step_s)
+        return CellOutput([_finite(r) for r in records], arrays)
+
+    def _reaching_records(
+        self, rec: dict[str, Any], t: np.ndarray, dist: np.ndarray, q_goal: np.ndarray
+    ) -> list[dict[str, Any]]:
+        """The records of one reaching trial (``rec``: what names it)."""
+        env = self._setup().env
+        singular = _min_singular(env.robot, env.axes, q_goal)
+        return [
+            {**rec, "metric": "final_error_m", "value": float(dist[-1])},
+            {**rec, "metric": "reached_1cm", "value": float(dist[-1] < 0.01)},
+            {**rec, "metric": "time_to_1cm_s", "value": _time_to(t, dist, 0.01)},
+            {**rec, "metric": "start_distance_m", "value": float(dist[0])},
+            {**rec, "metric": "goal_min_singular_value", "value": singular},
+        ]
+
+    def _redundancy_cell(self, name: str) -> CellOutput:
+        """Every redundancy goal reached by ``name`` with no, a compatible and an
+        incompatible secondary task."""
+        s, setup = self.settings, self._setup()
+        env, robot = setup.env, setup.env.robot
+        models = self._trial_models(name)
+        task_rng = np.random.default_rng(s.seed + 3)
+        records: list[dict[str, Any]] = []
+        logs: dict[str, list[dict[str, np.ndarray]]] = {}
+        step_s: list[np.ndarray] = []
+        for g, (goal, q_goal) in enumerate(setup.red_goals):
             q_other = robot.limits.clip(
-                env.home
-                + task_rng.uniform(-settings.goal_spread, settings.goal_spread, robot.n_joints)
+                env.home + task_rng.uniform(-s.goal_spread, s.goal_spread, robot.n_joints)
             )
-            compatible = _compatible_task(robot, axes, q_goal)
+            compatible = _compatible_task(robot, env.axes, q_goal)
             incompatible = JointTask(np.eye(robot.n_joints), q_other, "posture")
-            for task_name, task in (
-                ("none", None),
-                ("compatible", compatible),
-                ("incompatible", incompatible),
-            ):
-                ctrl = _controller(name, env, models, secondary=task, broyden=settings.broyden)
-                log = run_trial(
-                    env,
-                    ctrl,
-                    settings.reference_for(env.centre, goal),
-                    goal=goal,
-                    seed=settings.seed + 100 + g,
-                )
-                step_times.setdefault(f"{name} +secondary", []).append(log["step_s"])
+            tasks = (("none", None), ("compatible", compatible), ("incompatible", incompatible))
+            for task_name, task in tasks:
+                ctrl = _controller(name, env, models, secondary=task, broyden=s.broyden)
+                reference = s.reference_for(env.centre, goal)
+                log = run_trial(env, ctrl, reference, goal=goal, seed=s.seed + 100 + g)
+                step_s.append(log["step_s"])
                 dist = np.linalg.norm(log["hand"] - goal, axis=1)
                 # The task the trial is judged on: the compatible one when none is given.
                 judged = task if task is not None else compatible
                 sec = np.linalg.norm(
                     (judged.goal[None] - log["q"] @ judged.matrix.T), axis=1
                 ) / np.sqrt(len(judged.goal))
-                red_logs.setdefault((name, task_name), []).append(
+                logs.setdefault(task_name, []).append(
                     {"t": log["t"], "primary": dist, "secondary": sec, "q_end": log["q"][-1]}
                 )
                 rec = {
-                    **base,
+                    **self._base(),
                     "controller": name,
                     "experiment": "redundancy",
-                    "goal_set": first_set,
+                    "goal_set": s.goal_sets[0],
                     "goal": g,
                     "task": task_name,
                     "secondary_task": judged.name,
@@ -867,114 +1074,169 @@ def run_rmrc_bench(
                 ]
                 if task_name == "incompatible":
                     # The posture error of the primary-only trial, against the same posture.
-                    q_end = red_logs[(name, "none")][g]["q_end"]
+                    q_end = logs["none"][g]["q_end"]
                     po = float(np.linalg.norm(q_other - q_end) / np.sqrt(robot.n_joints))
                     records.append({**rec, "metric": "secondary_error_primary_only", "value": po})
-                tick()
-    for name, chunks in step_times.items():
-        us = np.concatenate(chunks) * 1e6
-        rec = {**base, "controller": name, "experiment": "timing"}
-        records += [
-            {**rec, "metric": "step_time_us_median", "value": float(np.median(us))},
-            {**rec, "metric": "step_time_us_p95", "value": float(np.percentile(us, 95))},
-        ]
-    # A goal never reached within 1 cm has no time to it: written as null (JSON has no NaN).
-    write_json_atomic(
-        out / "results.json",
-        [{**r, "value": None} if r["value"] != r["value"] else r for r in records],
-    )
-    write_json_atomic(out / "spec.json", {"study": "rmrc", **settings.to_dict()})
-    figures = _figures(out, settings, env, goals, paths, errors_t, red_logs, practice_curves)
-    write_markdown(out / "results.md", _results_md(records, settings), figures)
-    return records
+        records += _timing_records(self._base(), f"{name} +secondary", step_s)
+        arrays = {}
+        for task_name, task_logs in logs.items():
+            t = [r["t"] for r in task_logs]
+            for key in ("primary", "secondary"):
+                arrays[f"t_{task_name}"], arrays[f"{key}_{task_name}"] = _median_curve(
+                    t, [r[key] for r in task_logs]
+                )
+        return CellOutput([_finite(r) for r in records], arrays)
 
 
-def _figures(out, settings, env, goals, paths, errors_t, red_logs, practice_curves) -> list[str]:
+def run_rmrc_bench(
+    settings: RMRCSettings, out: Path, progress: Progress | None = None, data: list | None = None
+) -> list[dict[str, Any]]:
+    """Run the study; write results.json, results.md and figures into ``out``.
+
+    ``data``: babbling trajectories to use instead of collecting them (the last is held out).
+    The study on the engine, in this process: the cells ``out`` already holds are not run
+    again (see :func:`robomodel.bench.engine.run` for the other engines and options).
+    Returns the records of every cell that finished, a goal never reached within 1 cm with
+    a NaN time to it (null in results.json).
+    """
+    summary = run(RMRCStudy(settings, data, progress), Path(out), show_progress=False)
+    return [{**r, "value": float("nan")} if r["value"] is None else r for r in summary.records]
+
+
+def _figures(
+    out: Path,
+    settings: RMRCSettings,
+    setup: _Setup,
+    records: list[dict[str, Any]],
+    arrays: dict[str, dict[str, np.ndarray]],
+) -> list[str]:
+    """Every figure of the finished cells; the names of the files written."""
     written = []
-    d = len(env.axes)
     for goal_set in settings.goal_sets:
         suffix = "" if goal_set == settings.goal_sets[0] else f"_{goal_set}"
-        fig, ax = plt.subplots(figsize=(6, 5))
-        for i, (name, runs) in enumerate(paths[goal_set].items()):
-            for k, path in enumerate(runs[:8]):
-                ax.plot(path[:, 0], path[:, 1], color=f"C{i}", lw=1, label=name if k == 0 else None)
-        g = np.array([x for x, _ in goals[goal_set][:8]])
-        ax.plot(g[:, 0], g[:, 1], "kx", ms=8, label="goals")
-        ax.plot(*env.centre[:2], "ko", ms=5, label="start")
-        ax.set_aspect("equal")
-        ax.set_xlabel("x (m)")
-        ax.set_ylabel("y (m)")
-        ax.set_title(
-            f"{settings.arm}, {goal_set} goals: hand paths (first 8{'' if d == 2 else ', x-y'})"
-        )
-        ax.legend(fontsize=6)
-        fig.tight_layout()
-        fig.savefig(out / f"paths{suffix}.png", dpi=120)
-        plt.close(fig)
-        written.append(f"paths{suffix}.png")
-        fig, ax = plt.subplots(figsize=(6, 4))
-        for i, (name, runs) in enumerate(errors_t[goal_set].items()):
-            t = runs[0][0]
-            m = min(len(r[1]) for r in runs)
-            med = np.median(np.array([r[1][:m] for r in runs]), axis=0)
-            ax.semilogy(t[:m], np.maximum(med, 1e-6), color=f"C{i}", label=name)
-        ax.axhline(0.01, color="k", ls="--", lw=0.8, label="1 cm")
-        ax.set_xlabel("time (s)")
-        ax.set_ylabel("median distance to goal (m)")
-        ax.set_title(f"{settings.arm}, {goal_set} goals: task error ({len(goals[goal_set])} goals)")
-        ax.legend(fontsize=6)
-        ax.grid(True, which="both", alpha=0.3)
-        fig.tight_layout()
-        fig.savefig(out / f"task_errors{suffix}.png", dpi=120)
-        plt.close(fig)
-        written.append(f"task_errors{suffix}.png")
-    if practice_curves:
-        fig, ax = plt.subplots(figsize=(6, 4))
-        for i, (name, errs) in enumerate(practice_curves.items()):
-            ax.semilogy(np.arange(1, len(errs) + 1), errs, "o-", color=f"C{i}", label=name)
-        ax.axhline(0.01, color="k", ls="--", lw=0.8, label="1 cm")
-        ax.set_xlabel("practice trial")
-        ax.set_ylabel("final distance to goal (m)")
-        ax.set_title(f"{settings.arm}: online inverse dynamics during practice")
-        ax.legend(fontsize=7)
-        ax.grid(True, which="both", alpha=0.3)
-        fig.tight_layout()
-        fig.savefig(out / "practice.png", dpi=120)
-        plt.close(fig)
-        written.append("practice.png")
-    if red_logs:
-        controllers = list(dict.fromkeys(name for name, _ in red_logs))
-        fig, axes = plt.subplots(1, 2, figsize=(11, 4))
-        styles = {"none": ":", "compatible": "-", "incompatible": "--"}
-        for (name, task), logs in red_logs.items():
-            colour = f"C{controllers.index(name)}"
-            m = min(len(r["t"]) for r in logs)
-            t = logs[0]["t"][:m]
-            for ax, key in zip(axes, ("primary", "secondary"), strict=True):
-                med = np.median(np.array([r[key][:m] for r in logs]), axis=0)
-                ax.semilogy(
-                    t, np.maximum(med, 1e-6), styles[task], color=colour, label=f"{name}, {task}"
-                )
-        axes[0].set_ylabel("primary: distance to goal (m)")
-        axes[1].set_ylabel("secondary task error (rad)")
-        for ax in axes:
-            ax.set_xlabel("time (s)")
-            ax.grid(True, which="both", alpha=0.3)
-        axes[1].legend(fontsize=6)
-        fig.suptitle(
-            f"{settings.arm}: redundancy (median over goals; 'none' judged on the compatible task)"
-        )
-        fig.tight_layout()
-        fig.savefig(out / "redundancy.png", dpi=120)
-        plt.close(fig)
-        written.append("redundancy.png")
+        reaching = {
+            name: arrays[f"reaching/{name}"]
+            for name in settings.controller_names()
+            if f"t_{goal_set}" in arrays.get(f"reaching/{name}", {})
+        }
+        if reaching:
+            written += _reaching_figures(out, settings, setup, goal_set, suffix, reaching)
+    practice = [r for r in records if r["experiment"] == "practice"]
+    if practice:
+        curves = {
+            name: values(practice, controller=name)
+            for name in dict.fromkeys(r["controller"] for r in practice)
+        }
+        written.append(_practice_figure(out, settings, curves))
+    redundancy = {
+        label.partition("/")[2]: a for label, a in arrays.items() if label.startswith("redundancy/")
+    }
+    if redundancy:
+        written.append(_redundancy_figure(out, settings, redundancy))
     return written
+
+
+def _reaching_figures(
+    out: Path,
+    settings: RMRCSettings,
+    setup: _Setup,
+    goal_set: str,
+    suffix: str,
+    reaching: dict[str, dict[str, np.ndarray]],
+) -> list[str]:
+    """The hand paths and the median task error over time of one goal set."""
+    plt = pyplot()
+    env, goals = setup.env, setup.goals[goal_set]
+    fig, ax = plt.subplots(figsize=(6, 5))
+    for i, (name, a) in enumerate(reaching.items()):
+        for k in range(min(SHOWN_PATHS, len(goals))):
+            path = a[f"hand_{goal_set}_{k}"]
+            ax.plot(path[:, 0], path[:, 1], color=f"C{i}", lw=1, label=name if k == 0 else None)
+    g = np.array([x for x, _ in goals[:SHOWN_PATHS]])
+    ax.plot(g[:, 0], g[:, 1], "kx", ms=8, label="goals")
+    ax.plot(*env.centre[:2], "ko", ms=5, label="start")
+    ax.set_aspect("equal")
+    ax.set_xlabel("x (m)")
+    ax.set_ylabel("y (m)")
+    plane = "" if len(env.axes) == 2 else ", x-y"
+    ax.set_title(f"{settings.arm}, {goal_set} goals: hand paths (first {SHOWN_PATHS}{plane})")
+    ax.legend(fontsize=6)
+    fig.tight_layout()
+    save_figure(fig, out / f"paths{suffix}.png", dpi=120)
+    fig, ax = plt.subplots(figsize=(6, 4))
+    for i, (name, a) in enumerate(reaching.items()):
+        t, med = a[f"t_{goal_set}"], a[f"distance_{goal_set}"]
+        ax.semilogy(t, np.maximum(med, 1e-6), color=f"C{i}", label=name)
+    ax.axhline(0.01, color="k", ls="--", lw=0.8, label="1 cm")
+    ax.set_xlabel("time (s)")
+    ax.set_ylabel("median distance to goal (m)")
+    ax.set_title(f"{settings.arm}, {goal_set} goals: task error ({len(goals)} goals)")
+    ax.legend(fontsize=6)
+    ax.grid(True, which="both", alpha=0.3)
+    fig.tight_layout()
+    save_figure(fig, out / f"task_errors{suffix}.png", dpi=120)
+    return [f"paths{suffix}.png", f"task_errors{suffix}.png"]
+
+
+def _practice_figure(out: Path, settings: RMRCSettings, curves: dict[str, list[float]]) -> str:
+    plt = pyplot()
+    fig, ax = plt.subplots(figsize=(6, 4))
+    for i, (name, errs) in enumerate(curves.items()):
+        ax.semilogy(np.arange(1, len(errs) + 1), errs, "o-", color=f"C{i}", label=name)
+    ax.axhline(0.01, color="k", ls="--", lw=0.8, label="1 cm")
+    ax.set_xlabel("practice trial")
+    ax.set_ylabel("final distance to goal (m)")
+    ax.set_title(f"{settings.arm}: online inverse dynamics during practice")
+    ax.legend(fontsize=7)
+    ax.grid(True, which="both", alpha=0.3)
+    fig.tight_layout()
+    save_figure(fig, out / "practice.png", dpi=120)
+    return "practice.png"
+
+
+def _redundancy_figure(
+    out: Path, settings: RMRCSettings, redundancy: dict[str, dict[str, np.ndarray]]
+) -> str:
+    """Median primary and secondary errors over time, per controller and secondary task."""
+    plt = pyplot()
+    fig, axes = plt.subplots(1, 2, figsize=(11, 4))
+    styles = {"none": ":", "compatible": "-", "incompatible": "--"}
+    for i, (name, a) in enumerate(redundancy.items()):
+        for task, style in styles.items():
+            if f"t_{task}" not in a:
+                continue
+            for ax, key in zip(axes, ("primary", "secondary"), strict=True):
+                ax.semilogy(
+                    a[f"t_{task}"],
+                    np.maximum(a[f"{key}_{task}"], 1e-6),
+                    style,
+                    color=f"C{i}",
+                    label=f"{name}, {task}",
+                )
+    axes[0].set_ylabel("primary: distance to goal (m)")
+    axes[1].set_ylabel("secondary task error (rad)")
+    for ax in axes:
+        ax.set_xlabel("time (s)")
+        ax.grid(True, which="both", alpha=0.3)
+    axes[1].legend(fontsize=6)
+    fig.suptitle(
+        f"{settings.arm}: redundancy (median over goals; 'none' judged on the compatible task)"
+    )
+    fig.tight_layout()
+    save_figure(fig, out / "redundancy.png", dpi=120)
+    return "redundancy.png"
 
 
 def _results_md(records, settings: RMRCSettings) -> list[str]:
     """The lines of results.md (the figures' links follow them)."""
-    s = settings
-    lines = [
+    lines = _intro_md(settings) + _models_md(records)
+    for goal_set in settings.goal_sets:
+        lines += _reaching_md(records, settings, goal_set)
+    return lines + _redundancy_md(records, settings) + _timing_md(records)
+
+
+def _intro_md(s: RMRCSettings) -> list[str]:
+    return [
         f"# RMRC on {s.arm} (seed {s.seed})",
         "",
         f"Models learned from {s.trajectories - 1} babbling trajectories of "
@@ -992,6 +1254,11 @@ def _results_md(records, settings: RMRCSettings) -> list[str]:
         + ("corrected online by Broyden's update." if s.broyden else "used as learned."),
         "",
     ]
+
+
+def _models_md(records) -> list[str]:
+    """The models' accuracy, then each online model's practice."""
+    lines: list[str] = []
     acc = [r for r in records if r["experiment"] == "models"]
     if acc:
         lines += ["| model | metric (held-out babbling) | value |", "|---|---|---|"]
@@ -1004,70 +1271,85 @@ def _results_md(records, settings: RMRCSettings) -> list[str]:
             errs = [fmt(1e3 * v) for v in values(practice, controller=name)]
             lines.append(f"- {name}: {', '.join(errs)}")
         lines.append("")
-    for goal_set in s.goal_sets:
+    return lines
+
+
+def _reaching_md(records, s: RMRCSettings, goal_set: str) -> list[str]:
+    """The reaching table of one goal set."""
+    lines = [
+        f"## Reaching, {goal_set} goals {s.goal_distance(goal_set)} m away",
+        "",
+        "| controller | final error median (mm) | max (mm) | reached < 1 cm | "
+        "time to 1 cm median (s) |",
+        "|---|---|---|---|---|",
+    ]
+    for name in s.controller_names():
+        m = dict(controller=name, experiment="reaching", goal_set=goal_set)
+        err = np.array(values(records, metric="final_error_m", **m)) * 1e3
+        if not err.size:  # the controller's cell failed
+            continue
+        reach = values(records, metric="reached_1cm", **m)
+        ttr = np.array(
+            [np.nan if v is None else v for v in values(records, metric="time_to_1cm_s", **m)]
+        )
+        ttr_med = float(np.median(ttr[np.isfinite(ttr)])) if np.any(np.isfinite(ttr)) else None
+        lines.append(
+            f"| {name} | {fmt(float(np.median(err)))} | {fmt(float(err.max()))} "
+            f"| {int(sum(reach))}/{len(reach)} | {fmt(ttr_med)} |"
+        )
+    sv = values(records, metric="goal_min_singular_value", controller="true", goal_set=goal_set)
+    if sv:
         lines += [
-            f"## Reaching, {goal_set} goals {s.goal_distance(goal_set)} m away",
             "",
-            "| controller | final error median (mm) | max (mm) | reached < 1 cm | "
-            "time to 1 cm median (s) |",
-            "|---|---|---|---|---|",
+            f"Smallest singular value of the task Jacobian at the goals: median "
+            f"{fmt(float(np.median(sv)))}, min {fmt(float(np.min(sv)))} (m/rad).",
         ]
-        for name in s.controller_names():
-            m = dict(controller=name, experiment="reaching", goal_set=goal_set)
-            err = np.array(values(records, metric="final_error_m", **m)) * 1e3
-            reach = values(records, metric="reached_1cm", **m)
-            ttr = np.array(
-                [np.nan if v is None else v for v in values(records, metric="time_to_1cm_s", **m)]
-            )
-            ttr_med = float(np.median(ttr[np.isfinite(ttr)])) if np.any(np.isfinite(ttr)) else None
-            lines.append(
-                f"| {name} | {fmt(float(np.median(err)))} | {fmt(float(err.max()))} "
-                f"| {int(sum(reach))}/{len(reach)} | {fmt(ttr_med)} |"
-            )
-        sv = values(records, metric="goal_min_singular_value", controller="true", goal_set=goal_set)
-        if sv:
-            lines += [
-                "",
-                f"Smallest singular value of the task Jacobian at the goals: median "
-                f"{fmt(float(np.median(sv)))}, min {fmt(float(np.min(sv)))} (m/rad).",
-            ]
-        lines.append("")
+    lines.append("")
+    return lines
+
+
+def _redundancy_md(records, s: RMRCSettings) -> list[str]:
     red = [r for r in records if r["experiment"] == "redundancy"]
-    if red:
-        lines += [
-            "## Redundancy (secondary task in the null space)",
-            "",
-            "Compatible: "
-            + ("the hand orientation" if s.planar else "one joint")
-            + " of the configuration the goal came from; incompatible: a full posture of "
-            "another configuration. 'none': no secondary task, judged on the compatible one.",
-            "",
-            "| controller | secondary task | primary final error median (mm) | max (mm) | "
-            "secondary error start (rad) | end median (rad) | end max (rad) |",
-            "|---|---|---|---|---|---|---|",
-        ]
-        for name in dict.fromkeys(r["controller"] for r in red):
-            for task in ("none", "compatible", "incompatible"):
-                m = dict(controller=name, experiment="redundancy", task=task)
-                err = np.array(values(red, metric="final_error_m", **m)) * 1e3
-                if not err.size:
-                    continue
-                sec = np.array(values(red, metric="secondary_error", **m))
-                sec0 = np.array(values(red, metric="secondary_error_start", **m))
+    if not red:
+        return []
+    lines = [
+        "## Redundancy (secondary task in the null space)",
+        "",
+        "Compatible: "
+        + ("the hand orientation" if s.planar else "one joint")
+        + " of the configuration the goal came from; incompatible: a full posture of "
+        "another configuration. 'none': no secondary task, judged on the compatible one.",
+        "",
+        "| controller | secondary task | primary final error median (mm) | max (mm) | "
+        "secondary error start (rad) | end median (rad) | end max (rad) |",
+        "|---|---|---|---|---|---|---|",
+    ]
+    for name in dict.fromkeys(r["controller"] for r in red):
+        for task in ("none", "compatible", "incompatible"):
+            m = dict(controller=name, experiment="redundancy", task=task)
+            err = np.array(values(red, metric="final_error_m", **m)) * 1e3
+            if not err.size:
+                continue
+            sec = np.array(values(red, metric="secondary_error", **m))
+            sec0 = np.array(values(red, metric="secondary_error_start", **m))
+            lines.append(
+                f"| {name} | {task} | {fmt(float(np.median(err)))} | {fmt(float(err.max()))} "
+                f"| {fmt(float(np.median(sec0)))} | {fmt(float(np.median(sec)))} "
+                f"| {fmt(float(sec.max()))} |"
+            )
+            if task == "incompatible":
+                po = values(red, metric="secondary_error_primary_only", **m)
                 lines.append(
-                    f"| {name} | {task} | {fmt(float(np.median(err)))} | {fmt(float(err.max()))} "
-                    f"| {fmt(float(np.median(sec0)))} | {fmt(float(np.median(sec)))} "
-                    f"| {fmt(float(sec.max()))} |"
+                    f"| {name} | (posture error, primary only) | | | | "
+                    f"{fmt(float(np.median(po)))} | {fmt(float(np.max(po)))} |"
                 )
-                if task == "incompatible":
-                    po = values(red, metric="secondary_error_primary_only", **m)
-                    lines.append(
-                        f"| {name} | (posture error, primary only) | | | | "
-                        f"{fmt(float(np.median(po)))} | {fmt(float(np.max(po)))} |"
-                    )
-        lines.append("")
+    lines.append("")
+    return lines
+
+
+def _timing_md(records) -> list[str]:
     timing = [r for r in records if r["experiment"] == "timing"]
-    lines += [
+    lines = [
         "## Compute time per control step (all test trials)",
         "",
         "| controller | median (us) | p95 (us) |",

@@ -27,19 +27,25 @@ learning-curve point is a ratio to PD on the same task. After training, learning
 frozen and each controller tracks unseen-family trajectories 0-2. Per-step compute
 time (controller call and its online update, not the simulation) is measured on
 every step.
+
+On the benchmark engine (:class:`TrackingStudy`) a cell is one controller: its training
+episodes depend on each other, so they stay in the cell; controllers do not, so a rerun
+takes the finished ones from the results folder and ``--engine ray`` runs them apart.
 """
 
 from __future__ import annotations
 
+import hashlib
 import time
-from collections.abc import Sequence
-from dataclasses import dataclass
+from collections.abc import Mapping, Sequence
+from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
 import numpy as np
 
-from robomodel.bench.engine import write_json_atomic
+from robomodel import robots
+from robomodel.bench.engine import CellOutput, Engine, RunSummary, run
 from robomodel.control import PD, ComputedTorque
 from robomodel.control.actor_critic import ActorCritic
 from robomodel.control.evolution import NeuroEvolution
@@ -52,7 +58,8 @@ from robomodel.errors import ConfigError
 __all__ = [
     "CONTROLLERS",
     "GAINS",
-    "TrackingRun",
+    "TrackingSpec",
+    "TrackingStudy",
     "gains",
     "parse_episodes",
     "run_episode",
@@ -369,147 +376,284 @@ def make_controller(name: str, env: TrackingEnv, arm: str, seed: int) -> Any:
     raise ConfigError(f"unknown controller {name!r}")
 
 
-@dataclass
-class TrackingRun:
-    """What a run produced: records and the logs the figures need."""
-
-    records: list[dict[str, Any]]
-    curves: dict[str, list[float]]
-    final: dict[str, Log]
-    pd_final: Log | None
-    schedules: dict[str, list[tuple[float, np.ndarray, np.ndarray]]] | None = None
-
-
 def _metric_records(base: dict[str, Any], metrics: dict[str, float]) -> list[dict[str, Any]]:
     return [{**base, "metric": k, "value": float(v)} for k, v in metrics.items()]
+
+
+@dataclass(frozen=True)
+class TrackingSpec:
+    """Everything a tracking run depends on.
+
+    ``arm``: a registry name or a URDF path (``joints``, ``end_effector``: its moving joints
+    and tool frame); ``episodes``: training episodes per controller (1 for one it does not
+    name, see :func:`parse_episodes`); ``duration``: episode length (s) at 1 kHz.
+    """
+
+    arm: str = "planar-2r"
+    controllers: tuple[str, ...] = ("pd",)
+    episodes: Mapping[str, int] = field(default_factory=dict)
+    seed: int = 0
+    duration: float = 3.0
+    joints: tuple[str, ...] | None = None
+    end_effector: str | None = None
+
+
+def _train(
+    env: TrackingEnv,
+    name: str,
+    n_episodes: int,
+    arm: str,
+    seed: int,
+    pd_train: dict[int, dict[str, float]],
+    pd_unseen: dict[int, dict[str, float]],
+) -> CellOutput:
+    """One controller's cell: train, freeze, replay on the train and unseen trajectories."""
+    controller = make_controller(name, env, arm, seed)
+    records: list[dict[str, Any]] = []
+    curve, seconds = [], []
+    for e in range(n_episodes):
+        index = 0 if name in EVOLUTION else e % N_TRAIN
+        log = run_episode(env, controller, family="train", index=index, seed=seed)
+        seconds.append(log.step_seconds)
+        metrics = log.episode.metrics
+        ratio = metrics["integrated_error"] / pd_train[index]["integrated_error"]
+        curve.append(ratio)
+        base = {"arm": arm, "controller": name, "episode": e, "trajectory": "train"}
+        base["index"] = index
+        records += _metric_records(base, {**metrics, "ratio_to_pd": ratio})
+    if isinstance(controller, NeuroEvolution):
+        controller.use_best()
+        # Algorithm 1's bookkeeping: how often each kind of trial was kept.
+        search = {"final_sigma": controller.sigma}
+        for mode, (tried, accepted) in controller.acceptance().items():
+            search[f"trials_{mode}"] = float(tried)
+            search[f"accepted_{mode}"] = float(accepted)
+        records += _metric_records(
+            {"arm": arm, "controller": name, "trajectory": "train", "index": 0}, search
+        )
+    # Frozen: what was learned, on the trajectory the curve ends on and on unseen ones.
+    last_index = 0 if name in EVOLUTION else (n_episodes - 1) % N_TRAIN
+    final = run_episode(env, controller, family="train", index=last_index, learn=False, seed=seed)
+    ep = final.episode
+    arrays = {
+        "curve": np.asarray(curve, dtype=float),
+        "t": ep.t,
+        "q_desired": ep.trajectory.q[: len(ep.t)],
+        "q": ep.q,
+        "applied": ep.applied,
+        "feedback": final.feedback,
+        "feedforward": final.feedforward,
+    }
+    if isinstance(controller, QLearningGains):
+        # The greedy schedule on the frozen train episode (the figure's).
+        schedule = controller.schedule
+        arrays["schedule_t"] = np.array([s[0] for s in schedule], dtype=float)
+        arrays["schedule_kp"] = np.array([s[1] for s in schedule], dtype=float)
+        arrays["schedule_kd"] = np.array([s[2] for s in schedule], dtype=float)
+        kps = np.array([np.mean(k) for _, k, _ in schedule])
+        kds = np.array([np.mean(k) for _, _, k in schedule])
+        records += _metric_records(
+            {"arm": arm, "controller": name, "trajectory": "train", "frozen": True},
+            {
+                "kp_mean_over_episode": float(np.mean(kps)),
+                "kd_mean_over_episode": float(np.mean(kds)),
+                "final_kp_mean": float(kps[-1]),
+                "final_kd_mean": float(kds[-1]),
+            },
+        )
+    metrics = ep.metrics
+    ratio = metrics["integrated_error"] / pd_train[last_index]["integrated_error"]
+    base = {"arm": arm, "controller": name, "episode": n_episodes, "trajectory": "train"}
+    base |= {"index": last_index, "frozen": True}
+    records += _metric_records(base, {**metrics, "ratio_to_pd": ratio})
+    for i in range(N_UNSEEN):
+        log = run_episode(env, controller, family="unseen", index=i, learn=False, seed=seed)
+        seconds.append(log.step_seconds)
+        metrics = log.episode.metrics
+        ratio = metrics["integrated_error"] / pd_unseen[i]["integrated_error"]
+        base = {"arm": arm, "controller": name, "episode": n_episodes, "trajectory": "unseen"}
+        base |= {"index": i, "frozen": True}
+        records += _metric_records(base, {**metrics, "ratio_to_pd": ratio})
+    all_seconds = np.concatenate(seconds) * 1e3
+    timing = {
+        "step_ms_median": float(np.median(all_seconds)),
+        "step_ms_mean": float(np.mean(all_seconds)),
+        "step_ms_p99": float(np.percentile(all_seconds, 99)),
+    }
+    records += _metric_records({"arm": arm, "controller": name, "trajectory": "all"}, timing)
+    return CellOutput(records, arrays)
+
+
+class TrackingStudy:
+    """The tracking study as the engine sees it: one cell per controller.
+
+    A cell trains one controller, freezes it and replays it (its records and the arrays of
+    its figures: learning curve, frozen train episode, Q-learning's gain schedule).
+    Training is sequential by nature, so it stays inside the cell; controllers are
+    independent (each has its own seeded generator and every episode resets the env with
+    the run's seed), so a cell's records do not depend on which other controllers run, in
+    what order or where. Every cell needs PD's episodes on the train and unseen
+    trajectories (the denominators of its ratios): a worker tracks them once and keeps
+    them, with the env, on the study object (never pickled with it).
+    """
+
+    name = "tracking"
+
+    def __init__(self, spec: TrackingSpec) -> None:
+        _check(spec.arm, spec.controllers)
+        for name, n in spec.episodes.items():
+            if isinstance(n, bool) or not isinstance(n, int) or n < 1:
+                raise ConfigError(f"episodes of {name!r} must be an integer >= 1, got {n!r}")
+        self.spec = spec
+        env = self._env()  # a bad arm, joint or duration fails here, before any cell runs
+        kp, kd = gains(env.robot)
+        self.robot_name, self.n_joints = env.robot.name, env.n_joints
+        self._spec = {
+            "study": "tracking",
+            "arm": spec.arm,
+            "controllers": list(spec.controllers),
+            "episodes": dict(spec.episodes),
+            "seed": spec.seed,
+            "duration_s": spec.duration,
+            "control_rate_hz": 1.0 / env.dt,
+            "integrator": "rk4",
+            "gains": {"kp": list(kp), "kd": list(kd)},
+            "train_trajectories": N_TRAIN,
+            "unseen_trajectories": N_UNSEEN,
+        }
+        # A URDF's moving joints and tool frame, where given (the study's arms have none).
+        if spec.joints is not None:
+            self._spec["joints"] = list(spec.joints)
+        if spec.end_effector is not None:
+            self._spec["end_effector"] = spec.end_effector
+        self._baseline: tuple[TrackingEnv, dict, dict] | None = None
+
+    def __getstate__(self) -> dict[str, Any]:
+        # Workers track PD themselves: the env (a Pinocchio model) does not travel.
+        return {**self.__dict__, "_baseline": None}
+
+    def _env(self) -> TrackingEnv:
+        s = self.spec
+        return TrackingEnv(
+            s.arm,
+            duration=s.duration,
+            trajectory_seed=s.seed,
+            joints=s.joints,
+            end_effector=s.end_effector,
+        )
+
+    def baseline(self) -> tuple[TrackingEnv, dict[int, dict], dict[int, dict]]:
+        """The env and PD's metrics on the train and unseen trajectories (once a worker)."""
+        if self._baseline is None:
+            env = self._env()
+            kp, kd = gains(env.robot)
+            pd = PD(kp, kd)
+            seed = self.spec.seed
+            pd_train = {
+                i: run_episode(env, pd, family="train", index=i, seed=seed).episode.metrics
+                for i in range(N_TRAIN)
+            }
+            pd_unseen = {
+                i: run_episode(env, pd, family="unseen", index=i, seed=seed).episode.metrics
+                for i in range(N_UNSEEN)
+            }
+            self._baseline = (env, pd_train, pd_unseen)
+        return self._baseline
+
+    def spec_dict(self) -> dict[str, Any]:
+        return dict(self._spec)
+
+    def cells(self) -> list[str]:
+        return list(self.spec.controllers)
+
+    def groups(self, cells: Sequence[str]) -> list[list[str]]:
+        return [[c] for c in cells]
+
+    def cell_label(self, cell: str) -> str:
+        return cell
+
+    def cell_inputs(self, cell: str) -> dict[str, Any]:
+        s = self.spec
+        inputs: dict[str, Any] = {
+            "arm": s.arm,
+            "seed": s.seed,
+            "duration_s": s.duration,
+            "episodes": s.episodes.get(cell, 1),
+            "joints": None if s.joints is None else list(s.joints),
+            "end_effector": s.end_effector,
+        }
+        if not robots.is_registered(s.arm) and Path(s.arm).is_file():
+            # A URDF file's cells are those of its content, not of its path.
+            with open(s.arm, "rb") as f:
+                text = f.read(robots.MAX_URDF_BYTES + 1)
+            inputs["robot_sha256"] = hashlib.sha256(text).hexdigest()
+        return inputs
+
+    def data_checksum(self, cell: str) -> str:
+        return ""  # everything is simulated from the settings in cell_inputs
+
+    def run_cell(self, cell: str) -> CellOutput:
+        env, pd_train, pd_unseen = self.baseline()
+        s = self.spec
+        n_episodes = s.episodes.get(cell, 1)
+        return _train(env, cell, n_episodes, s.arm, s.seed, pd_train, pd_unseen)
+
+    def write_outputs(
+        self,
+        records: list[dict[str, Any]],
+        out: Path,
+        arrays: dict[str, dict[str, np.ndarray]],
+    ) -> None:
+        from robomodel.bench.tracking_report import write_figures, write_tables
+
+        # The controllers whose cell finished, in the spec's order.
+        logs = {name: arrays[name] for name in self.spec.controllers if name in arrays}
+        write_tables(records, self._spec, logs, out / "results.md")
+        write_figures(logs, self.robot_name, self.n_joints, out, self._spec["gains"])
 
 
 def run_tracking(
     arm: str,
     controllers: Sequence[str],
-    episodes: dict[str, int],
+    episodes: Mapping[str, int],
     seed: int,
     out: Path,
     *,
     duration: float = 3.0,
-    progress: Any = None,
     joints: Sequence[str] | None = None,
     end_effector: str | None = None,
-) -> TrackingRun:
-    """Run the study on one arm; write results.json, results.md and figures to ``out``.
+    engine: Engine = "local",
+    jobs: int = 1,
+    address: str | None = None,
+    resume: bool = True,
+    fail_fast: bool = False,
+    show_progress: bool = False,
+    machine: dict[str, Any] | None = None,
+) -> RunSummary:
+    """Run the study on one arm through the engine; write results, tables and figures to ``out``.
 
     ``arm``: a registry name or a URDF path (``joints``, ``end_effector``: its moving joints
     and tool frame); arms without the study's constants get :func:`gains` and the
-    environment's derived centre and friction.
+    environment's derived centre and friction. The engine options are those of
+    :func:`robomodel.bench.engine.run`: a rerun takes the finished controllers from ``out``.
     """
-    _check(arm, controllers)
-    env = TrackingEnv(
-        arm, duration=duration, trajectory_seed=seed, joints=joints, end_effector=end_effector
+    spec = TrackingSpec(
+        arm,
+        tuple(controllers),
+        dict(episodes),
+        seed,
+        duration,
+        None if joints is None else tuple(joints),
+        end_effector,
     )
-    kp, kd = gains(env.robot)
-    pd = PD(kp, kd)
-    # PD on every trajectory the others see: the denominators of every ratio.
-    pd_train = {
-        i: run_episode(env, pd, family="train", index=i, seed=seed).episode.metrics
-        for i in range(N_TRAIN)
-    }
-    pd_unseen = {
-        i: run_episode(env, pd, family="unseen", index=i, seed=seed).episode.metrics
-        for i in range(N_UNSEEN)
-    }
-    records: list[dict[str, Any]] = []
-    curves: dict[str, list[float]] = {}
-    final: dict[str, Log] = {}
-    schedules: dict[str, list[tuple[float, np.ndarray, np.ndarray]]] = {}
-    pd_final = None
-    for name in controllers:
-        controller = make_controller(name, env, arm, seed)
-        n_episodes = episodes.get(name, 1)
-        curve, seconds = [], []
-        for e in range(n_episodes):
-            index = 0 if name in EVOLUTION else e % N_TRAIN
-            log = run_episode(env, controller, family="train", index=index, seed=seed)
-            seconds.append(log.step_seconds)
-            metrics = log.episode.metrics
-            ratio = metrics["integrated_error"] / pd_train[index]["integrated_error"]
-            curve.append(ratio)
-            base = {"arm": arm, "controller": name, "episode": e, "trajectory": "train"}
-            base["index"] = index
-            records += _metric_records(base, {**metrics, "ratio_to_pd": ratio})
-            if progress is not None:
-                progress(name, e, n_episodes)
-        curves[name] = curve
-        if isinstance(controller, NeuroEvolution):
-            controller.use_best()
-            # Algorithm 1's bookkeeping: how often each kind of trial was kept.
-            search = {"final_sigma": controller.sigma}
-            for mode, (tried, accepted) in controller.acceptance().items():
-                search[f"trials_{mode}"] = float(tried)
-                search[f"accepted_{mode}"] = float(accepted)
-            records += _metric_records(
-                {"arm": arm, "controller": name, "trajectory": "train", "index": 0}, search
-            )
-        # Frozen: what was learned, on the trajectory the curve ends on and on unseen ones.
-        last_index = 0 if name in EVOLUTION else (n_episodes - 1) % N_TRAIN
-        final[name] = run_episode(
-            env, controller, family="train", index=last_index, learn=False, seed=seed
-        )
-        if name == "pd":
-            pd_final = final[name]
-        if isinstance(controller, QLearningGains):
-            # The greedy schedule on the frozen train episode (the figure's).
-            schedules[name] = list(controller.schedule)
-            kps = np.array([np.mean(k) for _, k, _ in controller.schedule])
-            kds = np.array([np.mean(k) for _, _, k in controller.schedule])
-            records += _metric_records(
-                {"arm": arm, "controller": name, "trajectory": "train", "frozen": True},
-                {
-                    "kp_mean_over_episode": float(np.mean(kps)),
-                    "kd_mean_over_episode": float(np.mean(kds)),
-                    "final_kp_mean": float(kps[-1]),
-                    "final_kd_mean": float(kds[-1]),
-                },
-            )
-        metrics = final[name].episode.metrics
-        ratio = metrics["integrated_error"] / pd_train[last_index]["integrated_error"]
-        base = {"arm": arm, "controller": name, "episode": n_episodes, "trajectory": "train"}
-        base |= {"index": last_index, "frozen": True}
-        records += _metric_records(base, {**metrics, "ratio_to_pd": ratio})
-        for i in range(N_UNSEEN):
-            log = run_episode(env, controller, family="unseen", index=i, learn=False, seed=seed)
-            seconds.append(log.step_seconds)
-            metrics = log.episode.metrics
-            ratio = metrics["integrated_error"] / pd_unseen[i]["integrated_error"]
-            base = {"arm": arm, "controller": name, "episode": n_episodes, "trajectory": "unseen"}
-            base |= {"index": i, "frozen": True}
-            records += _metric_records(base, {**metrics, "ratio_to_pd": ratio})
-        all_seconds = np.concatenate(seconds) * 1e3
-        timing = {
-            "step_ms_median": float(np.median(all_seconds)),
-            "step_ms_mean": float(np.mean(all_seconds)),
-            "step_ms_p99": float(np.percentile(all_seconds, 99)),
-        }
-        records += _metric_records({"arm": arm, "controller": name, "trajectory": "all"}, timing)
-    out = Path(out)
-    out.mkdir(parents=True, exist_ok=True)
-    spec = {
-        "study": "tracking",
-        "arm": arm,
-        "controllers": list(controllers),
-        "episodes": episodes,
-        "seed": seed,
-        "duration_s": duration,
-        "control_rate_hz": 1.0 / env.dt,
-        "integrator": "rk4",
-        "gains": {"kp": list(kp), "kd": list(kd)},
-        "train_trajectories": N_TRAIN,
-        "unseen_trajectories": N_UNSEEN,
-    }
-    write_json_atomic(out / "results.json", records)
-    write_json_atomic(out / "spec.json", spec)
-    run = TrackingRun(records, curves, final, pd_final, schedules)
-    from robomodel.bench.tracking_report import write_figures, write_tables
-
-    write_tables(run, spec, out / "results.md")
-    write_figures(run, env, out, spec["gains"])
-    return run
+    return run(
+        TrackingStudy(spec),
+        Path(out),
+        engine=engine,
+        jobs=jobs,
+        address=address,
+        resume=resume,
+        fail_fast=fail_fast,
+        show_progress=show_progress,
+        machine=machine,
+    )

@@ -1,4 +1,10 @@
-"""Tables and figures of the tracking study (robomodel.bench.tracking)."""
+"""Tables and figures of the tracking study (robomodel.bench.tracking).
+
+Both read what the study's cells give: the records, and per controller the arrays of its
+cell (``curve``: the learning curve, ratio to PD per training episode; ``t``,
+``q_desired``, ``q``, ``applied``, ``feedback``, ``feedforward``: the frozen train
+episode; ``schedule_t``, ``schedule_kp``, ``schedule_kd``: Q-learning's greedy gains).
+"""
 
 from __future__ import annotations
 
@@ -20,10 +26,16 @@ from robomodel.control.evolution import MODES
 
 __all__ = ["write_figures", "write_tables"]
 
+Logs = Mapping[str, Mapping[str, np.ndarray]]
 
-def write_tables(run: Any, spec: dict[str, Any], path: Path) -> None:
-    """results.md: one row per controller (``spec`` is the study's spec.json)."""
-    records = run.records
+
+def write_tables(
+    records: list[dict[str, Any]], spec: dict[str, Any], logs: Logs, path: Path
+) -> None:
+    """results.md: one row per controller whose cell finished (``logs``' keys, in order).
+
+    ``spec`` is the study's spec (as in spec.json), ``logs`` each controller's arrays.
+    """
     lines = [
         f"# Trajectory tracking on {spec['arm']} (seed {spec['seed']})",
         "",
@@ -38,8 +50,8 @@ def write_tables(run: Any, spec: dict[str, Any], path: Path) -> None:
         "| step ms median | step ms p99 |",
         "|---" * 14 + "|",
     ]
-    for name in spec["controllers"]:
-        curve = run.curves[name]
+    for name in logs:
+        curve = logs[name]["curve"].tolist()
         first = next((i for i, v in enumerate(curve) if v <= 0.5), None)
         frozen = {
             m: values(records, controller=name, trajectory="train", frozen=True, metric=m)[0]
@@ -72,7 +84,7 @@ def write_tables(run: Any, spec: dict[str, Any], path: Path) -> None:
             f"{p99:.3f}",
         ]
         lines.append(markdown_row(row))
-    for name in [n for n in spec["controllers"] if n.startswith("qlearning")]:
+    for name in [n for n in logs if n.startswith("qlearning")]:
         kp_mean = values(records, controller=name, metric="kp_mean_over_episode")
         if not kp_mean:
             continue
@@ -86,7 +98,7 @@ def write_tables(run: Any, spec: dict[str, Any], path: Path) -> None:
             f"mean Kp {np.mean(spec['gains']['kp']):.1f}, mean Kd "
             f"{np.mean(spec['gains']['kd']):.2f} (gains_schedule.png).",
         ]
-    for name in [n for n in spec["controllers"] if n.startswith("evolution")]:
+    for name in [n for n in logs if n.startswith("evolution")]:
         counts = {
             m: (
                 values(records, controller=name, metric=f"trials_{m}"),
@@ -114,18 +126,20 @@ def write_tables(run: Any, spec: dict[str, Any], path: Path) -> None:
 
 
 def write_figures(
-    run: Any, env: Any, out: Path, gains: Mapping[str, Sequence[float]]
+    logs: Logs, arm: str, n_joints: int, out: Path, gains: Mapping[str, Sequence[float]]
 ) -> list[Path]:
     """Learning curves, joint trajectories desired vs achieved, torques fb vs ff.
 
-    ``gains`` are the fixed PD gains the run used (``{"kp": [...], "kd": [...]}``, as in
-    spec.json), drawn beside Q-learning's schedule.
+    ``logs``: each controller's arrays; ``arm``: the robot's name (for the titles) and
+    ``n_joints`` its joints; ``gains`` are the fixed PD gains the run used
+    (``{"kp": [...], "kd": [...]}``, as in spec.json), drawn beside Q-learning's schedule.
     """
     plt = pyplot()
-    arm = env.arm
+    n = n_joints
     paths = []
     fig, ax = plt.subplots(figsize=(6.4, 4))
-    for name, curve in run.curves.items():
+    for name in logs:
+        curve = logs[name]["curve"]
         if len(curve) > 1:
             ax.plot(np.arange(len(curve)), curve, label=name)
     ax.axhline(1.0, color="k", lw=1, ls="--", label="PD")
@@ -139,17 +153,16 @@ def write_figures(
     paths.append(out / "learning_curves.png")
     save_figure(fig, paths[-1], dpi=110)
 
-    learned = [n for n in run.final if n not in ("pd", "ct-true", "ct-learned")]
-    show = [n for n in ("pd", *learned[:2]) if n in run.final]
+    learned = [c for c in logs if c not in ("pd", "ct-true", "ct-learned")]
+    show = [c for c in ("pd", *learned[:2]) if c in logs]
     if show:
-        n = env.n_joints
         fig, axes = plt.subplots(n, len(show), figsize=(4 * len(show), 2.2 * n), squeeze=False)
         for c, name in enumerate(show):
-            ep = run.final[name].episode
+            log = logs[name]
             for j in range(n):
                 ax = axes[j, c]
-                ax.plot(ep.t, ep.trajectory.q[: len(ep.t), j], "r", lw=1, label="desired")
-                ax.plot(ep.t, ep.q[:, j], "b", lw=1, label="achieved")
+                ax.plot(log["t"], log["q_desired"][:, j], "r", lw=1, label="desired")
+                ax.plot(log["t"], log["q"][:, j], "b", lw=1, label="achieved")
                 if j == 0:
                     ax.set_title(name)
                 if c == 0:
@@ -160,17 +173,16 @@ def write_figures(
         paths.append(out / "joint_trajectories.png")
         save_figure(fig, paths[-1], dpi=110)
 
-    split = [n for n in run.final if n.startswith("fel")] or learned
+    split = [c for c in logs if c.startswith("fel")] or learned
     if split:
         name = split[0]
-        log = run.final[name]
-        n = env.n_joints
+        log = logs[name]
         fig, axes = plt.subplots(n, 1, figsize=(6.4, 2.0 * n), squeeze=False, sharex=True)
         for j in range(n):
             ax = axes[j, 0]
-            ax.plot(log.episode.t, log.feedback[:, j], "b", lw=1, label="feedback (PD)")
-            ax.plot(log.episode.t, log.feedforward[:, j], "r", lw=1, label="feed-forward")
-            ax.plot(log.episode.t, log.episode.applied[:, j], "m", lw=0.8, label="applied")
+            ax.plot(log["t"], log["feedback"][:, j], "b", lw=1, label="feedback (PD)")
+            ax.plot(log["t"], log["feedforward"][:, j], "r", lw=1, label="feed-forward")
+            ax.plot(log["t"], log["applied"][:, j], "m", lw=0.8, label="applied")
             ax.set_ylabel(f"tau{j + 1} (N m)")
         axes[0, 0].set_title(f"Torques after learning, {name}, {arm}")
         axes[0, 0].legend(fontsize=7)
@@ -178,12 +190,14 @@ def write_figures(
         fig.tight_layout()
         paths.append(out / "torques.png")
         save_figure(fig, paths[-1], dpi=110)
-    if run.schedules:
+    schedules = [c for c in logs if "schedule_t" in logs[c]]
+    if schedules:
         fig, (a1, a2) = plt.subplots(2, 1, figsize=(6.4, 4.4), sharex=True)
-        for name, schedule in run.schedules.items():
-            t = np.array([s[0] for s in schedule])
-            a1.step(t, [np.mean(s[1]) for s in schedule], where="post", label=name)
-            a2.step(t, [np.mean(s[2]) for s in schedule], where="post", label=name)
+        for name in schedules:
+            log = logs[name]
+            t = log["schedule_t"]
+            a1.step(t, [np.mean(k) for k in log["schedule_kp"]], where="post", label=name)
+            a2.step(t, [np.mean(k) for k in log["schedule_kd"]], where="post", label=name)
         kp0, kd0 = gains["kp"], gains["kd"]
         a1.axhline(np.mean(kp0), color="k", lw=1, ls="--", label="fixed PD")
         a2.axhline(np.mean(kd0), color="k", lw=1, ls="--")

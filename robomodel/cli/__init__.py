@@ -22,12 +22,14 @@ from robomodel.cli._common import (
     engine_option,
     err_console,
     fail_fast_option,
+    finish_run,
     folds_option,
     jobs_option,
     progress,
     quiet_option,
     results_option,
     resume_option,
+    run_on_engine,
     seed_option,
     spec_option,
     status,
@@ -961,7 +963,6 @@ def regression_cmd(
     fail_fast: bool = fail_fast_option(),
     quiet: bool = quiet_option(),
 ) -> None:
-    from robomodel.bench.engine import run
     from robomodel.bench.regression import (
         PHYSICS,
         RegressionSpec,
@@ -970,7 +971,6 @@ def regression_cmd(
         load_data,
     )
     from robomodel.bench.regression import learners as regression_learners
-    from robomodel.bench.runner import machine_info
 
     try:
         chosen = _names(
@@ -1002,25 +1002,20 @@ def regression_cmd(
             seed=seed,
             robot=robot,
         )
-        summary = run(
-            RegressionStudy(spec),
-            out,
-            engine=engine.value,
-            jobs=jobs,
-            address=address,
-            resume=resume,
-            fail_fast=fail_fast,
-            show_progress=not quiet,
-            machine=machine_info(),
-        )
+        study = RegressionStudy(spec)
     except RobomodelError as error:
         _fail(error)
-    console.print((out / "results.md").read_text(), markup=False, highlight=False)
-    for line in summary.warnings():  # a cell file that was not used, and why
-        err_console.print(f"warning: {line}", style="yellow", markup=False, soft_wrap=True)
-    if summary.failed:
-        err_console.print(f"[bold red]{len(summary.failed)} cells failed[/]: see {out}/cells")
-        raise typer.Exit(code=1)
+    summary = run_on_engine(
+        study,
+        out,
+        engine=engine,
+        jobs=jobs,
+        address=address,
+        resume=resume,
+        fail_fast=fail_fast,
+        quiet=quiet,
+    )
+    finish_run(summary, out)
 
 
 # Command groups that live in their own modules.

@@ -344,3 +344,56 @@ def renamed(value: Any, old_value: Any, *, new: str, old: str, default: Any) -> 
         soft_wrap=True,
     )
     return old_value
+
+
+# -- running a study on the engine --------------------------------------------------------------
+
+
+def run_on_engine(
+    study: Any,
+    out: Path,
+    *,
+    engine: Any,
+    jobs: int,
+    address: str | None,
+    resume: bool,
+    fail_fast: bool,
+    quiet: bool,
+) -> Any:
+    """Run ``study``'s missing cells into ``out`` (:func:`robomodel.bench.engine.run`), with
+    the machine recorded in spec.json; a robomodel error is one red line and exit 1."""
+    from robomodel.bench.engine import machine_info, run
+    from robomodel.errors import RobomodelError
+
+    try:
+        summary = run(
+            study,
+            out,
+            engine=getattr(engine, "value", engine),
+            jobs=jobs,
+            address=address,
+            resume=resume,
+            fail_fast=fail_fast,
+            show_progress=not quiet,
+            machine=machine_info(),
+        )
+    except RobomodelError as err:
+        fail(err)
+    if summary.skipped:
+        console.print(f"[dim]{len(summary.skipped)} cells were already in {out}: skipped[/]")
+    return summary
+
+
+def finish_run(summary: Any, out: Path) -> None:
+    """Print the study's results.md, warn of each stored cell file that was not used, and
+    exit 1 if a cell failed (after the others' results are written and shown)."""
+    console.print((out / "results.md").read_text(), markup=False, highlight=False)
+    for line in summary.warnings():  # a cell file that was not used, and why
+        err_console.print(f"warning: {line}", style="yellow", markup=False, soft_wrap=True)
+    if summary.failed:
+        err_console.print(f"[bold red]{len(summary.failed)} cells failed[/]: see {out}/cells")
+        raise typer.Exit(code=1)
+    console.print(
+        f"[green]wrote[/] {out}: results.json, results.parquet, results.md, spec.json, figures",
+        highlight=False,
+    )

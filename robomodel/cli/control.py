@@ -2,13 +2,22 @@
 
 from __future__ import annotations
 
-from collections.abc import Callable
 from pathlib import Path
-from typing import Any
 
 import typer
 
-from robomodel.cli._common import progress, quiet_option, results_option, seed_option, writes
+from robomodel.cli._common import (
+    EngineChoice,
+    address_option,
+    engine_option,
+    fail_fast_option,
+    jobs_option,
+    quiet_option,
+    results_option,
+    resume_option,
+    seed_option,
+    writes,
+)
 from robomodel.cli._robot import (
     arm_alias,
     end_effector_option,
@@ -30,29 +39,6 @@ control_bench_app = typer.Typer(
 control_app.add_typer(control_bench_app, name="bench")
 
 
-def _run_bench(
-    label: str,
-    run: Callable[[Any, Path, Callable[[int, int], None]], Any],
-    make_settings: Callable[[], Any],
-    out: Path,
-    quiet: bool,
-) -> None:
-    """Build a bench's settings and run it under a progress bar fed by its (done, total)
-    callback; print its results.md, or exit 1 with the robomodel error."""
-    from robomodel.cli._common import console, fail
-    from robomodel.errors import RobomodelError
-
-    try:
-        settings = make_settings()
-        with progress(quiet) as bar:
-            task = bar.add_task(label, total=None)
-            run(settings, out, lambda d, t: bar.update(task, completed=d, total=t))
-    except RobomodelError as error:
-        fail(error)
-    console.print((out / "results.md").read_text(), markup=False, highlight=False)
-    console.print(f"[green]wrote[/] {out}/results.json, results.md and figures", highlight=False)
-
-
 # -- resolved-motion-rate control (self-contained: the tracking commands live beside it) -------
 
 _RMRC_HELP = (
@@ -64,9 +50,12 @@ _RMRC_HELP = (
     "baseline), learned-J, learned (learned J with each --dynamics model: learned:MODEL) and "
     "learned-fk (also the learned forward kinematics). Models named MODEL+online keep learning "
     "on their own reaches to --practice goals, then freeze for the test. On a redundant arm "
-    "(planar-3r, icub-left-arm) adds a compatible and an incompatible secondary task. Writes "
-    "results.json, results.md, spec.json and figures (hand paths, task errors over time, "
-    "practice, redundancy).\n\n"
+    "(planar-3r, icub-left-arm) adds a compatible and an incompatible secondary task. Each "
+    "controller's trials of each experiment are one cell, and the learned controllers share "
+    "one fit of the models: a rerun on the same --out runs only the cells it lacks, and "
+    "--jobs N or --engine ray runs cells at once. Writes results.json, results.parquet, "
+    "results.md, spec.json and figures (hand paths, task errors over time, practice, "
+    "redundancy).\n\n"
     "Any robot runs it: a registry name or a URDF path (--robot; --joints and --end-effector "
     "choose a URDF's chain and hand); arms without the study's constants get a home posture, "
     "babbling span and goal distances derived from the model.\n\n"
@@ -138,15 +127,19 @@ def control_bench_rmrc_cmd(
         "update from the measured hand motion.",
     ),
     seed: int = seed_option(help="Seed of the data, the learners and the goals."),
+    jobs: int = jobs_option(),
+    engine: EngineChoice = engine_option(),
+    address: str | None = address_option(),
+    resume: bool = resume_option(),
+    fail_fast: bool = fail_fast_option(),
     quiet: bool = quiet_option(),
 ) -> None:
-    from robomodel.bench.rmrc import CONTROLLERS, GOAL_SETS, RMRCSettings, run_rmrc_bench
-    from robomodel.cli._common import names
+    from robomodel.bench.rmrc import CONTROLLERS, GOAL_SETS, RMRCSettings, RMRCStudy
+    from robomodel.cli._common import fail, finish_run, names, run_on_engine
+    from robomodel.errors import RobomodelError
 
-    _run_bench(
-        f"rmrc on {robot or arm or 'planar-3r'}",
-        run_rmrc_bench,
-        lambda: RMRCSettings(
+    try:
+        settings = RMRCSettings(
             pick_robot(robot, arm, "planar-3r"),
             seed,
             names(controllers, "--controllers", CONTROLLERS, what="controller"),
@@ -164,10 +157,21 @@ def control_bench_rmrc_cmd(
             broyden=broyden,
             joints=parse_joints(joints),
             end_effector=end_effector,
-        ),
+        )
+        study = RMRCStudy(settings)
+    except RobomodelError as error:
+        fail(error)
+    summary = run_on_engine(
+        study,
         out,
-        quiet,
+        engine=engine,
+        jobs=jobs,
+        address=address,
+        resume=resume,
+        fail_fast=fail_fast,
+        quiet=quiet,
     )
+    finish_run(summary, out)
 
 
 _ADAPTATION_HELP = (
@@ -176,8 +180,10 @@ _ADAPTATION_HELP = (
     "trials, after-effect trials. Compares RMRC alone (fixed) with RMRC plus a residual "
     "torque model learned online (adaptive: I-SSGPR, LWPR or RLS partial_fit): the deviation "
     "when the field switches on, its decay over trials, the after-effect when it switches "
-    "off. Writes results.json, results.md, spec.json, adaptation.png and "
-    "adaptation_paths.png.\n\n"
+    "off. Each controller's protocol is one cell: a rerun on the same --out runs only the "
+    "cells it lacks, and --jobs 2 or --engine ray runs the two at once. Writes results.json, "
+    "results.parquet, results.md, spec.json, adaptation.png, adaptation_paths.png and cells/."
+    "\n\n"
     "Example: robomodel control bench adaptation --robot planar-2r --seed 0 --out out/adaptation"
 )
 
@@ -200,14 +206,19 @@ def control_bench_adaptation_cmd(
     after: int = typer.Option(24, "--after", min=1, help="Trials after it is switched off."),
     strength: float = typer.Option(13.0, "--strength", help="Curl field strength (N s/m)."),
     seed: int = seed_option(help="Seed of the target order and sensor noise."),
+    jobs: int = jobs_option(),
+    engine: EngineChoice = engine_option(),
+    address: str | None = address_option(),
+    resume: bool = resume_option(),
+    fail_fast: bool = fail_fast_option(),
     quiet: bool = quiet_option(),
 ) -> None:
-    from robomodel.bench.adaptation import AdaptationSettings, run_adaptation_bench
+    from robomodel.bench.adaptation import AdaptationSettings, AdaptationStudy
+    from robomodel.cli._common import fail, finish_run, run_on_engine
+    from robomodel.errors import RobomodelError
 
-    _run_bench(
-        f"adaptation on {robot or arm or 'planar-2r'}",
-        run_adaptation_bench,
-        lambda: AdaptationSettings(
+    try:
+        settings = AdaptationSettings(
             pick_robot(robot, arm, "planar-2r"),
             seed,
             learner,
@@ -215,10 +226,21 @@ def control_bench_adaptation_cmd(
             field,
             after,
             strength=strength,
-        ),
+        )
+        study = AdaptationStudy(settings)
+    except RobomodelError as error:
+        fail(error)
+    summary = run_on_engine(
+        study,
         out,
-        quiet,
+        engine=engine,
+        jobs=jobs,
+        address=address,
+        resume=resume,
+        fail_fast=fail_fast,
+        quiet=quiet,
     )
+    finish_run(summary, out)
 
 
 @control_bench_app.command("tracking", no_args_is_help=True)
@@ -252,6 +274,11 @@ def tracking_bench_cmd(
     ),
     seed: int = seed_option(help="Seed of the trajectories and the learners."),
     out: Path = results_option("tracking"),
+    jobs: int = jobs_option(),
+    engine: EngineChoice = engine_option(),
+    address: str | None = address_option(),
+    resume: bool = resume_option(),
+    fail_fast: bool = fail_fast_option(),
     quiet: bool = quiet_option(),
 ) -> None:
     """Learning controllers against PD on trajectory tracking (intelligent-control study).
@@ -260,37 +287,38 @@ def tracking_bench_cmd(
     friction, torque limits), then replays what it learned, frozen, on three unseen
     trajectories; every error is also given as a ratio to PD's on the same trajectory.
     Writes results.json, results.md, spec.json and figures (learning curves, joint
-    trajectories, feedback vs feed-forward torques).
+    trajectories, feedback vs feed-forward torques). Each controller is one cell: a rerun
+    on the same --out runs only the controllers it does not hold yet.
 
     Example: robomodel control bench tracking --robot anthropomorphic-3r
     --controllers pd,fel-trig,evolution --episodes fel-trig=10,evolution=70 --out out/trk
     """
-    from robomodel.bench.tracking import CONTROLLERS, parse_episodes, run_tracking
-    from robomodel.cli._common import console, fail, names
+    from robomodel.bench.tracking import CONTROLLERS, TrackingSpec, TrackingStudy, parse_episodes
+    from robomodel.cli._common import fail, finish_run, names, run_on_engine
     from robomodel.errors import RobomodelError
 
     try:
-        chosen_robot = pick_robot(robot, arm, "planar-2r")
         chosen = names(controllers, "--controllers", CONTROLLERS, what="controller")
-        counts = parse_episodes(episodes, chosen)
-        with progress(quiet) as bar:
-            task = bar.add_task("tracking", total=sum(counts.values()))
-
-            def advance(name: str, episode: int, total: int) -> None:
-                bar.update(task, advance=1, description=f"{name} {episode + 1}/{total}")
-
-            run_tracking(
-                chosen_robot,
-                chosen,
-                counts,
-                seed,
-                out,
-                duration=duration,
-                progress=advance,
-                joints=parse_joints(joints),
-                end_effector=end_effector,
-            )
+        spec = TrackingSpec(
+            pick_robot(robot, arm, "planar-2r"),
+            tuple(chosen),
+            parse_episodes(episodes, chosen),
+            seed,
+            duration,
+            parse_joints(joints),
+            end_effector,
+        )
+        study = TrackingStudy(spec)
     except RobomodelError as err:
         fail(err)
-    console.print((Path(out) / "results.md").read_text(), markup=False, highlight=False)
-    console.print(f"[green]wrote[/] {out}/results.json, results.md and figures", highlight=False)
+    summary = run_on_engine(
+        study,
+        out,
+        engine=engine,
+        jobs=jobs,
+        address=address,
+        resume=resume,
+        fail_fast=fail_fast,
+        quiet=quiet,
+    )
+    finish_run(summary, out)

@@ -5,23 +5,27 @@ from __future__ import annotations
 from pathlib import Path
 
 import typer
-from rich.progress import SpinnerColumn, TextColumn, TimeElapsedColumn
 
 from robomodel.cli._common import (
+    EngineChoice,
+    address_option,
     console,
+    engine_option,
     fail,
+    fail_fast_option,
+    finish_run,
+    jobs_option,
     names,
-    progress,
     quiet_option,
     results_option,
+    resume_option,
+    run_on_engine,
     seed_option,
+    status,
     writes,
 )
 from robomodel.envs.cutting import CONTROL_CLASSES
 from robomodel.errors import RobomodelError
-
-# What the long runs show while they work: the step and the time so far.
-_SPINNER = (SpinnerColumn(), TextColumn("{task.description}"), TimeElapsedColumn())
 
 
 @writes(out="folder")
@@ -46,6 +50,11 @@ def cutting_prediction_cmd(
         dir_okay=False,
         help="A cuts .npz of an earlier run instead of collecting.",
     ),
+    jobs: int = jobs_option(),
+    engine: EngineChoice = engine_option(),
+    address: str | None = address_option(),
+    resume: bool = resume_option(),
+    fail_fast: bool = fail_fast_option(),
     quiet: bool = quiet_option(),
 ) -> None:
     """Predict 0.5 s of future knife positions from 0.7 s of past and the future forces.
@@ -55,24 +64,41 @@ def cutting_prediction_cmd(
     Fitting takes seconds for the linear models and minutes for the networks; each DeepMPC
     variant with a recurrent phase takes about 50 min of one core.
 
+    Each model is one cell of the results folder: a rerun skips the models it holds
+    (--no-resume fits them all again), and --jobs or --engine ray fit several at once.
+
     Example: robomodel bench cutting-prediction --out out/cutting --models linear-ss,knn,rnn
     """
-    from robomodel.bench.cutting import MODELS, run_cutting_prediction
+    from robomodel.bench.cutting import (
+        MODELS,
+        CuttingPredictionSpec,
+        CuttingPredictionStudy,
+        prepare_cuts,
+    )
 
     try:
-        with progress(quiet, *_SPINNER) as bar:
-            task = bar.add_task("cutting-prediction", total=None)
-            run_cutting_prediction(
-                out,
-                seed=seed,
-                models=list(names(models, "--models", tuple(MODELS), what="model")),
-                cuts_per_class=cuts_per_class,
-                data=data,
-                progress=lambda msg: bar.update(task, description=msg),
-            )
+        spec = CuttingPredictionSpec(
+            models=names(models, "--models", tuple(MODELS), what="model"),
+            seed=seed,
+            cuts_per_class=cuts_per_class,
+            data=None if data is None else str(data),
+        )
+        with status(quiet or data is not None, "preparing the cuts"):
+            cuts = prepare_cuts(out, spec)
+        study = CuttingPredictionStudy(spec, cuts)
     except RobomodelError as error:
         fail(error)
-    console.print((out / "results.md").read_text(), markup=False, highlight=False)
+    summary = run_on_engine(
+        study,
+        out,
+        engine=engine,
+        jobs=jobs,
+        address=address,
+        resume=resume,
+        fail_fast=fail_fast,
+        quiet=quiet,
+    )
+    finish_run(summary, out)
 
 
 @writes(out="folder")
@@ -97,6 +123,11 @@ def cutting_control_cmd(
     tuning_items: int = typer.Option(
         5, "--tuning-items", min=1, help="Items per class the stiffness settings are tuned on."
     ),
+    jobs: int = jobs_option(),
+    engine: EngineChoice = engine_option(),
+    address: str | None = address_option(),
+    resume: bool = resume_option(),
+    fail_fast: bool = fail_fast_option(),
     quiet: bool = quiet_option(),
 ) -> None:
     """Cutting rate of stiffness controllers and DeepMPC on 10 simulated food classes.
@@ -110,25 +141,32 @@ def cutting_control_cmd(
 
     Example: robomodel bench cutting-control --out out/control --trials 5 --model deepmpc.npz
     """
-    from robomodel.bench.cutting_control import run_cutting_control
+    from robomodel.bench.cutting_control import CuttingControlSpec, CuttingControlStudy
     from robomodel.envs.cutting import MATERIALS
 
     if model is None:
         console.print("no --model given: DeepMPC is skipped (stiffness controllers only)")
     try:
-        with progress(quiet, *_SPINNER) as bar:
-            task = bar.add_task("cutting-control", total=None)
-            run_cutting_control(
-                out,
-                seed=seed,
-                trials=trials,
-                classes=list(names(classes, "--classes", tuple(MATERIALS), what="material")),
-                model=model,
-                items_per_class=tuning_items,
-                horizon=horizon,
-                iterations_per_step=iterations,
-                progress=lambda msg: bar.update(task, description=msg),
-            )
+        spec = CuttingControlSpec(
+            seed=seed,
+            trials=trials,
+            classes=names(classes, "--classes", tuple(MATERIALS), what="material"),
+            model=None if model is None else str(model),
+            items_per_class=tuning_items,
+            horizon=horizon,
+            iterations_per_step=iterations,
+        )
+        study = CuttingControlStudy(spec)
     except RobomodelError as error:
         fail(error)
-    console.print((out / "results.md").read_text(), markup=False, highlight=False)
+    summary = run_on_engine(
+        study,
+        out,
+        engine=engine,
+        jobs=jobs,
+        address=address,
+        resume=resume,
+        fail_fast=fail_fast,
+        quiet=quiet,
+    )
+    finish_run(summary, out)

@@ -22,6 +22,7 @@ from robomodel.cli._common import (
     err_console,
     fail,
     fail_fast_option,
+    finish_run,
     jobs_option,
     names,
     old_name,
@@ -29,6 +30,7 @@ from robomodel.cli._common import (
     renamed,
     results_option,
     resume_option,
+    run_on_engine,
     seed_option,
     split,
     status,
@@ -433,10 +435,15 @@ _BENCH_HELP = (
     "Solvers: nr, lm (KDL's, from all joints 0), nr:learned:MODEL, lm:learned:MODEL (from the "
     "network's guess), batch, learned:MODEL, hybrid:MODEL (MODEL: a file of `ik train`), "
     "tracik (pytracik), ikpy.\n\n"
-    "--jobs splits the poses of batch and hybrid:MODEL across processes (the other solvers "
-    "run in this one).\n\n"
+    "Each solver is a cell of the benchmark engine: cells are stored as they finish, so a "
+    "rerun resumes, and --engine ray runs them on Ray. This bench measures speed: by default "
+    "the cells run one at a time; --jobs above 1 (or Ray) runs solvers side by side, and "
+    "their timings then compete for the cores. --solver-processes splits the poses of batch "
+    "and hybrid:MODEL across that many processes inside their cell (a setting of the solver "
+    "measured: the table's workers column; the other solvers run in one process).\n\n"
+    "Writes results.json, results.parquet, results.md, ik_errors.png and spec.json to --out.\n\n"
     "Example: robomodel ik bench --poses 10000 --solvers hybrid:tiago-ik.npz,tracik "
-    "--jobs 2 --out out/ik"
+    "--solver-processes 2 --out out/ik"
 )
 
 
@@ -447,21 +454,58 @@ def bench_cmd(
     robot: str = robot_option("tiago-arm"),
     poses: int = typer.Option(1000, "--poses", min=1, help="Random reachable poses."),
     solvers: str = typer.Option("nr,lm,batch", "--solvers", help="Comma-separated solvers."),
-    jobs: int = jobs_option(),
-    workers: int | None = old_name("--workers", "--jobs", min=1),
+    solver_processes: int = typer.Option(
+        1,
+        "--solver-processes",
+        min=1,
+        help="batch and hybrid:MODEL: processes each splits its poses across, in its cell.",
+    ),
+    workers: int | None = old_name("--workers", "--solver-processes", min=1),
     seed: int = seed_option(help="Seed of the poses."),
+    jobs: int = jobs_option(),
+    engine: EngineChoice = engine_option(),
+    address: str | None = address_option(),
+    resume: bool = resume_option(),
+    fail_fast: bool = fail_fast_option(),
     quiet: bool = quiet_option(),
 ) -> None:
-    from robomodel.bench.ik import SOLVERS, run_ik_bench
+    from robomodel.bench.ik import SOLVERS, IkBenchSpec, IkBenchStudy
 
     try:
-        jobs = renamed(jobs, workers, new="--jobs", old="--workers", default=1)
+        solver_processes = renamed(
+            solver_processes, workers, new="--solver-processes", old="--workers", default=1
+        )
         chosen = names(solvers, "--solvers", SOLVERS, what="solver")
-        with status(quiet, f"{len(chosen)} solvers on {poses} poses of {robot}"):
-            run_ik_bench(robot, poses, seed, list(chosen), out, workers=jobs)
+        spec = IkBenchSpec(
+            robot=robot,
+            n_poses=poses,
+            seed=seed,
+            solvers=chosen or IkBenchSpec.solvers,
+            solver_processes=solver_processes,
+        )
+        if len(spec.solvers) > 1 and (jobs > 1 or engine is EngineChoice.ray):
+            # A speed study: say so where the timings of one run are not comparable.
+            err_console.print(
+                "note: solvers run side by side: their timings compete for the cores "
+                "(--jobs 1 and --engine local run them one at a time)",
+                style="yellow",
+                markup=False,
+                soft_wrap=True,
+            )
+        study = IkBenchStudy(spec)
     except RobomodelError as error:
         fail(error)
-    console.print((out / "results.md").read_text(), markup=False, highlight=False)
+    summary = run_on_engine(
+        study,
+        out,
+        engine=engine,
+        jobs=jobs,
+        address=address,
+        resume=resume,
+        fail_fast=fail_fast,
+        quiet=quiet,
+    )
+    finish_run(summary, out)
 
 
 _SOLVE_HELP = (
@@ -589,9 +633,7 @@ def ik_study_cmd(
     fail_fast: bool = fail_fast_option(),
     quiet: bool = quiet_option(),
 ) -> None:
-    from robomodel.bench.engine import run
     from robomodel.bench.ik_study import TABLES, IkStudy, IkStudySpec
-    from robomodel.bench.runner import machine_info
 
     try:
         epochs = renamed(epochs, max_epochs, new="--epochs", old="--max-epochs", default=200)
@@ -602,22 +644,17 @@ def ik_study_cmd(
             seed=seed,
             tables=names(tables, "--tables", TABLES, what="table"),
         )
-        summary = run(
-            IkStudy(spec),
-            out,
-            engine=engine.value,
-            jobs=jobs,
-            address=address,
-            resume=resume,
-            fail_fast=fail_fast,
-            show_progress=not quiet,
-            machine=machine_info(),
-        )
+        study = IkStudy(spec)
     except RobomodelError as error:
         fail(error)
-    console.print((out / "results.md").read_text(), markup=False, highlight=False)
-    for line in summary.warnings():  # a cell file that was not used, and why
-        err_console.print(f"warning: {line}", style="yellow", markup=False, soft_wrap=True)
-    if summary.failed:
-        err_console.print(f"[bold red]{len(summary.failed)} cells failed[/]: see {out}/cells")
-        raise typer.Exit(code=1)
+    summary = run_on_engine(
+        study,
+        out,
+        engine=engine,
+        jobs=jobs,
+        address=address,
+        resume=resume,
+        fail_fast=fail_fast,
+        quiet=quiet,
+    )
+    finish_run(summary, out)

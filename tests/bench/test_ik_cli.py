@@ -135,3 +135,42 @@ def test_train_on_a_damaged_preprocess_folder_is_one_named_error(tmp_path, damag
     assert result.exit_code == 1, result.output
     assert "error:" in result.output and "Traceback" not in result.output
     assert not (tmp_path / "m.npz").exists()
+
+
+def test_ik_bench_passes_the_engine_options_and_warns_when_timings_compete(tmp_path, monkeypatch):
+    from robomodel.bench.engine import RunSummary
+
+    calls = []
+
+    def fake_run(study, out, **kwargs):
+        calls.append({"study": study, **kwargs})
+        out.mkdir(parents=True, exist_ok=True)
+        (out / "results.md").write_text("# ik\n")
+        return RunSummary(records=[])
+
+    monkeypatch.setattr("robomodel.bench.engine.run", fake_run)
+    args = ["ik", "bench", "--poses", "7", "--solvers", "batch,lm", "--out", str(tmp_path)]
+    engine = ["--engine", "ray", "--address", "ray://head:10001", "--jobs", "3"]
+    result = runner.invoke(app, [*args, *engine, "--no-resume", "--fail-fast", "--quiet"])
+    assert result.exit_code == 0, result.output
+    (call,) = calls
+    assert (call["engine"], call["address"], call["jobs"]) == ("ray", "ray://head:10001", 3)
+    assert (call["resume"], call["fail_fast"], call["show_progress"]) == (False, True, False)
+    assert call["study"].spec.solvers == ("batch", "lm") and call["study"].spec.n_poses == 7
+    assert "timings compete" in result.output
+    alone = runner.invoke(app, [*args, "--quiet"])  # one at a time, the default: no note
+    assert alone.exit_code == 0 and "compete" not in alone.output
+    assert calls[-1]["jobs"] == 1 and calls[-1]["engine"] == "local"
+
+
+def test_ik_bench_exits_1_when_a_solver_fails_and_reports_the_others(tmp_path):
+    broken = tmp_path / "broken.npz"
+    broken.write_bytes(b"not a model")
+    out = tmp_path / "out"
+    args = ["ik", "bench", "--poses", "4", "--solvers", f"hybrid:{broken},batch"]
+    result = runner.invoke(app, [*args, "--out", str(out), "--quiet"], terminal_width=300)
+    assert result.exit_code == 1
+    assert "| batch | 1 | 4 |" in result.output and "1 cells failed" in result.output
+    again = runner.invoke(app, [*args, "--out", str(out), "--quiet"], terminal_width=300)
+    assert again.exit_code == 1  # batch from the store, the broken model tried again
+    assert json.loads((out / "spec.json").read_text())["cells"]["skipped"] == 1

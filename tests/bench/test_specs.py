@@ -104,11 +104,15 @@ def test_every_committed_spec_still_validates_and_round_trips():
     derived = set(RMRCSettings().to_dict()) - set(vars(RMRCSettings()))
     for path in files:
         payload = json.loads(path.read_text())
-        if "spec" in payload:  # a forward-dynamics study
+        study = payload.get("study", "forward-dynamics")  # early forward-dynamics runs lack it
+        if study not in ("rmrc", "adaptation"):
             spec = StudySpec.from_dict(payload["spec"], source=str(path))
             again = json.loads(json.dumps(spec.to_dict()))
             assert again == {"tuning": None, **payload["spec"]}, path
-        elif payload["study"] == "rmrc":
+            continue
+        # Written by the engine, the settings are under "spec"; by the old loops, at the top.
+        payload = {"study": study, **payload["spec"]} if "spec" in payload else payload
+        if study == "rmrc":
             settings = {k: v for k, v in payload.items() if k != "study" and k not in derived}
             specs.check(settings, rmrc.SCHEMA, str(path))
             # Rebuilt, the settings give the same values, the derived ones included (an older
@@ -118,7 +122,6 @@ def test_every_committed_spec_still_validates_and_round_trips():
                 k: payload[k] for k in derived
             }, path
         else:
-            assert payload["study"] == "adaptation", path
             settings = {k: v for k, v in payload.items() if k != "study"}
             specs.check(settings, adaptation.SCHEMA, str(path))
             assert AdaptationSettings(**settings).to_dict() == settings, path

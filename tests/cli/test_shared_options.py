@@ -73,22 +73,19 @@ def test_folds_0_runs_every_fold_in_forward_dynamics_as_in_regression(tmp_path, 
 # -- old spellings: hidden, still accepted for one release, with a note ----------------------
 
 
-def test_ik_bench_workers_is_the_old_name_of_jobs(tmp_path, monkeypatch):
-    seen: list[int] = []
-
-    def run_ik_bench(robot, poses, seed, solvers, out, *, workers=1):
-        seen.append(workers)
-        Path(out).mkdir(parents=True, exist_ok=True)
-        (Path(out) / "results.md").write_text("# ik\n")
-
-    monkeypatch.setattr("robomodel.bench.ik.run_ik_bench", run_ik_bench)
+def test_ik_bench_workers_is_the_old_name_of_solver_processes(tmp_path, monkeypatch):
+    # --jobs is the engine's (solvers side by side), as in every benchmark; the processes a
+    # solver splits its poses across are --solver-processes, once --workers.
+    calls: list[dict[str, Any]] = []
+    monkeypatch.setattr("robomodel.bench.engine.run", _fake_run(calls))
     args = ["ik", "bench", "--poses", "2", "--out", str(tmp_path), "--quiet"]
-    assert runner.invoke(app, [*args, "--jobs", "2"]).exit_code == 0
+    assert runner.invoke(app, [*args, "--solver-processes", "2"]).exit_code == 0
     old = runner.invoke(app, [*args, "--workers", "3"])
-    assert old.exit_code == 0 and "--workers is now --jobs" in old.output
-    assert seen == [2, 3]
-    both = runner.invoke(app, [*args, "--jobs", "2", "--workers", "3"])
-    assert both.exit_code == 1 and "--workers is the old name of --jobs" in both.output
+    assert old.exit_code == 0 and "--workers is now --solver-processes" in old.output
+    assert [c["study"].spec.solver_processes for c in calls] == [2, 3]
+    assert [c["jobs"] for c in calls] == [1, 1]
+    both = runner.invoke(app, [*args, "--solver-processes", "2", "--workers", "3"])
+    assert both.exit_code == 1 and "--workers is the old name of --solver-processes" in both.output
     # The old name keeps the new one's bounds.
     assert runner.invoke(app, [*args, "--workers", "0"]).exit_code == 2
     assert "--workers" not in runner.invoke(app, ["ik", "bench", "--help"]).output
