@@ -581,8 +581,10 @@ class CuttingControlSpec:
     grid: dict[str, tuple[float, ...]] = field(default_factory=lambda: dict(TUNING_GRID))
 
     def __post_init__(self) -> None:
-        # Lists (from JSON or YAML) as tuples: one spec, one set of cell keys.
-        object.__setattr__(self, "classes", tuple(self.classes))
+        # Lists (from JSON or YAML) as tuples: one spec, one set of cell keys. A bare string
+        # is one class, not its letters.
+        classes = (self.classes,) if isinstance(self.classes, str) else self.classes
+        object.__setattr__(self, "classes", tuple(classes))
         object.__setattr__(self, "grid", {k: tuple(v) for k, v in self.grid.items()})
         for c in self.classes:
             if c not in MATERIALS:

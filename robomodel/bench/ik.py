@@ -381,11 +381,9 @@ class IkBenchStudy:
             inputs["ikpy_poses"] = min(s.n_poses, s.ikpy_poses)
         if cell == "tracik":
             inputs["tracik_timeout"] = s.tracik_timeout
-        if not robots.is_registered(s.robot) and Path(s.robot).is_file():
-            # A URDF file's cells are those of its content, not of its path.
-            with open(s.robot, "rb") as f:
-                text = f.read(robots.MAX_URDF_BYTES + 1)
-            inputs["robot_sha256"] = hashlib.sha256(text).hexdigest()
+        digest = robots.urdf_digest(s.robot)
+        if digest:
+            inputs["robot_sha256"] = digest
         return inputs
 
     def data_checksum(self, cell: str) -> str:

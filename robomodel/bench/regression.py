@@ -169,7 +169,6 @@ def load_data(name: str, trajectories: int = 8, duration: float = 20.0, seed: in
 
 def _content_digest(data: TrajectorySet) -> str:
     """SHA-256 of a data set's arrays: a simulator's settings or code change it."""
-    import hashlib
 
     sha = hashlib.sha256()
     for traj in data:
@@ -354,12 +353,9 @@ class RegressionStudy:
             if k not in ("datasets", "learners", "folds")
         }
         settings["learner_params"] = self.spec.learner_params.get(cell.learner, {})
-        robot = self.spec.robot
-        if robot and not robots.is_registered(robot) and Path(robot).is_file():
-            # A URDF file's cells are those of its content, not of its path.
-            with open(robot, "rb") as f:
-                text = f.read(robots.MAX_URDF_BYTES + 1)
-            settings["robot_sha256"] = hashlib.sha256(text).hexdigest()
+        digest = robots.urdf_digest(self.spec.robot)
+        if digest:
+            settings["robot_sha256"] = digest
         return settings
 
     def data_checksum(self, cell: Cell) -> str:

@@ -120,7 +120,7 @@ from robomodel.models import (
     RigidBodyDynamics,
     VelocityKinematics,
 )
-from robomodel.robots import Robot, is_registered, require_dynamics, resolve
+from robomodel.robots import Robot, is_registered, require_dynamics, resolve, urdf_digest
 
 __all__ = [
     "ARMS",
@@ -845,10 +845,9 @@ class RMRCStudy:
         inputs = self.settings.to_dict()
         if not cell.needs_models:
             inputs = {k: v for k, v in inputs.items() if k not in _LEARNING_SETTINGS}
-        arm = self.settings.arm
-        if not is_registered(arm) and Path(arm).is_file():
-            # A URDF file's cells are those of its content, not of its path.
-            inputs["robot_sha256"] = hashlib.sha256(Path(arm).read_bytes()).hexdigest()
+        digest = urdf_digest(self.settings.arm)
+        if digest:
+            inputs["robot_sha256"] = digest
         return inputs
 
     def data_checksum(self, cell: Cell) -> str:

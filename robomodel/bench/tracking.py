@@ -35,7 +35,6 @@ takes the finished ones from the results folder and ``--engine ray`` runs them a
 
 from __future__ import annotations
 
-import hashlib
 import time
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, field
@@ -582,11 +581,9 @@ class TrackingStudy:
             "joints": None if s.joints is None else list(s.joints),
             "end_effector": s.end_effector,
         }
-        if not robots.is_registered(s.arm) and Path(s.arm).is_file():
-            # A URDF file's cells are those of its content, not of its path.
-            with open(s.arm, "rb") as f:
-                text = f.read(robots.MAX_URDF_BYTES + 1)
-            inputs["robot_sha256"] = hashlib.sha256(text).hexdigest()
+        digest = robots.urdf_digest(s.arm)
+        if digest:
+            inputs["robot_sha256"] = digest
         return inputs
 
     def data_checksum(self, cell: str) -> str:

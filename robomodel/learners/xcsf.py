@@ -21,7 +21,7 @@ import numpy as np
 from sklearn.base import BaseEstimator, MultiOutputMixin, RegressorMixin
 from sklearn.utils.validation import check_is_fitted, validate_data
 
-from robomodel.errors import ConfigError, ModelError
+from robomodel.errors import ConfigError, DataError, ModelError
 from robomodel.learners._columns import column_indices
 from robomodel.learners._params import (
     RANDOM_STATE,
@@ -548,8 +548,9 @@ class XCSF(Saveable, MultiOutputMixin, RegressorMixin, BaseEstimator):
             X, y = validated_xy(self, X, y, reset=False)
             Y = y.reshape(len(y), -1)
             if Y.shape[1] != self.n_outputs_:
-                raise ValueError(
-                    f"y has {Y.shape[1]} outputs, but XCSF was fitted with {self.n_outputs_}"
+                raise DataError(
+                    f"y has {Y.shape[1]} outputs, but XCSF was fitted with {self.n_outputs_}",
+                    field="y",
                 )
         self._run(self._normalise(X), Y, np.arange(len(X)), False)
         return self
@@ -586,8 +587,9 @@ class XCSF(Saveable, MultiOutputMixin, RegressorMixin, BaseEstimator):
             X, y = validated_xy(self, X, y, reset=False)
             Y = y.reshape(len(y), -1)
             if Y.shape[1] != self.n_outputs_:
-                raise ValueError(
-                    f"y has {Y.shape[1]} outputs, but XCSF was fitted with {self.n_outputs_}"
+                raise DataError(
+                    f"y has {Y.shape[1]} outputs, but XCSF was fitted with {self.n_outputs_}",
+                    field="y",
                 )
             Xn = self._normalise(X)
         if n_iterations:

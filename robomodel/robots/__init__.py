@@ -14,6 +14,7 @@ the path of a URDF file (:func:`resolve`):
 
 from __future__ import annotations
 
+import hashlib
 import importlib.metadata
 import itertools
 import os
@@ -52,6 +53,7 @@ __all__ = [
     "resolve",
     "spec",
     "unregister",
+    "urdf_digest",
     "urdf_path",
 ]
 
@@ -297,6 +299,16 @@ MAX_URDF_BYTES = 16 * 2**20
 # ROS-Industrial's name for the tool flange (REP-I0005): the tip frame where a chain ends in
 # several frames (UR's URDFs end in ee_link and tool0).
 _TOOL_FRAME = "tool0"
+
+
+def urdf_digest(robot: str | None) -> str | None:
+    """SHA-256 of the URDF file ``robot`` names (at most :data:`MAX_URDF_BYTES` read); None
+    for a registry name or anything that is not a file. A study's cells on a URDF are those
+    of its content, not of its path: an edited file reruns them, a moved one does not."""
+    if not robot or is_registered(robot) or not Path(robot).is_file():
+        return None
+    with open(robot, "rb") as f:
+        return hashlib.sha256(f.read(MAX_URDF_BYTES + 1)).hexdigest()
 
 
 def is_registered(robot: object) -> bool:

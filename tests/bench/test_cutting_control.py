@@ -215,3 +215,8 @@ def test_the_command_runs_on_the_engine(tmp_path, monkeypatch):
     again = CliRunner().invoke(app, [*args, "--resume"])
     assert again.exit_code == 0
     assert json.loads((out / "spec.json").read_text())["cells"]["skipped"] == 4 * len(FIVE)
+
+
+def test_a_bare_class_name_is_one_class_not_its_letters():
+    with pytest.raises(ConfigError, match="at least 5 classes"):
+        CuttingControlSpec(classes="tofu")

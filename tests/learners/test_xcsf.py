@@ -7,7 +7,7 @@ import pytest
 from sklearn.linear_model import LinearRegression
 from sklearn.utils.estimator_checks import parametrize_with_checks
 
-from robomodel.errors import ConfigError, ModelError
+from robomodel.errors import ConfigError, DataError, ModelError
 from robomodel.learners.unified import UnifiedModel
 from robomodel.learners.xcsf import XCSF
 
@@ -368,3 +368,14 @@ def test_jacobian_function_refuses_columns_a_condition_sees_and_bad_rows() -> No
     for bad in (np.zeros(3), [0.0, np.nan], np.zeros((1, 2))):
         with pytest.raises(DataError, match="x"):
             jacobian(bad)
+
+
+def test_more_outputs_than_fitted_is_a_data_error():
+    rng = np.random.default_rng(0)
+    X, Y = rng.uniform(-1, 1, (40, 2)), rng.uniform(-1, 1, (40, 2))
+    model = XCSF(n_iterations=50, population_size=10, random_state=0).fit(X, Y)
+    wider = np.hstack([Y, Y[:, :1]])
+    with pytest.raises(DataError, match="y has 3 outputs, but XCSF was fitted with 2"):
+        model.partial_fit(X, wider)
+    with pytest.raises(DataError, match="y has 3 outputs, but XCSF was fitted with 2"):
+        model.condense(5, X, wider)

@@ -215,3 +215,18 @@ def test_dynamics_need_masses(tmp_path):
     with pytest.raises(DataError, match="no usable masses"):
         collect.babbling(light, 1, 50.0, duration=0.1)
     assert robots.require_dynamics(robots.resolve(_two_link(tmp_path))) is not None
+
+
+def test_a_urdf_digest_is_of_the_content_not_the_path(ur10, tmp_path):
+    import hashlib
+
+    digest = robots.urdf_digest(str(ur10))
+    assert digest == hashlib.sha256(ur10.read_bytes()).hexdigest()
+    moved = tmp_path / "moved" / "arm.urdf"
+    moved.parent.mkdir()
+    shutil.copy(ur10, moved)
+    assert robots.urdf_digest(str(moved)) == digest  # a moved file keeps its cells
+    moved.write_text(moved.read_text().replace("ur10", "ur10-edited", 1))
+    assert robots.urdf_digest(str(moved)) != digest  # an edited one does not
+    assert robots.urdf_digest("panda") is None and robots.urdf_digest(None) is None
+    assert robots.urdf_digest(str(tmp_path / "missing.urdf")) is None
