@@ -71,7 +71,7 @@ def _run(job: tuple[int, dict[str, Any], str, int, int]) -> list[dict[str, Any]]
     torch.set_num_threads(1)
     threadpool_limits(1)
     from robomodel import load
-    from robomodel.bench.cutting_control import fixed_saw_cut, mpc_cut
+    from robomodel.bench.studies.cutting_control import fixed_saw_cut, mpc_cut
     from robomodel.control.guard import GuardSettings
     from robomodel.control.mpc import CuttingCost, SawingStarts
     from robomodel.control.stiffness import StiffnessParams

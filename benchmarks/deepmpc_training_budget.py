@@ -26,7 +26,7 @@ from pathlib import Path
 import numpy as np
 
 import robomodel
-from robomodel.bench.cutting import MODELS, TEST_STRIDE, errors_by_horizon
+from robomodel.bench.studies.cutting_prediction import MODELS, TEST_STRIDE, errors_by_horizon
 from robomodel.collect.cutting import load_cuts
 from robomodel.models.sequence import cut_windows
 

@@ -20,8 +20,8 @@ from pathlib import Path
 from rich.console import Console
 from rich.table import Table
 
-from robomodel.bench.forward_dynamics import StudySpec
-from robomodel.bench.runner import machine_info, run_study
+from robomodel.bench.studies.forward_dynamics import StudySpec
+from robomodel.bench.studies.forward_dynamics.runner import machine_info, run_study
 
 
 def _canonical(records):

@@ -25,7 +25,12 @@ from pathlib import Path
 import numpy as np
 from rich.progress import Progress
 
-from robomodel.bench.tracking import GAINS, _TrueComputedTorque, make_controller, run_episode
+from robomodel.bench.studies.tracking import (
+    GAINS,
+    _TrueComputedTorque,
+    make_controller,
+    run_episode,
+)
 from robomodel.control import PD
 from robomodel.control.evolution import NeuroEvolution
 from robomodel.envs import TrackingEnv

@@ -24,7 +24,7 @@ from pathlib import Path
 import numpy as np
 from rich.progress import Progress
 
-from robomodel.bench.tracking import (
+from robomodel.bench.studies.tracking import (
     EVOLUTION,
     GAINS,
     N_UNSEEN,

@@ -24,7 +24,7 @@ import numpy as np
 from threadpoolctl import threadpool_limits
 from validate_regression import candidates  # this script's folder is on sys.path
 
-from robomodel.bench.regression import RegressionSpec, _model, load_data
+from robomodel.bench.studies.regression import RegressionSpec, _model, load_data
 from robomodel.eval.metrics import nmse
 
 GRIDS = {

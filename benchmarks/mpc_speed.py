@@ -180,7 +180,7 @@ def main() -> None:
 
         axes = (0, 1)
         if not args.no_guard:
-            from robomodel.bench.cutting_control import DEEPMPC_GUARD
+            from robomodel.bench.studies.cutting_control import DEEPMPC_GUARD
             from robomodel.control.guard import CuttingGuard
 
             def guard_factory() -> CuttingGuard:  # the item of seed 0, as the plant's

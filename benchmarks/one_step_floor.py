@@ -28,7 +28,7 @@ from pathlib import Path
 import numpy as np
 from rich.progress import Progress
 
-from robomodel.bench.forward_dynamics import load_dataset, make_model
+from robomodel.bench.studies.forward_dynamics import load_dataset, make_model
 from robomodel.data import Trajectory
 from robomodel.eval import one_step
 from robomodel.eval.metrics import nmse

@@ -28,7 +28,7 @@ import numpy as np
 from scipy.linalg import cho_factor, cho_solve
 
 from robomodel import datasets
-from robomodel.bench.runner import machine_info
+from robomodel.bench.studies.forward_dynamics.runner import machine_info
 from robomodel.eval.protocols import update_timing
 from robomodel.learners import PCESN
 from robomodel.learners.linear import NIGPosterior

@@ -16,7 +16,7 @@ from __future__ import annotations
 import numpy as np
 import torch
 
-from robomodel.bench.rmrc import (
+from robomodel.bench.studies.rmrc import (
     RMRCSettings,
     _compatible_task,
     _controller,

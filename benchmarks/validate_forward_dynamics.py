@@ -22,7 +22,7 @@ from concurrent.futures import ProcessPoolExecutor
 
 import numpy as np
 
-from robomodel.bench.forward_dynamics import load_dataset, make_model
+from robomodel.bench.studies.forward_dynamics import load_dataset, make_model
 from robomodel.eval import one_step, rollout
 
 

@@ -7,7 +7,7 @@ candidate setting is fitted on trajectories 3-6 and scored (inverse-dynamics
 nMSE) on trajectory 7, so no test trajectory takes part in the choice. The
 best setting per learner is printed and written to
 benchmarks/results/validate_regression.json; the benchmark's defaults
-(robomodel/bench/regression.py) are these.
+(robomodel/bench/studies/regression/__init__.py) are these.
 """
 
 from __future__ import annotations
@@ -20,7 +20,7 @@ from pathlib import Path
 import numpy as np
 from threadpoolctl import threadpool_limits
 
-from robomodel.bench.regression import RegressionSpec, _model, load_data
+from robomodel.bench.studies.regression import RegressionSpec, _model, load_data
 from robomodel.eval.metrics import nmse
 
 GRIDS = {

@@ -2,7 +2,7 @@
 
 A spec is what a study run depends on (learners, data sets, folds, seed...).
 Each spec kind keeps its JSON Schema next to its class (``SCHEMA`` in
-:mod:`~robomodel.bench.forward_dynamics`, :mod:`~robomodel.bench.regression`,
+:mod:`~robomodel.bench.studies.forward_dynamics`, :mod:`~robomodel.bench.studies.regression`,
 ...), built from the small helpers here; :func:`load_spec` reads a spec file
 safely and :func:`check` validates plain data against a schema. Every problem
 is one :class:`~robomodel.errors.ConfigError` whose one-line message names the

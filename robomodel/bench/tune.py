@@ -25,7 +25,7 @@ from typing import Any
 
 import numpy as np
 
-from robomodel.bench.forward_dynamics import (
+from robomodel.bench.studies.forward_dynamics import (
     MODELS,
     VARIANTS,
     StudySpec,

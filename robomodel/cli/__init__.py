@@ -146,7 +146,7 @@ def _live_help(render: Any) -> type[_LiveHelp]:
 
 
 def _fd_learners() -> str:
-    from robomodel.bench.forward_dynamics import LEARNER_TITLES, VARIANTS
+    from robomodel.bench.studies.forward_dynamics import LEARNER_TITLES, VARIANTS
     from robomodel.learners import registry
 
     variants = ", ".join(f"{n} ({LEARNER_TITLES[n]})" for n in VARIANTS)
@@ -225,15 +225,15 @@ def forward_dynamics_cmd(
 ) -> None:
     from dataclasses import replace
 
-    from robomodel.bench.forward_dynamics import (
+    from robomodel.bench.studies.forward_dynamics import (
         DEFAULT_LEARNERS,
         PROTOCOLS,
         StudySpec,
         check_learner,
         load_dataset,
     )
-    from robomodel.bench.forward_dynamics import learners as fd_learners
-    from robomodel.bench.runner import run_study
+    from robomodel.bench.studies.forward_dynamics import learners as fd_learners
+    from robomodel.bench.studies.forward_dynamics.runner import run_study
 
     try:
         chosen = _names(
@@ -512,7 +512,7 @@ def data_import_cmd(
                 parts = names.split(";")
                 columns[field.strip()] = parts[0] if field in ("t", "trajectory") else parts
             if rate is not None:
-                from robomodel.bench.forward_dynamics import _csv_has_time
+                from robomodel.bench.studies.forward_dynamics import _csv_has_time
 
                 if "t" in columns or _csv_has_time(file):
                     raise ConfigError(
@@ -545,7 +545,7 @@ def data_import_cmd(
 
 
 def _load_data(dataset: str | None, data: Path | None, rate: float | None) -> Any:
-    from robomodel.bench.forward_dynamics import load_dataset
+    from robomodel.bench.studies.forward_dynamics import load_dataset
 
     if (dataset is None) == (data is None):
         raise ConfigError("give exactly one of --dataset and --data")
@@ -586,7 +586,7 @@ def fit_cmd(
 
     Example: robomodel fit --dataset kuka --learner pcesn --exclude 0 --save kuka.npz
     """
-    from robomodel.bench.forward_dynamics import StudySpec, data_checksum, make_model
+    from robomodel.bench.studies.forward_dynamics import StudySpec, data_checksum, make_model
 
     try:
         trajs = _load_data(dataset, data, rate)
@@ -845,7 +845,7 @@ def tune_cmd(
 ) -> None:
     from dataclasses import replace
 
-    from robomodel.bench.forward_dynamics import StudySpec
+    from robomodel.bench.studies.forward_dynamics import StudySpec
     from robomodel.bench.tune import tune
 
     try:
@@ -895,7 +895,7 @@ class SplitChoice(StrEnum):
 
 
 def _regression_help() -> str:
-    from robomodel.bench.regression import learners
+    from robomodel.bench.studies.regression import learners
 
     return _REGRESSION_HELP.replace("Learners: ", f"Learners: {', '.join(learners())}; ", 1)
 
@@ -963,14 +963,14 @@ def regression_cmd(
     fail_fast: bool = fail_fast_option(),
     quiet: bool = quiet_option(),
 ) -> None:
-    from robomodel.bench.regression import (
+    from robomodel.bench.studies.regression import (
         PHYSICS,
         RegressionSpec,
         RegressionStudy,
         check_learner_name,
         load_data,
     )
-    from robomodel.bench.regression import learners as regression_learners
+    from robomodel.bench.studies.regression import learners as regression_learners
 
     try:
         chosen = _names(

@@ -134,7 +134,7 @@ def control_bench_rmrc_cmd(
     fail_fast: bool = fail_fast_option(),
     quiet: bool = quiet_option(),
 ) -> None:
-    from robomodel.bench.rmrc import CONTROLLERS, GOAL_SETS, RMRCSettings, RMRCStudy
+    from robomodel.bench.studies.rmrc import CONTROLLERS, GOAL_SETS, RMRCSettings, RMRCStudy
     from robomodel.cli._common import fail, finish_run, names, run_on_engine
     from robomodel.errors import RobomodelError
 
@@ -213,7 +213,7 @@ def control_bench_adaptation_cmd(
     fail_fast: bool = fail_fast_option(),
     quiet: bool = quiet_option(),
 ) -> None:
-    from robomodel.bench.adaptation import AdaptationSettings, AdaptationStudy
+    from robomodel.bench.studies.adaptation import AdaptationSettings, AdaptationStudy
     from robomodel.cli._common import fail, finish_run, run_on_engine
     from robomodel.errors import RobomodelError
 
@@ -293,7 +293,12 @@ def tracking_bench_cmd(
     Example: robomodel control bench tracking --robot anthropomorphic-3r
     --controllers pd,fel-trig,evolution --episodes fel-trig=10,evolution=70 --out out/trk
     """
-    from robomodel.bench.tracking import CONTROLLERS, TrackingSpec, TrackingStudy, parse_episodes
+    from robomodel.bench.studies.tracking import (
+        CONTROLLERS,
+        TrackingSpec,
+        TrackingStudy,
+        parse_episodes,
+    )
     from robomodel.cli._common import fail, finish_run, names, run_on_engine
     from robomodel.errors import RobomodelError
 

@@ -69,7 +69,7 @@ def cutting_prediction_cmd(
 
     Example: robomodel bench cutting-prediction --out out/cutting --models linear-ss,knn,rnn
     """
-    from robomodel.bench.cutting import (
+    from robomodel.bench.studies.cutting_prediction import (
         MODELS,
         CuttingPredictionSpec,
         CuttingPredictionStudy,
@@ -141,7 +141,7 @@ def cutting_control_cmd(
 
     Example: robomodel bench cutting-control --out out/control --trials 5 --model deepmpc.npz
     """
-    from robomodel.bench.cutting_control import CuttingControlSpec, CuttingControlStudy
+    from robomodel.bench.studies.cutting_control import CuttingControlSpec, CuttingControlStudy
     from robomodel.envs.cutting import MATERIALS
 
     if model is None:

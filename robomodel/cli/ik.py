@@ -469,7 +469,7 @@ def bench_cmd(
     fail_fast: bool = fail_fast_option(),
     quiet: bool = quiet_option(),
 ) -> None:
-    from robomodel.bench.ik import SOLVERS, IkBenchSpec, IkBenchStudy
+    from robomodel.bench.studies.ik_bench import SOLVERS, IkBenchSpec, IkBenchStudy
 
     try:
         solver_processes = renamed(
@@ -544,7 +544,7 @@ def solve_cmd(
 ) -> None:
     from scipy.spatial.transform import Rotation
 
-    from robomodel.bench.ik import make_solver
+    from robomodel.bench.studies.ik_bench import make_solver
     from robomodel.robots import resolve
 
     try:
@@ -633,7 +633,7 @@ def ik_study_cmd(
     fail_fast: bool = fail_fast_option(),
     quiet: bool = quiet_option(),
 ) -> None:
-    from robomodel.bench.ik_study import TABLES, IkStudy, IkStudySpec
+    from robomodel.bench.studies.ik_study import TABLES, IkStudy, IkStudySpec
 
     try:
         epochs = renamed(epochs, max_epochs, new="--epochs", old="--max-epochs", default=200)

@@ -7,9 +7,9 @@ import json
 import pytest
 from typer.testing import CliRunner
 
-from robomodel.bench import adaptation
-from robomodel.bench.adaptation import AdaptationSettings, AdaptationStudy
 from robomodel.bench.engine import run
+from robomodel.bench.studies import adaptation
+from robomodel.bench.studies.adaptation import AdaptationSettings, AdaptationStudy
 from robomodel.cli import app
 
 runner = CliRunner()

@@ -6,8 +6,9 @@ import numpy as np
 import pytest
 from typer.testing import CliRunner
 
-from robomodel.bench import cutting_control
-from robomodel.bench.cutting_control import (
+from robomodel.bench.engine import run
+from robomodel.bench.studies import cutting_control
+from robomodel.bench.studies.cutting_control import (
     DEEPMPC_GUARD,
     METRICS,
     CuttingControlSpec,
@@ -17,7 +18,6 @@ from robomodel.bench.cutting_control import (
     hardest_classes,
     run_cutting_control,
 )
-from robomodel.bench.engine import run
 from robomodel.cli import app
 from robomodel.control.stiffness import StiffnessParams
 from robomodel.envs.cutting import CONTROL_CLASSES, sample_items

@@ -6,8 +6,8 @@ import pickle
 import pytest
 from typer.testing import CliRunner
 
-from robomodel.bench import cutting
 from robomodel.bench.engine import cell_key, run
+from robomodel.bench.studies import cutting_prediction as cutting
 from robomodel.cli import app
 from robomodel.collect.cutting import collect_cuts
 from robomodel.control.stiffness import StiffnessParams

@@ -16,8 +16,8 @@ import numpy as np
 import pytest
 
 from robomodel.bench.engine import CellOutput, ResultStore, cell_key, run
-from robomodel.bench.forward_dynamics import ForwardDynamicsStudy, StudySpec
-from robomodel.bench.runner import run_study
+from robomodel.bench.studies.forward_dynamics import ForwardDynamicsStudy, StudySpec
+from robomodel.bench.studies.forward_dynamics.runner import run_study
 
 
 @dataclass

@@ -5,8 +5,8 @@ import json
 import numpy as np
 import pytest
 
-from robomodel.bench.forward_dynamics import Cell, StudySpec, cells, run_cell
-from robomodel.bench.runner import run_study
+from robomodel.bench.studies.forward_dynamics import Cell, StudySpec, cells, run_cell
+from robomodel.bench.studies.forward_dynamics.runner import run_study
 from robomodel.errors import ConfigError
 
 SMALL = {"pcesn": {"n_reservoir": 30}}

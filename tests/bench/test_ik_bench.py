@@ -5,7 +5,7 @@ import pytest
 from typer.testing import CliRunner
 
 from robomodel.bench.engine import ResultStore, cell_key, run
-from robomodel.bench.ik import IkBenchSpec, IkBenchStudy
+from robomodel.bench.studies.ik_bench import IkBenchSpec, IkBenchStudy
 from robomodel.cli import app
 from robomodel.errors import ConfigError
 
@@ -34,7 +34,7 @@ def test_train_then_bench_every_solver(tmp_path):
 
 def test_tracik_runs_beside_ours_on_the_same_poses(tmp_path):
     pytest.importorskip("pytracik")
-    from robomodel.bench.ik import run_ik_bench
+    from robomodel.bench.studies.ik_bench import run_ik_bench
 
     # TRAC-IK's budget is wall-clock: a generous one keeps the test independent of the load.
     records = run_ik_bench("tiago-arm", 40, 3, ["batch", "tracik"], tmp_path, tracik_timeout=0.05)
@@ -124,7 +124,7 @@ def test_a_missing_model_or_an_unknown_solver_is_a_config_error(tmp_path):
 
 
 def test_run_ik_bench_raises_when_a_solver_fails(tmp_path):
-    from robomodel.bench.ik import run_ik_bench
+    from robomodel.bench.studies.ik_bench import run_ik_bench
     from robomodel.errors import RobomodelError
 
     broken = tmp_path / "broken.npz"

@@ -83,7 +83,7 @@ def test_solve_one_pose_and_a_csv_of_poses(pipeline, tmp_path):
 
 
 def test_learned_seeds_lower_the_failures_of_nr_and_lm(pipeline, tmp_path):
-    from robomodel.bench.ik import run_ik_bench
+    from robomodel.bench.studies.ik_bench import run_ik_bench
 
     _, _, _, model = pipeline
     solvers = ["nr", f"nr:learned:{model}", "lm", f"lm:learned:{model}"]
@@ -94,7 +94,7 @@ def test_learned_seeds_lower_the_failures_of_nr_and_lm(pipeline, tmp_path):
 
 
 def test_two_workers_solve_the_same_poses(pipeline, tmp_path):
-    from robomodel.bench.ik import run_ik_bench
+    from robomodel.bench.studies.ik_bench import run_ik_bench
 
     _, _, _, model = pipeline
     records = run_ik_bench("tiago-arm", 60, 2, [f"hybrid:{model}"], tmp_path, workers=2)
@@ -104,7 +104,7 @@ def test_two_workers_solve_the_same_poses(pipeline, tmp_path):
 
 def test_ikpy_runs_beside_ours_on_the_same_poses(tmp_path):
     pytest.importorskip("ikpy")
-    from robomodel.bench.ik import run_ik_bench
+    from robomodel.bench.studies.ik_bench import run_ik_bench
 
     records = run_ik_bench("tiago-arm", 10, 3, ["batch", "ikpy"], tmp_path, ikpy_poses=6)
     loose = {r["solver"]: r for r in records if r["metric"] == "success_rate_1mm"}

@@ -2,7 +2,7 @@ import json
 
 from typer.testing import CliRunner
 
-from robomodel.bench.ik_study import IkStudy, IkStudySpec, StudyCell
+from robomodel.bench.studies.ik_study import IkStudy, IkStudySpec, StudyCell
 from robomodel.cli import app
 
 runner = CliRunner()

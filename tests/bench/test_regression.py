@@ -7,7 +7,7 @@ import json
 import pytest
 
 from robomodel.bench.engine import run
-from robomodel.bench.regression import RegressionSpec, RegressionStudy, make_learner
+from robomodel.bench.studies.regression import RegressionSpec, RegressionStudy, make_learner
 from robomodel.errors import ConfigError
 
 SMALL = dict(
@@ -72,7 +72,7 @@ def test_names_are_checked():
 
 
 def test_random_split_holds_out_a_fifth_of_every_trajectory():
-    from robomodel.bench.regression import _random_split, load_data
+    from robomodel.bench.studies.regression import _random_split, load_data
 
     data = load_data("simulate:planar-2r", 3, 4.0, 0)
     train, test = _random_split(data, 0, 0)
@@ -87,7 +87,7 @@ def test_random_split_holds_out_a_fifth_of_every_trajectory():
 
 @pytest.mark.parametrize("learner", ["lwr", "residual:lwr"])
 def test_local_fields_see_the_joint_positions_unless_told(learner):
-    from robomodel.bench.regression import _model, load_data
+    from robomodel.bench.studies.regression import _model, load_data
 
     data = load_data("simulate:planar-2r", 2, 2.0, 0)
 
@@ -104,7 +104,7 @@ def test_local_fields_see_the_joint_positions_unless_told(learner):
 def test_the_robot_override_names_the_nominal_model_of_the_physics_models(tmp_path):
     import shutil
 
-    from robomodel.bench.regression import _model, load_data
+    from robomodel.bench.studies.regression import _model, load_data
     from robomodel.robots import urdf_path
 
     plain = RegressionSpec(learners=("rbd",), **SMALL)

@@ -17,9 +17,9 @@ import pytest
 from hypothesis import given
 from hypothesis import strategies as st
 
-from robomodel.bench.forward_dynamics import StudySpec
 from robomodel.bench.report import build_report
-from robomodel.bench.runner import run_study
+from robomodel.bench.studies.forward_dynamics import StudySpec
+from robomodel.bench.studies.forward_dynamics.runner import run_study
 from robomodel.errors import ConfigError, DataError
 
 CHROMIUM = shutil.which("chromium") or shutil.which("chromium-browser")

@@ -198,8 +198,8 @@ def test_importing_the_report_package_does_not_import_matplotlib():
 
 
 def test_forward_dynamics_tables_and_figures_take_the_titles(tmp_path):
-    from robomodel.bench.figures import write_figures
-    from robomodel.bench.tables import render_tables
+    from robomodel.bench.studies.forward_dynamics.figures import write_figures
+    from robomodel.bench.studies.forward_dynamics.tables import render_tables
 
     records = [
         {"dataset": "kuka", "learner": "gp", "protocol": "one-step", "fold": f}
@@ -224,14 +224,16 @@ def test_report_modules_never_import_their_study():
     import grimp
 
     graph = grimp.build_graph("robomodel", cache_dir=None)
+    studies = "robomodel.bench.studies"
     for report, study in [
-        ("robomodel.bench.tables", "robomodel.bench.forward_dynamics"),
-        ("robomodel.bench.figures", "robomodel.bench.forward_dynamics"),
-        ("robomodel.bench.tracking_report", "robomodel.bench.tracking"),
-        ("robomodel.bench.regression_report", "robomodel.bench.regression"),
+        (f"{studies}.forward_dynamics.tables", f"{studies}.forward_dynamics"),
+        (f"{studies}.forward_dynamics.figures", f"{studies}.forward_dynamics"),
+        (f"{studies}.tracking.report", f"{studies}.tracking"),
+        (f"{studies}.regression.report", f"{studies}.regression"),
         ("robomodel.bench.report", "robomodel.bench.engine"),
     ]:
-        assert not graph.chain_exists(importer=report, imported=study, as_packages=True), (
+        # The study is its package's __init__; its report is a module inside that package.
+        assert not graph.chain_exists(importer=report, imported=study), (
             f"{report} imports {study}: "
             + " -> ".join(graph.find_shortest_chain(importer=report, imported=study) or [])
         )
@@ -252,7 +254,8 @@ def test_bench_has_no_import_cycles():
 
 
 def test_machine_info_is_one_function():
-    from robomodel.bench import engine, runner
+    from robomodel.bench import engine
+    from robomodel.bench.studies.forward_dynamics import runner
 
     assert runner.machine_info is engine.machine_info
     info = engine.machine_info()

@@ -5,9 +5,9 @@ import json
 import pytest
 from typer.testing import CliRunner
 
-from robomodel.bench import rmrc
 from robomodel.bench.engine import cell_key, run
-from robomodel.bench.rmrc import RMRCSettings, RMRCStudy, run_rmrc_bench
+from robomodel.bench.studies import rmrc
+from robomodel.bench.studies.rmrc import RMRCSettings, RMRCStudy, run_rmrc_bench
 from robomodel.cli import app
 
 # A few short trials: every kind of cell (models, practice, reaching, redundancy) in seconds.

@@ -5,7 +5,7 @@ import itertools
 import numpy as np
 import pytest
 
-from robomodel.bench.rmrc import RMRCSettings, perturbed_robot
+from robomodel.bench.studies.rmrc import RMRCSettings, perturbed_robot
 from robomodel.errors import ConfigError
 from robomodel.robots import load
 
@@ -73,7 +73,7 @@ def test_the_study_arms_keep_their_constants_and_settings():
 def test_any_robot_gets_constants_derived_from_its_model(tmp_path):
     import shutil
 
-    from robomodel.bench.rmrc import HOME_CANDIDATES
+    from robomodel.bench.studies.rmrc import HOME_CANDIDATES
     from robomodel.robots import urdf_path
 
     path = tmp_path / "ur10.urdf"

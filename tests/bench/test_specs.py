@@ -22,12 +22,13 @@ from hypothesis import given
 from hypothesis import strategies as st
 from jsonschema import Draft202012Validator
 
-from robomodel.bench import adaptation, forward_dynamics, ik_study, regression, rmrc, specs
-from robomodel.bench.adaptation import AdaptationSettings
-from robomodel.bench.forward_dynamics import StudySpec
-from robomodel.bench.ik_study import IkStudySpec
-from robomodel.bench.regression import RegressionSpec
-from robomodel.bench.rmrc import RMRCSettings
+from robomodel.bench import specs
+from robomodel.bench.studies import adaptation, forward_dynamics, ik_study, regression, rmrc
+from robomodel.bench.studies.adaptation import AdaptationSettings
+from robomodel.bench.studies.forward_dynamics import StudySpec
+from robomodel.bench.studies.ik_study import IkStudySpec
+from robomodel.bench.studies.regression import RegressionSpec
+from robomodel.bench.studies.rmrc import RMRCSettings
 from robomodel.errors import ConfigError
 
 DOCS = Path(__file__).resolve().parents[2] / "docs"

@@ -8,9 +8,9 @@ import numpy as np
 import pytest
 from typer.testing import CliRunner
 
-from robomodel.bench import tracking
 from robomodel.bench.engine import run
-from robomodel.bench.tracking import TrackingSpec, TrackingStudy, run_tracking
+from robomodel.bench.studies import tracking
+from robomodel.bench.studies.tracking import TrackingSpec, TrackingStudy, run_tracking
 from robomodel.cli import app
 from robomodel.errors import ConfigError
 

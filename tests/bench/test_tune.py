@@ -6,7 +6,7 @@ import optuna
 import pytest
 
 from robomodel.bench import tune as tune_module
-from robomodel.bench.forward_dynamics import StudySpec, cells
+from robomodel.bench.studies.forward_dynamics import StudySpec, cells
 from robomodel.bench.tune import tune
 from robomodel.errors import ConfigError
 from robomodel.eval import protocols
@@ -34,7 +34,7 @@ def small(monkeypatch):
 
 
 def test_tuning_never_touches_the_test_trajectories(small, tmp_path):
-    from robomodel.bench.forward_dynamics import load_dataset
+    from robomodel.bench.studies.forward_dynamics import load_dataset
 
     data = load_dataset("kuka")
     tuned, summary = tune(SPEC, "lwbr", 3, pool=(7, 8, 9))

@@ -38,7 +38,10 @@ def _fake_run(calls: list[dict[str, Any]]) -> Any:
     [
         (["bench", "regression", "--dataset", "kuka"], "robomodel.bench.engine.run"),
         (["bench", "ik-study", "--tables", "encoding"], "robomodel.bench.engine.run"),
-        (["bench", "forward-dynamics", "--dataset", "kuka"], "robomodel.bench.runner.run_study"),
+        (
+            ["bench", "forward-dynamics", "--dataset", "kuka"],
+            "robomodel.bench.studies.forward_dynamics.runner.run_study",
+        ),
     ],
 )
 def test_the_engine_options_reach_the_engine(tmp_path, monkeypatch, args, target):
@@ -62,7 +65,9 @@ def test_a_benchmark_writes_under_results_by_default(tmp_path, monkeypatch):
 
 def test_folds_0_runs_every_fold_in_forward_dynamics_as_in_regression(tmp_path, monkeypatch):
     calls: list[dict[str, Any]] = []
-    monkeypatch.setattr("robomodel.bench.runner.run_study", _fake_run(calls))
+    monkeypatch.setattr(
+        "robomodel.bench.studies.forward_dynamics.runner.run_study", _fake_run(calls)
+    )
     args = ["bench", "forward-dynamics", "--dataset", "kuka", "--out", str(tmp_path)]
     for folds, expected in (("0", None), ("2", (0, 1))):
         result = runner.invoke(app, [*args, "--folds", folds, "--quiet"])

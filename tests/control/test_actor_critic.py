@@ -3,7 +3,7 @@
 import numpy as np
 import pytest
 
-from robomodel.bench.tracking import run_episode
+from robomodel.bench.studies.tracking import run_episode
 from robomodel.control.actor_critic import ActorCritic
 from robomodel.envs import TrackingEnv
 from robomodel.errors import ConfigError

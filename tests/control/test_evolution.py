@@ -5,7 +5,7 @@ import itertools
 import numpy as np
 import pytest
 
-from robomodel.bench.tracking import GAINS, run_episode
+from robomodel.bench.studies.tracking import GAINS, run_episode
 from robomodel.control import PD
 from robomodel.control.evolution import NeuroEvolution
 from robomodel.envs import TrackingEnv

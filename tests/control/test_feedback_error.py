@@ -3,7 +3,7 @@
 import numpy as np
 import pytest
 
-from robomodel.bench.tracking import GAINS, run_episode
+from robomodel.bench.studies.tracking import GAINS, run_episode
 from robomodel.control import PD
 from robomodel.control.feedback_error import FeedbackErrorLearning, FeedbackErrorRegression
 from robomodel.envs import TrackingEnv
@@ -62,7 +62,7 @@ def test_a_learner_without_partial_fit_raises():
 
 def test_fel_issgpr_with_the_bench_settings_is_stable_and_beats_pd():
     # At noise_std 0.5 this learner went unstable within one episode (tens of times PD).
-    from robomodel.bench.tracking import make_controller
+    from robomodel.bench.studies.tracking import make_controller
 
     env = TrackingEnv("anthropomorphic-3r", duration=1.5)
     kp, kd = GAINS["anthropomorphic-3r"]
@@ -76,7 +76,7 @@ def test_fel_issgpr_with_the_bench_settings_is_stable_and_beats_pd():
 def test_fel_lwpr_with_the_bench_settings_is_stable_beats_pd_and_stays_small():
     # At the reference settings ("auto" input scales of the first batch, init_S2 1e-10) this
     # loop grew thousands of fields per output and diverged on new trajectories.
-    from robomodel.bench.tracking import make_controller
+    from robomodel.bench.studies.tracking import make_controller
 
     env = TrackingEnv("planar-3r", duration=1.5)
     kp, kd = GAINS["planar-3r"]

@@ -34,7 +34,7 @@ def test_identification_with_the_controller_in_the_loop_beats_pd_data_alone():
     # The bench's ct-learned on short episodes: fitted on PD's identification episodes only,
     # the model is asked for accelerations PD never produced; rounds with computed torque
     # in the loop cover them, and the controller then beats PD on a train trajectory.
-    from robomodel.bench.tracking import GAINS, _learned_ct, run_episode
+    from robomodel.bench.studies.tracking import GAINS, _learned_ct, run_episode
     from robomodel.control import PD
     from robomodel.envs import TrackingEnv
 

@@ -3,7 +3,7 @@
 import numpy as np
 import pytest
 
-from robomodel.bench.tracking import GAINS, run_episode
+from robomodel.bench.studies.tracking import GAINS, run_episode
 from robomodel.control.qlearning import KD_STEPS, KP_STEPS, QLearningGains
 from robomodel.envs import TrackingEnv
 from robomodel.errors import ConfigError

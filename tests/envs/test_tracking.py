@@ -108,7 +108,7 @@ def test_the_study_arms_keep_their_constants():
 def test_any_robot_is_tracked_with_constants_derived_from_its_model(tmp_path):
     import shutil
 
-    from robomodel.bench.tracking import BANDWIDTH_HZ, DAMPING_RATIO, INERTIA_FLOOR, gains
+    from robomodel.bench.studies.tracking import BANDWIDTH_HZ, DAMPING_RATIO, INERTIA_FLOOR, gains
     from robomodel.robots import urdf_path
 
     path = tmp_path / "ur10.urdf"

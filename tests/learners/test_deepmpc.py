@@ -223,7 +223,7 @@ def test_bad_input_raises_named_errors(models, data) -> None:
 
 
 def test_cutting_bench_registry_builds_the_three_variants() -> None:
-    from robomodel.bench.cutting import DEFAULT_MODELS, MODELS
+    from robomodel.bench.studies.cutting_prediction import DEFAULT_MODELS, MODELS
 
     for name in ("deepmpc", "deepmpc-no-recurrence", "deepmpc-random-init"):
         model = MODELS[name](7)

@@ -153,7 +153,7 @@ def test_names_filter_by_tags_and_unknown_names_are_config_errors() -> None:
 
 
 def test_studies_choose_their_learners_by_tag() -> None:
-    from robomodel.bench import adaptation, rmrc, tracking
+    from robomodel.bench.studies import adaptation, rmrc, tracking
 
     online = set(registry.names(online=True, sequence=False))
     assert {"issgpr", "lwpr", "rls"} <= online
@@ -212,8 +212,9 @@ def recipe_learner():
 def test_a_registered_learner_is_in_every_study_tune_and_the_help(recipe_learner, tmp_path):
     from typer.testing import CliRunner
 
-    from robomodel.bench import forward_dynamics, regression, tune
+    from robomodel.bench import tune
     from robomodel.bench.engine import run
+    from robomodel.bench.studies import forward_dynamics, regression
     from robomodel.cli import app
 
     name = recipe_learner.name

@@ -72,7 +72,7 @@ def _fit(name: str, X: np.ndarray, Y: np.ndarray) -> Any:
 
 # ----------------------------------------------------------------------------- the roster
 def test_the_roster_covers_every_learner_built_by_name() -> None:
-    from robomodel.bench import forward_dynamics
+    from robomodel.bench.studies import forward_dynamics
     from robomodel.learners import registry
 
     classes = {type(make()) for make in ROSTER.values()}

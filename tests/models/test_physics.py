@@ -4,7 +4,7 @@ from sklearn.linear_model import LinearRegression
 
 import robomodel
 from robomodel import collect
-from robomodel.bench.forward_dynamics import StudySpec, make_model
+from robomodel.bench.studies.forward_dynamics import StudySpec, make_model
 from robomodel.errors import ConfigError
 from robomodel.eval import protocols
 from robomodel.models import ForwardDynamics

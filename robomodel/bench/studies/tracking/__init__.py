@@ -298,7 +298,7 @@ def _learned_ct(
     hundreds of rad/s^2 at the start error); a GP fitted on PD's episodes falls back to its
     prior mean there, so the feedback vanishes where it is needed.
     """
-    from robomodel.bench.regression import make_learner  # the regression study's ISSGPR
+    from robomodel.bench.studies.regression import make_learner  # the regression study's ISSGPR
     from robomodel.data import Trajectory
     from robomodel.models import InverseDynamics
 
@@ -601,7 +601,7 @@ class TrackingStudy:
         out: Path,
         arrays: dict[str, dict[str, np.ndarray]],
     ) -> None:
-        from robomodel.bench.tracking_report import write_figures, write_tables
+        from robomodel.bench.studies.tracking.report import write_figures, write_tables
 
         # The controllers whose cell finished, in the spec's order.
         logs = {name: arrays[name] for name in self.spec.controllers if name in arrays}

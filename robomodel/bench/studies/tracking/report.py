@@ -1,4 +1,4 @@
-"""Tables and figures of the tracking study (robomodel.bench.tracking).
+"""Tables and figures of the tracking study (robomodel.bench.studies.tracking).
 
 Both read what the study's cells give: the records, and per controller the arrays of its
 cell (``curve``: the learning curve, ratio to PD per training episode; ``t``,

@@ -613,8 +613,8 @@ class ForwardDynamicsStudy:
     def write_outputs(
         self, records: list[dict[str, Any]], out: Path, arrays: dict[str, Any]
     ) -> None:
-        from robomodel.bench.figures import write_figures
-        from robomodel.bench.tables import write_tables
+        from robomodel.bench.studies.forward_dynamics.figures import write_figures
+        from robomodel.bench.studies.forward_dynamics.tables import write_tables
 
         # The report modules take the titles: they never import this module (no cycle).
         titles = dict(LEARNER_TITLES)

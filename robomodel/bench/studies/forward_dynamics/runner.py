@@ -11,7 +11,7 @@ from __future__ import annotations
 from pathlib import Path
 
 from robomodel.bench.engine import Engine, RunSummary, machine_info, run, write_json_atomic
-from robomodel.bench.forward_dynamics import ForwardDynamicsStudy, StudySpec
+from robomodel.bench.studies.forward_dynamics import ForwardDynamicsStudy, StudySpec
 
 # machine_info lives in the engine (the tables read it too); it stays importable from here.
 __all__ = ["machine_info", "run_study", "write_json_atomic"]

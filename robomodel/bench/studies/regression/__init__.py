@@ -363,7 +363,7 @@ class RegressionStudy:
             return datasets.checksum(cell.dataset)
         if cell.dataset.startswith("simulate:"):
             return _content_digest(self.data(cell.dataset))  # what was simulated, exactly
-        from robomodel.bench.forward_dynamics import data_checksum
+        from robomodel.bench.studies.forward_dynamics import data_checksum
 
         return data_checksum(cell.dataset)
 
@@ -462,7 +462,7 @@ class RegressionStudy:
     def write_outputs(
         self, records: list[dict[str, Any]], out: Path, arrays: dict[str, Any]
     ) -> None:
-        from robomodel.bench.regression_report import write_figures, write_tables
+        from robomodel.bench.studies.regression.report import write_figures, write_tables
 
         write_tables(records, self.spec, out / "results.md")
         write_figures(records, self.spec, out)

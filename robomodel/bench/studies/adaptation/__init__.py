@@ -42,8 +42,8 @@ import numpy as np
 
 from robomodel.bench.engine import CellOutput, run
 from robomodel.bench.report import pyplot, save_figure, select, write_markdown
-from robomodel.bench.rmrc import Progress, run_trial
 from robomodel.bench.specs import SEED, check, integer, number, record, string
+from robomodel.bench.studies.rmrc import Progress, run_trial
 from robomodel.control.rmrc import RMRC, AdaptiveRMRC, MinimumJerkReference, RobotKinematics
 from robomodel.envs import ReachingEnv
 from robomodel.errors import ConfigError

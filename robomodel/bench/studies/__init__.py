@@ -1,0 +1,1 @@
+"""The studies: one package per study, with its spec, cells and report."""
