@@ -78,6 +78,7 @@ nav:
   - Guide:
       - Robots, plants and data: robots.md
       - Learners: learners.md
+      - Controllers: controllers.md
       - Forward dynamics: forward-dynamics.md
       - The regression family: regression.md
       - Inverse kinematics: ik.md

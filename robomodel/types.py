@@ -7,7 +7,8 @@ that learns between episodes reads an :class:`EpisodeLike` without importing
 ``envs``; a model holds a :class:`Learner` (anything with scikit-learn's
 ``fit`` / ``predict``) and a :class:`RobotLike` (anything with a
 :class:`~robomodel.robots.Robot`'s kinematics and dynamics) without knowing
-which one.
+which one; a computed-torque controller holds an :class:`InverseDynamicsLike`
+(a fitted inverse-dynamics model, or anything with its ``predict_arrays``).
 
 The Protocols are structural: a class satisfies one by having its members,
 without inheriting from it. They are ``runtime_checkable``, so
@@ -25,6 +26,7 @@ from numpy.typing import ArrayLike
 
 __all__ = [
     "EpisodeLike",
+    "InverseDynamicsLike",
     "Learner",
     "LimitsLike",
     "OnlineLearner",
@@ -110,6 +112,18 @@ class OnlineLearner(Learner, Protocol):
     """
 
     def partial_fit(self, X: ArrayLike, y: ArrayLike, /) -> Self: ...
+
+
+@runtime_checkable
+class InverseDynamicsLike(Protocol):
+    """What a controller calls of an inverse-dynamics model: tau from arrays, at its rate.
+
+    ``predict_arrays(q, dq, ddq)`` takes (N, n) arrays (one row a sample; a single (n,)
+    sample is one row) and returns the torques (N, n) N m, checking no labels: the fast
+    path of :class:`robomodel.models.InverseDynamics` and its physics-informed variants.
+    """
+
+    def predict_arrays(self, q: np.ndarray, dq: np.ndarray, ddq: np.ndarray, /) -> np.ndarray: ...
 
 
 @runtime_checkable

@@ -20,16 +20,10 @@ from robomodel.cli._common import (
     address_option,
     console,
     engine_option,
-    err_console,
-    fail_fast_option,
-    finish_run,
     folds_option,
     jobs_option,
     progress,
     quiet_option,
-    results_option,
-    resume_option,
-    run_on_engine,
     seed_option,
     spec_option,
     status,
@@ -45,6 +39,8 @@ from robomodel.cli._robot import (
     parse_joints,
     robot_option,
 )
+from robomodel.cli._study import commands as study_commands
+from robomodel.cli._study import study_command
 from robomodel.errors import ConfigError, RobomodelError
 
 app = typer.Typer(
@@ -175,10 +171,13 @@ _FD_HELP = (
 )
 
 
-@bench_app.command(
-    "forward-dynamics", help=_fd_help(), cls=_live_help(_fd_help), no_args_is_help=True
+@study_command(
+    "forward-dynamics",
+    help=_fd_help(),
+    cls=_live_help(_fd_help),
+    seed_help="Seed of every random choice (reservoir, GP); default: the spec's, or 0.",
+    seed_default=None,
 )
-@writes(out="folder")
 def forward_dynamics_cmd(
     dataset: DatasetChoice = typer.Option(
         DatasetChoice.all, "--dataset", help="Bundled data set, or all of them."
@@ -208,93 +207,61 @@ def forward_dynamics_cmd(
         "--protocols",
         help="Comma-separated: one-step, rollout, convergence, horizons, timing (default: all).",
     ),
-    out: Path = results_option("forward-dynamics"),
-    seed: int | None = seed_option(
-        None, "Seed of every random choice (reservoir, GP); default: the spec's, or 0."
-    ),
     folds: int | None = folds_option(None),
-    jobs: int = jobs_option(),
     spec_file: Path | None = spec_option(
         "A YAML spec (e.g. written by `robomodel tune`); the options given here override it."
     ),
-    engine: EngineChoice = engine_option(),
-    address: str | None = address_option(),
-    resume: bool = resume_option(),
-    fail_fast: bool = fail_fast_option(),
-    quiet: bool = quiet_option(),
-) -> None:
+    *,
+    seed: int | None,
+) -> Any:
     from dataclasses import replace
 
     from robomodel.bench.studies.forward_dynamics import (
         DEFAULT_LEARNERS,
         PROTOCOLS,
+        ForwardDynamicsStudy,
         StudySpec,
         check_learner,
         load_dataset,
     )
     from robomodel.bench.studies.forward_dynamics import learners as fd_learners
-    from robomodel.bench.studies.forward_dynamics.runner import run_study
 
-    try:
-        chosen = _names(
-            learners,
-            "--learners",
-            (*fd_learners(), "rbd", "residual:NAME"),
-            what="learner",
-            check=check_learner,
-        )
-        chosen_protocols = _names(protocols, "--protocols", PROTOCOLS, what="protocol")
-        base = StudySpec.from_yaml(spec_file) if spec_file else StudySpec()
-        if rate is not None and not data:
-            raise ConfigError(
-                "--rate applies to a --data file that carries no timing (a .mat); the "
-                "bundled data sets have their own rates"
-            )
-        if data:
-            names: tuple[str, ...] = (str(data),)
-        elif spec_file and dataset is DatasetChoice.all:
-            names = base.datasets
-        else:
-            names = ("baxter", "kuka") if dataset is DatasetChoice.all else (dataset.value,)
-        fold_ids = base.folds
-        if folds == 0:  # every fold, whatever the spec says
-            fold_ids = None
-        elif folds is not None:
-            shortest = min(len(load_dataset(n, rate if data else None)) for n in names)
-            fold_ids = tuple(range(min(folds, shortest)))
-        spec = replace(
-            base,
-            datasets=names,
-            learners=chosen or (base.learners if spec_file else DEFAULT_LEARNERS),
-            protocols=chosen_protocols or base.protocols,
-            folds=fold_ids,
-            seed=seed if seed is not None else base.seed,
-            data_rate_hz=rate if data else base.data_rate_hz,
-        )
-        summary = run_study(
-            spec,
-            out,
-            jobs=jobs,
-            show_progress=not quiet,
-            engine=engine.value,
-            address=address,
-            resume=resume,
-            fail_fast=fail_fast,
-        )
-    except RobomodelError as error:
-        _fail(error)
-    if summary.skipped:
-        console.print(f"[dim]{len(summary.skipped)} cells were already in {out}: skipped[/]")
-    for line in summary.warnings():  # a cell file that was not used, and why
-        err_console.print(f"warning: {line}", style="yellow", markup=False, soft_wrap=True)
-    if summary.failed:
-        err_console.print(f"[bold red]{len(summary.failed)} cells failed[/]: see {out}/cells")
-    console.print((out / "results.md").read_text(), markup=False, highlight=False)
-    console.print(
-        f"[green]wrote[/] {out}/results.json, results.parquet, results.md, spec.json and figures"
+    chosen = _names(
+        learners,
+        "--learners",
+        (*fd_learners(), "rbd", "residual:NAME"),
+        what="learner",
+        check=check_learner,
     )
-    if summary.failed:
-        raise typer.Exit(code=1)
+    chosen_protocols = _names(protocols, "--protocols", PROTOCOLS, what="protocol")
+    base = StudySpec.from_yaml(spec_file) if spec_file else StudySpec()
+    if rate is not None and not data:
+        raise ConfigError(
+            "--rate applies to a --data file that carries no timing (a .mat); the "
+            "bundled data sets have their own rates"
+        )
+    if data:
+        names: tuple[str, ...] = (str(data),)
+    elif spec_file and dataset is DatasetChoice.all:
+        names = base.datasets
+    else:
+        names = ("baxter", "kuka") if dataset is DatasetChoice.all else (dataset.value,)
+    fold_ids = base.folds
+    if folds == 0:  # every fold, whatever the spec says
+        fold_ids = None
+    elif folds is not None:
+        shortest = min(len(load_dataset(n, rate if data else None)) for n in names)
+        fold_ids = tuple(range(min(folds, shortest)))
+    spec = replace(
+        base,
+        datasets=names,
+        learners=chosen or (base.learners if spec_file else DEFAULT_LEARNERS),
+        protocols=chosen_protocols or base.protocols,
+        folds=fold_ids,
+        seed=seed if seed is not None else base.seed,
+        data_rate_hz=rate if data else base.data_rate_hz,
+    )
+    return ForwardDynamicsStudy(spec)
 
 
 def _limit(value: float) -> str:
@@ -917,15 +884,13 @@ _REGRESSION_HELP = (
 )
 
 
-@bench_app.command(
+@study_command(
     "regression",
     help=_regression_help(),
     cls=_live_help(_regression_help),
-    no_args_is_help=True,
+    seed_help="Seed of the simulated data, the folds and every learner.",
 )
-@writes(out="folder")
 def regression_cmd(
-    out: Path = results_option("regression"),
     task: TaskChoice = typer.Option(TaskChoice.inverse_dynamics, "--task", help="What to learn."),
     dataset: str | None = typer.Option(None, "--dataset", help="baxter or kuka."),
     simulate: str | None = typer.Option(
@@ -955,14 +920,9 @@ def regression_cmd(
         "20 % of all samples (interpolation, the SARCOS protocol).",
     ),
     folds: int = folds_option(3),
-    seed: int = seed_option(),
-    jobs: int = jobs_option(),
-    engine: EngineChoice = engine_option(),
-    address: str | None = address_option(),
-    resume: bool = resume_option(),
-    fail_fast: bool = fail_fast_option(),
-    quiet: bool = quiet_option(),
-) -> None:
+    *,
+    seed: int,
+) -> Any:
     from robomodel.bench.studies.regression import (
         PHYSICS,
         RegressionSpec,
@@ -972,64 +932,71 @@ def regression_cmd(
     )
     from robomodel.bench.studies.regression import learners as regression_learners
 
-    try:
-        chosen = _names(
-            learners,
-            "--learners",
-            (*regression_learners(), *PHYSICS, "residual:NAME"),
-            what="learner",
-            check=check_learner_name,
-        )
-        if simulate is not None and robot is not None:
-            raise ConfigError("--simulate is the old name of --robot: give --robot only")
-        sources = [s for s in (dataset, simulate and f"simulate:{simulate}", data) if s]
-        if len(sources) > 1:
-            raise ConfigError("give one of --dataset, --data and --robot (--simulate)")
-        if not sources:  # the robot simulated: it names itself, no override
-            sources, robot = [f"simulate:{robot or 'planar-3r'}"], None
-        name = str(sources[0])
-        base = RegressionSpec()
-        n = len(load_data(name, base.simulate_trajectories, base.simulate_duration, seed))
-        spec = RegressionSpec(
-            task=task.value,
-            datasets=(name,),
-            learners=chosen or base.learners,
-            protocol=protocol.value,
-            split=split.value,
-            folds=None
-            if not folds
-            else tuple(range(min(folds, n if split is SplitChoice.trajectory else 5))),
-            seed=seed,
-            robot=robot,
-        )
-        study = RegressionStudy(spec)
-    except RobomodelError as error:
-        _fail(error)
-    summary = run_on_engine(
-        study,
-        out,
-        engine=engine,
-        jobs=jobs,
-        address=address,
-        resume=resume,
-        fail_fast=fail_fast,
-        quiet=quiet,
+    chosen = _names(
+        learners,
+        "--learners",
+        (*regression_learners(), *PHYSICS, "residual:NAME"),
+        what="learner",
+        check=check_learner_name,
     )
-    finish_run(summary, out)
+    if simulate is not None and robot is not None:
+        raise ConfigError("--simulate is the old name of --robot: give --robot only")
+    sources = [s for s in (dataset, simulate and f"simulate:{simulate}", data) if s]
+    if len(sources) > 1:
+        raise ConfigError("give one of --dataset, --data and --robot (--simulate)")
+    if not sources:  # the robot simulated: it names itself, no override
+        sources, robot = [f"simulate:{robot or 'planar-3r'}"], None
+    name = str(sources[0])
+    base = RegressionSpec()
+    n = len(load_data(name, base.simulate_trajectories, base.simulate_duration, seed))
+    spec = RegressionSpec(
+        task=task.value,
+        datasets=(name,),
+        learners=chosen or base.learners,
+        protocol=protocol.value,
+        split=split.value,
+        folds=None
+        if not folds
+        else tuple(range(min(folds, n if split is SplitChoice.trajectory else 5))),
+        seed=seed,
+        robot=robot,
+    )
+    return RegressionStudy(spec)
 
 
-# Command groups that live in their own modules.
-from robomodel.cli.control import control_app  # noqa: E402
-from robomodel.cli.cutting import cutting_control_cmd, cutting_prediction_cmd  # noqa: E402
-from robomodel.cli.ik import _STUDY_HELP, ik_app, ik_study_cmd  # noqa: E402
+# Command groups that live in their own modules (importing them defines their studies).
+from robomodel.cli import cutting as _cutting  # noqa: E402, F401
+from robomodel.cli.control import control_app, control_bench_app  # noqa: E402
+from robomodel.cli.ik import ik_app  # noqa: E402
 
 app.add_typer(control_app, name="control")
 app.add_typer(ik_app, name="ik")
-# A benchmark run bare prints its help: it would otherwise start hours of work in
-# results/<study>; any option runs it.
-bench_app.command("cutting-prediction", no_args_is_help=True)(cutting_prediction_cmd)
-bench_app.command("cutting-control", no_args_is_help=True)(cutting_control_cmd)
-bench_app.command("ik-study", help=_STUDY_HELP, no_args_is_help=True)(ik_study_cmd)
+
+
+def _add_studies() -> None:
+    """``robomodel bench NAME`` for every study of the registry, in its order, and the older
+    commands that run the same study (``control bench rmrc``, ``ik bench``)."""
+    from robomodel.bench import registry
+
+    groups = {"control bench": control_bench_app, "ik": ik_app}
+    defined = study_commands()
+    missing = [name for name in registry.names() if name not in defined]
+    if missing:  # a registered study needs its command: a contributor's mistake, said at once
+        raise RuntimeError(f"no command defines the studies {missing}")
+    for name in registry.names():
+        entry, command = registry.get(name), defined[name]
+        # A benchmark run bare prints its help: it would otherwise start hours of work in
+        # results/<study>; any option runs it.
+        options = {"help": command.help, "no_args_is_help": True}
+        if command.cls is not None:
+            options["cls"] = command.cls
+        bench_app.command(name, **options)(command.function)
+        for alias in entry.aliases:
+            group, _, sub = alias.rpartition(" ")
+            groups[group].command(sub, **options)(command.function)
+
+
+_add_studies()
 
 
 def main() -> None:  # pragma: no cover - console entry point

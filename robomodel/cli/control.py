@@ -2,22 +2,10 @@
 
 from __future__ import annotations
 
-from pathlib import Path
+from typing import Any
 
 import typer
 
-from robomodel.cli._common import (
-    EngineChoice,
-    address_option,
-    engine_option,
-    fail_fast_option,
-    jobs_option,
-    quiet_option,
-    results_option,
-    resume_option,
-    seed_option,
-    writes,
-)
 from robomodel.cli._robot import (
     arm_alias,
     end_effector_option,
@@ -26,6 +14,8 @@ from robomodel.cli._robot import (
     pick_robot,
     robot_option,
 )
+from robomodel.cli._study import study_command
+from robomodel.control import registry as controller_registry
 from robomodel.learners import registry
 
 control_app = typer.Typer(
@@ -59,13 +49,12 @@ _RMRC_HELP = (
     "Any robot runs it: a registry name or a URDF path (--robot; --joints and --end-effector "
     "choose a URDF's chain and hand); arms without the study's constants get a home posture, "
     "babbling span and goal distances derived from the model.\n\n"
-    "Example: robomodel control bench rmrc --robot planar-3r --goals 10 --goal-sets near,far "
+    "Example: robomodel bench rmrc --robot planar-3r --goals 10 --goal-sets near,far "
     "--dynamics mlp,rbd,lwpr+online --seed 0 --out out/rmrc"
 )
 
 
-@control_bench_app.command("rmrc", help=_RMRC_HELP, no_args_is_help=True)
-@writes(out="folder")
+@study_command("rmrc", help=_RMRC_HELP, seed_help="Seed of the data, the learners and the goals.")
 def control_bench_rmrc_cmd(
     robot: str | None = robot_option(
         None,
@@ -75,11 +64,10 @@ def control_bench_rmrc_cmd(
     arm: str | None = arm_alias(),
     joints: str | None = joints_option(),
     end_effector: str | None = end_effector_option(),
-    out: Path = results_option("rmrc"),
     controllers: str = typer.Option(
         "true,constant-J,learned-J,learned,learned-fk",
         "--controllers",
-        help="Comma-separated: true, constant-J, learned-J, learned, learned-fk.",
+        help=f"Comma-separated: {controller_registry.help_text('rmrc')}.",
     ),
     jacobian: str = typer.Option(
         "xcsf",
@@ -126,52 +114,32 @@ def control_bench_rmrc_cmd(
         help="Correct the learned Jacobians online within each trial by Broyden's secant "
         "update from the measured hand motion.",
     ),
-    seed: int = seed_option(help="Seed of the data, the learners and the goals."),
-    jobs: int = jobs_option(),
-    engine: EngineChoice = engine_option(),
-    address: str | None = address_option(),
-    resume: bool = resume_option(),
-    fail_fast: bool = fail_fast_option(),
-    quiet: bool = quiet_option(),
-) -> None:
+    *,
+    seed: int,
+) -> Any:
     from robomodel.bench.studies.rmrc import CONTROLLERS, GOAL_SETS, RMRCSettings, RMRCStudy
-    from robomodel.cli._common import fail, finish_run, names, run_on_engine
-    from robomodel.errors import RobomodelError
+    from robomodel.cli._common import names
 
-    try:
-        settings = RMRCSettings(
-            pick_robot(robot, arm, "planar-3r"),
-            seed,
-            names(controllers, "--controllers", CONTROLLERS, what="controller"),
-            jacobian,
-            names(dynamics, "--dynamics"),
-            goals,
-            redundancy_goals,
-            trajectories,
-            trajectory_duration,
-            duration=duration,
-            goal_sets=names(goal_sets, "--goal-sets", GOAL_SETS, what="goal set"),
-            practice=practice,
-            reference=reference,
-            movement_time=movement_time,
-            broyden=broyden,
-            joints=parse_joints(joints),
-            end_effector=end_effector,
-        )
-        study = RMRCStudy(settings)
-    except RobomodelError as error:
-        fail(error)
-    summary = run_on_engine(
-        study,
-        out,
-        engine=engine,
-        jobs=jobs,
-        address=address,
-        resume=resume,
-        fail_fast=fail_fast,
-        quiet=quiet,
+    settings = RMRCSettings(
+        pick_robot(robot, arm, "planar-3r"),
+        seed,
+        names(controllers, "--controllers", CONTROLLERS, what="controller"),
+        jacobian,
+        names(dynamics, "--dynamics"),
+        goals,
+        redundancy_goals,
+        trajectories,
+        trajectory_duration,
+        duration=duration,
+        goal_sets=names(goal_sets, "--goal-sets", GOAL_SETS, what="goal set"),
+        practice=practice,
+        reference=reference,
+        movement_time=movement_time,
+        broyden=broyden,
+        joints=parse_joints(joints),
+        end_effector=end_effector,
     )
-    finish_run(summary, out)
+    return RMRCStudy(settings)
 
 
 _ADAPTATION_HELP = (
@@ -184,14 +152,14 @@ _ADAPTATION_HELP = (
     "cells it lacks, and --jobs 2 or --engine ray runs the two at once. Writes results.json, "
     "results.parquet, results.md, spec.json, adaptation.png, adaptation_paths.png and cells/."
     "\n\n"
-    "Example: robomodel control bench adaptation --robot planar-2r --seed 0 --out out/adaptation"
+    "Example: robomodel bench adaptation --robot planar-2r --seed 0 --out out/adaptation"
 )
 
 
-@control_bench_app.command("adaptation", help=_ADAPTATION_HELP, no_args_is_help=True)
-@writes(out="folder")
+@study_command(
+    "adaptation", help=_ADAPTATION_HELP, seed_help="Seed of the target order and sensor noise."
+)
 def control_bench_adaptation_cmd(
-    out: Path = results_option("adaptation"),
     robot: str | None = typer.Option(
         None, "--robot", help="The planar arm: planar-2r or planar-3r. Default: planar-2r."
     ),
@@ -205,46 +173,24 @@ def control_bench_adaptation_cmd(
     field: int = typer.Option(48, "--field", min=1, help="Trials with the field on."),
     after: int = typer.Option(24, "--after", min=1, help="Trials after it is switched off."),
     strength: float = typer.Option(13.0, "--strength", help="Curl field strength (N s/m)."),
-    seed: int = seed_option(help="Seed of the target order and sensor noise."),
-    jobs: int = jobs_option(),
-    engine: EngineChoice = engine_option(),
-    address: str | None = address_option(),
-    resume: bool = resume_option(),
-    fail_fast: bool = fail_fast_option(),
-    quiet: bool = quiet_option(),
-) -> None:
+    *,
+    seed: int,
+) -> Any:
     from robomodel.bench.studies.adaptation import AdaptationSettings, AdaptationStudy
-    from robomodel.cli._common import fail, finish_run, run_on_engine
-    from robomodel.errors import RobomodelError
 
-    try:
-        settings = AdaptationSettings(
-            pick_robot(robot, arm, "planar-2r"),
-            seed,
-            learner,
-            baseline,
-            field,
-            after,
-            strength=strength,
-        )
-        study = AdaptationStudy(settings)
-    except RobomodelError as error:
-        fail(error)
-    summary = run_on_engine(
-        study,
-        out,
-        engine=engine,
-        jobs=jobs,
-        address=address,
-        resume=resume,
-        fail_fast=fail_fast,
-        quiet=quiet,
+    settings = AdaptationSettings(
+        pick_robot(robot, arm, "planar-2r"),
+        seed,
+        learner,
+        baseline,
+        field,
+        after,
+        strength=strength,
     )
-    finish_run(summary, out)
+    return AdaptationStudy(settings)
 
 
-@control_bench_app.command("tracking", no_args_is_help=True)
-@writes(out="folder")
+@study_command("tracking", seed_help="Seed of the trajectories and the learners.")
 def tracking_bench_cmd(
     robot: str | None = robot_option(
         None,
@@ -257,10 +203,7 @@ def tracking_bench_cmd(
     controllers: str = typer.Option(
         "pd,ct-true,ct-learned,evolution,qlearning,actor-critic,fel-trig,fel:lwpr",
         "--controllers",
-        help="Comma-separated: pd, ct-true, ct-learned, evolution (mirrored trials), "
-        "evolution-half (the study's half step after a failed trial), qlearning, "
-        "qlearning-torque (reward with a torque cost), actor-critic, fel-trig, "
-        f"fel:LEARNER ({', '.join(registry.names(online=True, sequence=False))}).",
+        help=f"Comma-separated: {controller_registry.help_text('tracking')}.",
     ),
     episodes: str = typer.Option(
         "",
@@ -272,15 +215,9 @@ def tracking_bench_cmd(
     duration: float = typer.Option(
         3.0, "--duration", min=0.01, help="Episode length (s) at 1 kHz."
     ),
-    seed: int = seed_option(help="Seed of the trajectories and the learners."),
-    out: Path = results_option("tracking"),
-    jobs: int = jobs_option(),
-    engine: EngineChoice = engine_option(),
-    address: str | None = address_option(),
-    resume: bool = resume_option(),
-    fail_fast: bool = fail_fast_option(),
-    quiet: bool = quiet_option(),
-) -> None:
+    *,
+    seed: int,
+) -> Any:
     """Learning controllers against PD on trajectory tracking (intelligent-control study).
 
     Each learning controller trains on the train trajectory family (1 kHz, hidden
@@ -290,7 +227,7 @@ def tracking_bench_cmd(
     trajectories, feedback vs feed-forward torques). Each controller is one cell: a rerun
     on the same --out runs only the controllers it does not hold yet.
 
-    Example: robomodel control bench tracking --robot anthropomorphic-3r
+    Example: robomodel bench tracking --robot anthropomorphic-3r
     --controllers pd,fel-trig,evolution --episodes fel-trig=10,evolution=70 --out out/trk
     """
     from robomodel.bench.studies.tracking import (
@@ -299,31 +236,16 @@ def tracking_bench_cmd(
         TrackingStudy,
         parse_episodes,
     )
-    from robomodel.cli._common import fail, finish_run, names, run_on_engine
-    from robomodel.errors import RobomodelError
+    from robomodel.cli._common import names
 
-    try:
-        chosen = names(controllers, "--controllers", CONTROLLERS, what="controller")
-        spec = TrackingSpec(
-            pick_robot(robot, arm, "planar-2r"),
-            tuple(chosen),
-            parse_episodes(episodes, chosen),
-            seed,
-            duration,
-            parse_joints(joints),
-            end_effector,
-        )
-        study = TrackingStudy(spec)
-    except RobomodelError as err:
-        fail(err)
-    summary = run_on_engine(
-        study,
-        out,
-        engine=engine,
-        jobs=jobs,
-        address=address,
-        resume=resume,
-        fail_fast=fail_fast,
-        quiet=quiet,
+    chosen = names(controllers, "--controllers", CONTROLLERS, what="controller")
+    spec = TrackingSpec(
+        pick_robot(robot, arm, "planar-2r"),
+        tuple(chosen),
+        parse_episodes(episodes, chosen),
+        seed,
+        duration,
+        parse_joints(joints),
+        end_effector,
     )
-    finish_run(summary, out)
+    return TrackingStudy(spec)

@@ -3,35 +3,17 @@
 from __future__ import annotations
 
 from pathlib import Path
+from typing import Any
 
 import typer
 
-from robomodel.cli._common import (
-    EngineChoice,
-    address_option,
-    console,
-    engine_option,
-    fail,
-    fail_fast_option,
-    finish_run,
-    jobs_option,
-    names,
-    quiet_option,
-    results_option,
-    resume_option,
-    run_on_engine,
-    seed_option,
-    status,
-    writes,
-)
+from robomodel.cli._common import console, names, status
+from robomodel.cli._study import study_command
 from robomodel.envs.cutting import CONTROL_CLASSES
-from robomodel.errors import RobomodelError
 
 
-@writes(out="folder")
+@study_command("cutting-prediction", seed_help="Seed of the simulated cuts and of every model.")
 def cutting_prediction_cmd(
-    out: Path = results_option("cutting-prediction"),
-    seed: int = seed_option(help="Seed of the simulated cuts and of every model."),
     models: str = typer.Option(
         "persistence,constant-velocity,linear-ss,armax,knn,gmm-linear,gp,mlp,rnn,rnn-elman,"
         "deepmpc,deepmpc-no-recurrence,deepmpc-random-init",
@@ -50,13 +32,11 @@ def cutting_prediction_cmd(
         dir_okay=False,
         help="A cuts .npz of an earlier run instead of collecting.",
     ),
-    jobs: int = jobs_option(),
-    engine: EngineChoice = engine_option(),
-    address: str | None = address_option(),
-    resume: bool = resume_option(),
-    fail_fast: bool = fail_fast_option(),
-    quiet: bool = quiet_option(),
-) -> None:
+    *,
+    seed: int,
+    out: Path,
+    quiet: bool,
+) -> Any:
     """Predict 0.5 s of future knife positions from 0.7 s of past and the future forces.
 
     Collects about 1,500 simulated cuts of 20 materials (split 70/10/20 by class), fits
@@ -76,35 +56,19 @@ def cutting_prediction_cmd(
         prepare_cuts,
     )
 
-    try:
-        spec = CuttingPredictionSpec(
-            models=names(models, "--models", tuple(MODELS), what="model"),
-            seed=seed,
-            cuts_per_class=cuts_per_class,
-            data=None if data is None else str(data),
-        )
-        with status(quiet or data is not None, "preparing the cuts"):
-            cuts = prepare_cuts(out, spec)
-        study = CuttingPredictionStudy(spec, cuts)
-    except RobomodelError as error:
-        fail(error)
-    summary = run_on_engine(
-        study,
-        out,
-        engine=engine,
-        jobs=jobs,
-        address=address,
-        resume=resume,
-        fail_fast=fail_fast,
-        quiet=quiet,
+    spec = CuttingPredictionSpec(
+        models=names(models, "--models", tuple(MODELS), what="model"),
+        seed=seed,
+        cuts_per_class=cuts_per_class,
+        data=None if data is None else str(data),
     )
-    finish_run(summary, out)
+    with status(quiet or data is not None, "preparing the cuts"):
+        cuts = prepare_cuts(out, spec)
+    return CuttingPredictionStudy(spec, cuts)
 
 
-@writes(out="folder")
+@study_command("cutting-control", seed_help="Seed of the tuning and test items.")
 def cutting_control_cmd(
-    out: Path = results_option("cutting-control"),
-    seed: int = seed_option(help="Seed of the tuning and test items."),
     trials: int = typer.Option(5, "--trials", min=1, help="Items cut per class and controller."),
     classes: str = typer.Option(
         ",".join(CONTROL_CLASSES), "--classes", help="Comma-separated material classes (>= 5)."
@@ -123,13 +87,9 @@ def cutting_control_cmd(
     tuning_items: int = typer.Option(
         5, "--tuning-items", min=1, help="Items per class the stiffness settings are tuned on."
     ),
-    jobs: int = jobs_option(),
-    engine: EngineChoice = engine_option(),
-    address: str | None = address_option(),
-    resume: bool = resume_option(),
-    fail_fast: bool = fail_fast_option(),
-    quiet: bool = quiet_option(),
-) -> None:
+    *,
+    seed: int,
+) -> Any:
     """Cutting rate of stiffness controllers and DeepMPC on 10 simulated food classes.
 
     Tunes a class-generic stiffness setting (>= 90 % success on every class), one per haptic
@@ -146,27 +106,13 @@ def cutting_control_cmd(
 
     if model is None:
         console.print("no --model given: DeepMPC is skipped (stiffness controllers only)")
-    try:
-        spec = CuttingControlSpec(
-            seed=seed,
-            trials=trials,
-            classes=names(classes, "--classes", tuple(MATERIALS), what="material"),
-            model=None if model is None else str(model),
-            items_per_class=tuning_items,
-            horizon=horizon,
-            iterations_per_step=iterations,
-        )
-        study = CuttingControlStudy(spec)
-    except RobomodelError as error:
-        fail(error)
-    summary = run_on_engine(
-        study,
-        out,
-        engine=engine,
-        jobs=jobs,
-        address=address,
-        resume=resume,
-        fail_fast=fail_fast,
-        quiet=quiet,
+    spec = CuttingControlSpec(
+        seed=seed,
+        trials=trials,
+        classes=names(classes, "--classes", tuple(MATERIALS), what="material"),
+        model=None if model is None else str(model),
+        items_per_class=tuning_items,
+        horizon=horizon,
+        iterations_per_step=iterations,
     )
-    finish_run(summary, out)
+    return CuttingControlStudy(spec)

@@ -16,27 +16,20 @@ from rich.table import Table
 
 from robomodel.cli._common import (
     EngineChoice,
-    address_option,
     console,
-    engine_option,
     err_console,
     fail,
-    fail_fast_option,
-    finish_run,
-    jobs_option,
     names,
     old_name,
     quiet_option,
     renamed,
-    results_option,
-    resume_option,
-    run_on_engine,
     seed_option,
     split,
     status,
     writes,
 )
 from robomodel.cli._robot import robot_option
+from robomodel.cli._study import study_command
 from robomodel.errors import ConfigError, DataError, RobomodelError
 
 ik_app = typer.Typer(
@@ -46,7 +39,8 @@ ik_app = typer.Typer(
         "  robomodel ik generate --samples 100000 --out tiago.csv\n\n"
         "  robomodel ik preprocess tiago.csv --out tiago-data --curriculum 5\n\n"
         "  robomodel ik train --data tiago-data --save tiago-ik.npz\n\n"
-        "  robomodel ik bench --poses 10000 --solvers hybrid:tiago-ik.npz,tracik --out out/ik\n\n"
+        "  robomodel bench ik-bench --poses 10000 --solvers hybrid:tiago-ik.npz,tracik "
+        "--out out/ik\n\n"
         "  robomodel ik solve --pose 0.6,0.1,0.8,0,0,0,1 --solver hybrid:tiago-ik.npz"
     ),
     no_args_is_help=True,
@@ -442,15 +436,13 @@ _BENCH_HELP = (
     "and hybrid:MODEL across that many processes inside their cell (a setting of the solver "
     "measured: the table's workers column; the other solvers run in one process).\n\n"
     "Writes results.json, results.parquet, results.md, ik_errors.png and spec.json to --out.\n\n"
-    "Example: robomodel ik bench --poses 10000 --solvers hybrid:tiago-ik.npz,tracik "
+    "Example: robomodel bench ik-bench --poses 10000 --solvers hybrid:tiago-ik.npz,tracik "
     "--solver-processes 2 --out out/ik"
 )
 
 
-@ik_app.command("bench", help=_BENCH_HELP, no_args_is_help=True)
-@writes(out="folder")
+@study_command("ik-bench", help=_BENCH_HELP, seed_help="Seed of the poses.")
 def bench_cmd(
-    out: Path = results_option("ik-bench"),
     robot: str = robot_option("tiago-arm"),
     poses: int = typer.Option(1000, "--poses", min=1, help="Random reachable poses."),
     solvers: str = typer.Option("nr,lm,batch", "--solvers", help="Comma-separated solvers."),
@@ -461,51 +453,34 @@ def bench_cmd(
         help="batch and hybrid:MODEL: processes each splits its poses across, in its cell.",
     ),
     workers: int | None = old_name("--workers", "--solver-processes", min=1),
-    seed: int = seed_option(help="Seed of the poses."),
-    jobs: int = jobs_option(),
-    engine: EngineChoice = engine_option(),
-    address: str | None = address_option(),
-    resume: bool = resume_option(),
-    fail_fast: bool = fail_fast_option(),
-    quiet: bool = quiet_option(),
-) -> None:
+    *,
+    seed: int,
+    jobs: int,
+    engine: EngineChoice,
+) -> Any:
     from robomodel.bench.studies.ik_bench import SOLVERS, IkBenchSpec, IkBenchStudy
 
-    try:
-        solver_processes = renamed(
-            solver_processes, workers, new="--solver-processes", old="--workers", default=1
-        )
-        chosen = names(solvers, "--solvers", SOLVERS, what="solver")
-        spec = IkBenchSpec(
-            robot=robot,
-            n_poses=poses,
-            seed=seed,
-            solvers=chosen or IkBenchSpec.solvers,
-            solver_processes=solver_processes,
-        )
-        if len(spec.solvers) > 1 and (jobs > 1 or engine is EngineChoice.ray):
-            # A speed study: say so where the timings of one run are not comparable.
-            err_console.print(
-                "note: solvers run side by side: their timings compete for the cores "
-                "(--jobs 1 and --engine local run them one at a time)",
-                style="yellow",
-                markup=False,
-                soft_wrap=True,
-            )
-        study = IkBenchStudy(spec)
-    except RobomodelError as error:
-        fail(error)
-    summary = run_on_engine(
-        study,
-        out,
-        engine=engine,
-        jobs=jobs,
-        address=address,
-        resume=resume,
-        fail_fast=fail_fast,
-        quiet=quiet,
+    solver_processes = renamed(
+        solver_processes, workers, new="--solver-processes", old="--workers", default=1
     )
-    finish_run(summary, out)
+    chosen = names(solvers, "--solvers", SOLVERS, what="solver")
+    spec = IkBenchSpec(
+        robot=robot,
+        n_poses=poses,
+        seed=seed,
+        solvers=chosen or IkBenchSpec.solvers,
+        solver_processes=solver_processes,
+    )
+    if len(spec.solvers) > 1 and (jobs > 1 or engine is EngineChoice.ray):
+        # A speed study: say so where the timings of one run are not comparable.
+        err_console.print(
+            "note: solvers run side by side: their timings compete for the cores "
+            "(--jobs 1 and --engine local run them one at a time)",
+            style="yellow",
+            markup=False,
+            soft_wrap=True,
+        )
+    return IkBenchStudy(spec)
 
 
 _SOLVE_HELP = (
@@ -613,9 +588,8 @@ _STUDY_HELP = (
 )
 
 
-@writes(out="folder")
+@study_command("ik-study", help=_STUDY_HELP, seed_help="Seed of the samples, splits and networks.")
 def ik_study_cmd(
-    out: Path = results_option("ik-study"),
     samples: int = typer.Option(20_000, "--samples", min=100, help="Tables 4-6: FK samples."),
     samples_small: int = typer.Option(
         10_000, "--samples-small", min=100, help="Tables 2-3: FK samples."
@@ -625,36 +599,17 @@ def ik_study_cmd(
     tables: str = typer.Option(
         "encoding,scaler,network,curriculum,classic", "--tables", help="Which tables to run."
     ),
-    jobs: int = jobs_option(),
-    seed: int = seed_option(help="Seed of the samples, splits and networks."),
-    engine: EngineChoice = engine_option(),
-    address: str | None = address_option(),
-    resume: bool = resume_option(),
-    fail_fast: bool = fail_fast_option(),
-    quiet: bool = quiet_option(),
-) -> None:
+    *,
+    seed: int,
+) -> Any:
     from robomodel.bench.studies.ik_study import TABLES, IkStudy, IkStudySpec
 
-    try:
-        epochs = renamed(epochs, max_epochs, new="--epochs", old="--max-epochs", default=200)
-        spec = IkStudySpec(
-            samples=samples,
-            samples_small=samples_small,
-            max_epochs=epochs,
-            seed=seed,
-            tables=names(tables, "--tables", TABLES, what="table"),
-        )
-        study = IkStudy(spec)
-    except RobomodelError as error:
-        fail(error)
-    summary = run_on_engine(
-        study,
-        out,
-        engine=engine,
-        jobs=jobs,
-        address=address,
-        resume=resume,
-        fail_fast=fail_fast,
-        quiet=quiet,
+    epochs = renamed(epochs, max_epochs, new="--epochs", old="--max-epochs", default=200)
+    spec = IkStudySpec(
+        samples=samples,
+        samples_small=samples_small,
+        max_epochs=epochs,
+        seed=seed,
+        tables=names(tables, "--tables", TABLES, what="table"),
     )
-    finish_run(summary, out)
+    return IkStudy(spec)

@@ -11,6 +11,10 @@ safety limits on its forces).
 
 Desired trajectories that controllers and data collection share: ``minimum_jerk`` and
 ``MinimumJerkPath`` (references).
+
+The controllers the studies run, by the names their ``--controllers`` options take (``pd``,
+``fel:LEARNER``, ``learned-J``, ``deepmpc``, ...), with their classes, tags and sources:
+:mod:`robomodel.control.registry` (``from robomodel.control import registry``).
 """
 
 from __future__ import annotations

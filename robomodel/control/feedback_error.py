@@ -25,7 +25,6 @@ compute or learn anything (a NaN would otherwise enter the weights for good; see
 from __future__ import annotations
 
 from collections.abc import Sequence
-from typing import Any
 
 import numpy as np
 from sklearn.base import clone
@@ -34,6 +33,7 @@ from robomodel.control.base import Reference, finite_inputs
 from robomodel.control.dynamics_basis import DynamicsBasis
 from robomodel.control.pd import PD
 from robomodel.errors import ConfigError
+from robomodel.types import OnlineLearner
 
 __all__ = ["FeedbackErrorLearning", "FeedbackErrorRegression"]
 
@@ -128,7 +128,7 @@ class FeedbackErrorRegression:
 
     def __init__(
         self,
-        learner: Any,
+        learner: OnlineLearner,
         kp: float | Sequence[float],
         kd: float | Sequence[float],
         n_joints: int,
@@ -146,7 +146,7 @@ class FeedbackErrorRegression:
         self.pd = _pd(kp, kd, n_joints)
         self.n_joints = int(n_joints)
         self.update_every, self.gain = int(update_every), float(gain)
-        self.model: Any = None
+        self.model: OnlineLearner | None = None
         self.learning = True
         self.feedback = np.zeros(n_joints)
         self.feedforward = np.zeros(n_joints)

@@ -13,12 +13,11 @@ this controller runs simulated episodes (see :mod:`robomodel.control.base`).
 
 from __future__ import annotations
 
-from typing import Any
-
 import numpy as np
 
 from robomodel.control.base import Reference, finite_inputs, positive
 from robomodel.errors import ConfigError, DataError
+from robomodel.types import InverseDynamicsLike
 
 __all__ = ["LearnedComputedTorque"]
 
@@ -34,7 +33,11 @@ class LearnedComputedTorque:
     """
 
     def __init__(
-        self, model: Any, n_joints: int, bandwidth_hz: float = 5.0, damping: float = 1.0
+        self,
+        model: InverseDynamicsLike,
+        n_joints: int,
+        bandwidth_hz: float = 5.0,
+        damping: float = 1.0,
     ) -> None:
         bandwidth_hz, damping = positive("bandwidth_hz", bandwidth_hz), positive("damping", damping)
         if not hasattr(model, "predict_arrays"):

@@ -21,13 +21,16 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass, fields
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 from scipy.special import expit
 
 from robomodel.arrays import finite_array
 from robomodel.errors import ConfigError, DataError, ModelError
+
+if TYPE_CHECKING:
+    from robomodel.learners.neural.deepmpc import DeepMPC
 
 __all__ = ["CuttingCost", "DeepMPCRollout", "MPCOptimizer", "SawingStarts"]
 
@@ -177,7 +180,7 @@ class DeepMPCRollout:
         A fitted :class:`~robomodel.learners.neural.deepmpc.DeepMPC`.
     """
 
-    def __init__(self, model: Any) -> None:
+    def __init__(self, model: DeepMPC) -> None:
         w = model.weights()
         self.B = int(model.block_size)
         self.n_past_blocks = int(model.warmup_blocks) + 1
@@ -361,7 +364,7 @@ class MPCOptimizer:
 
     def __init__(
         self,
-        model: Any,
+        model: DeepMPC,
         cost: CuttingCost | None = None,
         horizon: int = 100,
         learning_rate: float = 1.0,

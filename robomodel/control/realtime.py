@@ -58,11 +58,14 @@ import time
 from collections.abc import Callable
 from dataclasses import dataclass
 from multiprocessing import shared_memory
-from typing import Any, Protocol
+from typing import TYPE_CHECKING, Any, Protocol
 
 import numpy as np
 
 from robomodel.errors import ConfigError
+
+if TYPE_CHECKING:
+    from robomodel.control.mpc import MPCOptimizer
 
 __all__ = ["Plant", "RealtimeResult", "harden_process", "run_realtime"]
 
@@ -405,7 +408,7 @@ def _control_loop(
         sh.close()
 
 
-def plant_axes(plant: Any) -> int:
+def plant_axes(plant: Plant) -> int:
     """Number of axes of a plant (its ``n_axes`` attribute, else 2)."""
     return int(getattr(plant, "n_axes", 2))
 
@@ -422,7 +425,7 @@ def _pick_cpus(cpus: tuple[int, int] | None) -> tuple[int | None, int | None]:
 
 
 def run_realtime(
-    optimizer: Any,
+    optimizer: MPCOptimizer,
     plant_factory: Callable[[], Plant],
     duration_s: float,
     fallback: Callable[[int, np.ndarray], np.ndarray],

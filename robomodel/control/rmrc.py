@@ -38,7 +38,7 @@ from __future__ import annotations
 
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass
-from typing import Any, NamedTuple, Protocol
+from typing import TYPE_CHECKING, Any, NamedTuple, Protocol
 
 import numpy as np
 from scipy.signal import savgol_coeffs
@@ -48,6 +48,14 @@ from robomodel.control.base import finite_inputs
 from robomodel.control.references import PEAK_SPEED, minimum_jerk
 from robomodel.errors import ConfigError, DataError, ModelError
 from robomodel.robots import Robot
+from robomodel.types import InverseDynamicsLike, Learner, OnlineLearner
+
+if TYPE_CHECKING:
+    from robomodel.models import ForwardKinematics, InverseDynamics, VelocityKinematics
+
+# What RMRC turns a joint acceleration into torques with: the true robot, a fitted
+# inverse-dynamics model, or a function (q, dq, ddq) -> tau.
+Dynamics = Robot | InverseDynamicsLike | Callable[[np.ndarray, np.ndarray, np.ndarray], np.ndarray]
 
 __all__ = [
     "RMRC",
@@ -216,9 +224,9 @@ class LearnedKinematics:
 
     def __init__(
         self,
-        velocity: Any,
+        velocity: VelocityKinematics,
         *,
-        forward: Any | None = None,
+        forward: ForwardKinematics | None = None,
         robot: Robot | None = None,
         axes: Sequence[int] = (0, 1, 2),
     ) -> None:
@@ -306,7 +314,7 @@ class BroydenKinematics:
         return J if self.correction is None else J + self.correction
 
 
-def _slope_jacobian(learner: Any, n: int) -> Callable[[np.ndarray], np.ndarray] | None:
+def _slope_jacobian(learner: Learner, n: int) -> Callable[[np.ndarray], np.ndarray] | None:
     """J(q) from a learner's local linear models on dq (XCSF's ``jacobian_function``), else None.
 
     None where the learner has no such read-out or cannot give it exactly (its conditions see
@@ -366,7 +374,7 @@ class JointTask:
 # -- dynamics ----------------------------------------------------------------------------------
 
 
-def _dynamics(model: Any) -> Callable[[np.ndarray, np.ndarray, np.ndarray], np.ndarray]:
+def _dynamics(model: Dynamics) -> Callable[[np.ndarray, np.ndarray, np.ndarray], np.ndarray]:
     if isinstance(model, Robot):
         return model.inverse_dynamics
     if hasattr(model, "predict_arrays"):
@@ -418,7 +426,7 @@ class RMRC:
     def __init__(
         self,
         kinematics: TaskKinematics,
-        dynamics: Any,
+        dynamics: Dynamics,
         *,
         secondary: JointTask | None = None,
         kp: float = 5.0,
@@ -586,7 +594,12 @@ class OnlineInverseDynamics:
     """
 
     def __init__(
-        self, model: Any, *, dt: float = 1e-3, learn_every: int = 10, window: int = 21
+        self,
+        model: InverseDynamics,
+        *,
+        dt: float = 1e-3,
+        learn_every: int = 10,
+        window: int = 21,
     ) -> None:
         learner = getattr(model, "learner_", None)
         if learner is None:
@@ -639,8 +652,8 @@ class AdaptiveRMRC(RMRC):
     def __init__(
         self,
         kinematics: TaskKinematics,
-        dynamics: Any,
-        learner: Any,
+        dynamics: Dynamics,
+        learner: OnlineLearner,
         *,
         dt: float = 1e-3,
         learn_every: int = 10,

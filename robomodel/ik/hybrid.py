@@ -9,17 +9,20 @@ reachable pose is not given up on.
 
 from __future__ import annotations
 
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 from scipy.spatial.transform import Rotation
 
 from robomodel.ik.batched import BatchIKResult, solve_batch
 
+if TYPE_CHECKING:
+    from robomodel.models import InverseKinematics
+
 __all__ = ["hybrid_solve"]
 
 
-def hybrid_solve(model: Any, pose: np.ndarray, **options: Any) -> BatchIKResult:
+def hybrid_solve(model: InverseKinematics, pose: np.ndarray, **options: Any) -> BatchIKResult:
     """Solve target poses (N, 7: position, quaternion x y z w) with ``model``'s seeds.
 
     ``options`` go to :func:`~robomodel.ik.solve_batch` (tolerance, restarts, ...).

@@ -23,17 +23,24 @@ less precise one-step prediction from clean states.
 
 from __future__ import annotations
 
-import math
 from collections.abc import Iterable, Sequence
-from dataclasses import replace
-from typing import Any, Literal
+from typing import Literal, Self
 
 import numpy as np
 from sklearn.base import clone
 
 from robomodel.data import Trajectory
 from robomodel.errors import ConfigError, DataError, ModelError
+from robomodel.models.base import (
+    RATE_TOLERANCE,
+    Model,
+    as_trajectories,
+    check_data_record,
+    data_record,
+    sampling_rate,
+)
 from robomodel.saving import Saveable
+from robomodel.types import Learner
 
 __all__ = [
     "RATE_TOLERANCE",
@@ -48,12 +55,8 @@ __all__ = [
 
 Target = Literal["delta", "absolute"]
 
-# Relative difference of sampling rates beyond which data are not what a model was fitted
-# on: a one-step model learns the increment over one period, so another rate is another map.
-RATE_TOLERANCE = 0.01
 
-
-def is_sequence_learner(learner: Any) -> bool:
+def is_sequence_learner(learner: object) -> bool:
     """Whether a learner keeps a state along a sequence (has ``reset`` and ``step``)."""
     return callable(getattr(learner, "reset", None)) and callable(getattr(learner, "step", None))
 
@@ -61,95 +64,6 @@ def is_sequence_learner(learner: Any) -> bool:
 def _inputs(traj: Trajectory) -> np.ndarray:
     """x_t = [q_t, dq_t, tau_t] for every sample, (T, 3n)."""
     return np.hstack([traj.q, traj.dq, traj.tau])
-
-
-def sampling_rate(traj: Trajectory) -> float:
-    """The trajectory's rate in Hz: its stated ``rate_hz``, else 1 / median sample interval."""
-    if traj.rate_hz is not None:
-        return float(traj.rate_hz)
-    return float(1.0 / np.median(np.diff(traj.t)))
-
-
-def _where(traj: Trajectory) -> str:
-    """How an error names a trajectory: its name and the file it came from."""
-    where = f"trajectory {traj.name!r}" if traj.name else "the trajectory"
-    return f"{where} (file {traj.source!r})" if traj.source else where
-
-
-def data_record(trajs: Sequence[Trajectory]) -> dict[str, Any]:
-    """What a model records at fit about its data: robot, joint names, rate (Hz).
-
-    Returns ``{"data_robot_": str | None, "joint_names_": tuple, "rate_hz_": float}``;
-    raises ModelError if the trajectories disagree (other joints, robots or rates), since
-    one model cannot be fitted for both.
-    """
-    names = {t.joint_names for t in trajs}
-    if len(names) != 1:
-        raise ModelError(f"trajectories have different joint names: {sorted(names)}")
-    robots = {t.robot for t in trajs}
-    if len(robots) != 1:
-        raise ModelError(
-            f"trajectories of different robots: {sorted(robots, key=str)} (None: not named)"
-        )
-    rates = [sampling_rate(t) for t in trajs]
-    low, high = min(rates), max(rates)
-    if high - low > RATE_TOLERANCE * low:
-        raise ModelError(f"trajectories have different sampling rates: {low:g} to {high:g} Hz")
-    return {"data_robot_": robots.pop(), "joint_names_": names.pop(), "rate_hz_": rates[0]}
-
-
-def check_data_record(model: Any, traj: Trajectory) -> None:
-    """Refuse ``traj`` with ModelError unless it is data of the kind ``model`` was fitted on.
-
-    Compares the trajectory's robot, joint names and sampling rate with what
-    :func:`data_record` stored at fit. Data that name no robot are refused by a
-    model fitted on a named robot (say which, or relabel them); a model that
-    records no robot accepts any. A model loaded from a file that predates these
-    records has nothing to compare and accepts the data.
-    """
-    fitted_names = getattr(model, "joint_names_", None)
-    if fitted_names is None:
-        return
-    kind = type(model).__name__
-    robot = getattr(model, "data_robot_", None)
-    fitted_rate = getattr(model, "rate_hz_", None)
-    # A loaded model's record comes from its file: check its types before comparing.
-    if not (
-        isinstance(fitted_names, tuple | list)
-        and all(isinstance(n, str) for n in fitted_names)
-        and (robot is None or isinstance(robot, str))
-        and (
-            fitted_rate is None
-            or (
-                isinstance(fitted_rate, int | float)
-                and not isinstance(fitted_rate, bool)
-                and math.isfinite(fitted_rate)
-                and fitted_rate > 0
-            )
-        )
-    ):
-        raise ModelError(
-            f"the {kind}'s record of its training data (robot, joint names, rate) is malformed: "
-            "a damaged or forged model file"
-        )
-    if robot is not None and traj.robot != robot:
-        got = "names no robot" if traj.robot is None else f"is of robot {traj.robot!r}"
-        raise ModelError(
-            f"{_where(traj)} {got}; the {kind} was fitted on {robot!r} data "
-            "(expected the same robot)"
-        )
-    if tuple(traj.joint_names) != tuple(fitted_names):
-        raise ModelError(
-            f"{_where(traj)} has joints {list(traj.joint_names)}; the {kind} was fitted on "
-            f"{list(fitted_names)} (expected the same joints, in the same order)"
-        )
-    if fitted_rate is not None:
-        rate = sampling_rate(traj)
-        if abs(rate - fitted_rate) > RATE_TOLERANCE * fitted_rate:
-            raise ModelError(
-                f"{_where(traj)} is sampled at {rate:g} Hz; the {kind} was fitted at "
-                f"{fitted_rate:g} Hz (expected within {RATE_TOLERANCE:.0%})"
-            )
 
 
 def _window(traj: Trajectory, start: int, steps: int | None) -> int:
@@ -170,13 +84,20 @@ def _rollout_nmse(model: ForwardDynamics, traj: Trajectory) -> float:
     return float(np.mean(err)) if np.all(np.isfinite(err)) else float("inf")
 
 
-class ForwardDynamics(Saveable):
+class ForwardDynamics(Saveable, Model):
     """A learned one-step model s_{t+1} = f(s_t, tau_t) of a robot arm.
+
+    The task ``forward-dynamics`` of :class:`~robomodel.models.base.Model`: inputs
+    ``q, dq, tau`` (n columns each), outputs the next state ``next_q, next_dq``;
+    :meth:`predict` gives one row fewer than the trajectory (the last sample has no
+    successor) and :meth:`targets` are ``traj.state[1:]``.
 
     Parameters
     ----------
     learner : a scikit-learn style regressor, or a sequence learner.
-        It is cloned on :meth:`fit`, so one instance can seed many models.
+        It is cloned on :meth:`fit`, so one instance can seed many models. None only
+        in the subclasses that learn no regressor (:class:`Persistence`, the
+        identified rigid body).
     target : {"delta", "absolute"}, default="delta"
         Whether the learner predicts s_{t+1} - s_t or s_{t+1}.
     state_noise : float or sequence of float, default=0.0
@@ -200,15 +121,22 @@ class ForwardDynamics(Saveable):
     ----------
     learner_ : the fitted learner.
     n_joints_ : int.
-    data_robot_, joint_names_, rate_hz_ : the robot (or None), joint names and
-        sampling rate (Hz) of the training data; :meth:`predict` and
-        :meth:`rollout` refuse data that do not match them (:meth:`check_data`),
-        and :meth:`relabel` is the deliberate way past that.
+    data_robot_, data_urdf_digest_, joint_names_, rate_hz_ : the robot (or None), the
+        SHA-256 of its URDF (or None), joint names and sampling rate (Hz) of the training
+        data (:attr:`~robomodel.models.base.Model.fitted_for`); :meth:`predict` and
+        :meth:`rollout` refuse data that do not match them
+        (:meth:`~robomodel.models.base.Model.check_data`), and
+        :meth:`~robomodel.models.base.Model.relabel` is the deliberate way past that.
     """
+
+    task = "forward-dynamics"
+    input_fields = ("q", "dq", "tau")
+    output_fields = ("next_q", "next_dq")
+    rate_matters = True
 
     def __init__(
         self,
-        learner: Any,
+        learner: Learner | None,
         target: Target = "delta",
         state_noise: float | Sequence[float] = 0.0,
         noise_validation: int = 2,
@@ -265,11 +193,9 @@ class ForwardDynamics(Saveable):
                 targets.append(s_next - s - self._nominal(x) if self.target == "delta" else s_next)
         return inputs, targets
 
-    def fit(self, trajectories: Iterable[Trajectory]) -> ForwardDynamics:
+    def fit(self, trajectories: Trajectory | Iterable[Trajectory]) -> Self:
         """Learn from the transitions of every trajectory."""
-        trajs = list(trajectories)
-        if not trajs:
-            raise ModelError("ForwardDynamics.fit needs at least one trajectory")
+        trajs = as_trajectories(trajectories, type(self).__name__)
         widths = {t.n_joints for t in trajs}
         if len(widths) != 1:
             raise ModelError(f"trajectories have different joint counts: {sorted(widths)}")
@@ -301,40 +227,8 @@ class ForwardDynamics(Saveable):
             self.noise_scores_[sigma] = float(np.mean([_rollout_nmse(self, t) for t in trajs[-k:]]))
         return min(self.noise_scores_, key=self.noise_scores_.get)
 
-    def _record_data(self, trajs: list[Trajectory]) -> None:
-        """Remember the robot, joints and rate of the training data (see data_record)."""
-        for name, value in data_record(trajs).items():
-            setattr(self, name, value)
-
-    def check_data(self, traj: Trajectory) -> None:
-        """Raise ModelError unless ``traj`` has the joint count, robot, joint names and rate
-        this model was fitted on: a model of one arm at one rate predicts nothing else."""
-        if traj.n_joints != self.n_joints_:
-            raise ModelError(
-                f"{_where(traj)} has {traj.n_joints} joints, the model was fitted on "
-                f"{self.n_joints_}"
-            )
-        check_data_record(self, traj)
-
-    def relabel(self, traj: Trajectory) -> Trajectory:
-        """``traj`` labelled with the robot, joint names and rate this model was fitted on.
-
-        The deliberate override of :meth:`check_data` (``robomodel predict
-        --allow-mismatch``): the numbers are unchanged, only what they claim to be.
-        The joint count must still match.
-        """
-        if not hasattr(self, "joint_names_") or traj.n_joints != len(self.joint_names_):
-            return traj  # nothing recorded, or a count no label fixes: check_data says so
-        return replace(
-            traj,
-            robot=self.data_robot_,
-            joint_names=tuple(self.joint_names_),
-            rate_hz=self.rate_hz_,
-        )
-
     def _check_fitted(self, traj: Trajectory) -> None:
-        if not hasattr(self, "learner_"):
-            raise ModelError("ForwardDynamics is not fitted; call fit(trajectories) first")
+        self._require_fitted()
         self.check_data(traj)
 
     def _nominal(self, x: np.ndarray) -> np.ndarray:
@@ -347,12 +241,41 @@ class ForwardDynamics(Saveable):
         return state + output if self.target == "delta" else output
 
     # --------------------------------------------------------------- prediction
-    def predict(self, traj: Trajectory) -> np.ndarray:
-        """One-step predictions of s_1 .. s_{T-1} from the true s_t, tau_t: (T-1, 2n)."""
-        self._check_fitted(traj)
-        x = _inputs(traj)[:-1]
+    def predict(self, traj: Trajectory, *, allow_mismatch: bool = False) -> np.ndarray:
+        """One-step predictions of s_1 .. s_{T-1} from the true s_t, tau_t: (T-1, 2n).
+
+        ModelError for data of another robot, other joints or another rate than the
+        training data, unless ``allow_mismatch``
+        (:meth:`~robomodel.models.base.Model.relabel`).
+        """
+        return super().predict(traj, allow_mismatch=allow_mismatch)
+
+    def _predict(self, traj: Trajectory) -> np.ndarray:
+        return self._one_step(_inputs(traj)[:-1], traj.state[:-1])
+
+    def _one_step(self, x: np.ndarray, state: np.ndarray) -> np.ndarray:
+        """The next states (N, 2n) from rows x = [s, tau] (N, 3n) and their states s."""
         output = np.asarray(self.learner_.predict(x)) + self._nominal(x)
-        return self._to_state(output, traj.state[:-1])
+        return self._to_state(output, state)
+
+    def predict_arrays(self, q: np.ndarray, dq: np.ndarray, tau: np.ndarray) -> np.ndarray:
+        """The next state [q, dq] (N, 2n) of every row of q, dq, tau (N, n), no labels checked.
+
+        For a sequence learner the rows are one sequence in time order, its state reset
+        at the first (as :meth:`predict` runs a trajectory).
+        """
+        self._require_fitted()
+        q, dq, tau = self._rows(q, dq, tau)
+        state = np.hstack([q, dq])
+        return self._one_step(np.hstack([state, tau]), state)
+
+    def input_arrays(self, traj: Trajectory) -> dict[str, np.ndarray]:
+        """q, dq, tau of every sample that has a successor: (T-1, n) each."""
+        return {"q": traj.q[:-1], "dq": traj.dq[:-1], "tau": traj.tau[:-1]}
+
+    def targets(self, traj: Trajectory) -> np.ndarray:
+        """The true next states s_1 .. s_{T-1}: (T-1, 2n)."""
+        return traj.state[1:]
 
     def rollout(
         self, traj: Trajectory, start: int = 0, steps: int | None = None, warmup: int = 0
@@ -403,26 +326,23 @@ class ForwardDynamics(Saveable):
 class Persistence(ForwardDynamics):
     """The trivial baseline s_{t+1} = s_t; any learner must beat it."""
 
+    _fitted_by = "n_joints_"
+
     def __init__(self) -> None:
         super().__init__(learner=None, target="delta")
 
-    def fit(self, trajectories: Iterable[Trajectory]) -> Persistence:
-        trajs = list(trajectories)
-        if not trajs:
-            raise ModelError("Persistence.fit needs at least one trajectory")
+    def fit(self, trajectories: Trajectory | Iterable[Trajectory]) -> Self:
+        trajs = as_trajectories(trajectories, type(self).__name__)
         self.n_joints_ = trajs[0].n_joints
         self._record_data(trajs)
         self.learner_ = None
         return self
 
-    def _check_fitted(self, traj: Trajectory) -> None:
-        if not hasattr(self, "n_joints_"):
-            raise ModelError("Persistence is not fitted; call fit(trajectories) first")
-        self.check_data(traj)
-
-    def predict(self, traj: Trajectory) -> np.ndarray:
-        self._check_fitted(traj)
+    def _predict(self, traj: Trajectory) -> np.ndarray:
         return traj.state[:-1].copy()
+
+    def _one_step(self, x: np.ndarray, state: np.ndarray) -> np.ndarray:
+        return state.copy()
 
     def rollout(
         self, traj: Trajectory, start: int = 0, steps: int | None = None, warmup: int = 0

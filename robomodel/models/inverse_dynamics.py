@@ -21,7 +21,7 @@ raw differences.
 from __future__ import annotations
 
 from collections.abc import Iterable
-from typing import Any
+from typing import Self
 
 import numpy as np
 import pinocchio as pin
@@ -29,24 +29,33 @@ from sklearn.base import clone
 
 from robomodel.data import Trajectory
 from robomodel.data.filters import acceleration
-from robomodel.errors import ConfigError, ModelError
-from robomodel.models.forward_dynamics import check_data_record
-from robomodel.robots import Robot, from_urdf_text, is_registered, resolve
-from robomodel.robots import load as load_robot
+from robomodel.errors import ConfigError
+from robomodel.models.base import Model, as_trajectories
+
+# The record of a model's nominal robot lives in models.base; these names, once defined
+# here, are re-exported for the code that imports them from this module.
+from robomodel.models.base import keep_robot_record as keep_robot_record
+from robomodel.models.base import rebuild_robot as rebuild_robot
+from robomodel.models.base import robot_record as robot_record
+from robomodel.robots import Robot, resolve
 from robomodel.saving import Saveable
+from robomodel.types import Learner
 
 __all__ = ["InverseDynamics", "ResidualInverseDynamics", "RigidBodyDynamics"]
 
 
-def _as_list(trajs: Iterable[Trajectory] | Trajectory) -> list[Trajectory]:
-    out = [trajs] if isinstance(trajs, Trajectory) else list(trajs)
-    if not out:
-        raise ConfigError("fit needs at least one trajectory")
-    return out
+class _TorqueModel(Saveable, Model):
+    """What every inverse-dynamics model shares: features, targets, the record.
 
+    The task ``inverse-dynamics`` of :class:`~robomodel.models.base.Model`: inputs
+    ``q, dq, ddq`` (n columns each), outputs ``tau``; the record holds the robot and
+    joints (and the rate the data state), and only those are checked: tau = f(q, dq, ddq)
+    does not depend on how often it was sampled.
+    """
 
-class _TorqueModel(Saveable):
-    """What every inverse-dynamics model shares: features, per-joint errors."""
+    task = "inverse-dynamics"
+    input_fields = ("q", "dq", "ddq")
+    output_fields = ("tau",)
 
     window: int = 11
     order: int = 3
@@ -55,29 +64,18 @@ class _TorqueModel(Saveable):
         """q, dq, ddq (T, n) each; ddq recorded or Savitzky-Golay on dq."""
         return np.asarray(traj.q), np.asarray(traj.dq), acceleration(traj, self.window, self.order)
 
-    def predict_arrays(self, q: np.ndarray, dq: np.ndarray, ddq: np.ndarray) -> np.ndarray:
-        raise NotImplementedError
+    def input_arrays(self, traj: Trajectory) -> dict[str, np.ndarray]:
+        """q, dq, ddq (T, n) each (:meth:`features`)."""
+        return dict(zip(self.input_fields, self.features(traj), strict=True))
 
-    def _record_data(self, trajs: list[Trajectory]) -> None:
-        """Remember the training data's joint names and robot; :meth:`predict` checks them.
+    def targets(self, traj: Trajectory) -> np.ndarray:
+        """The recorded torques tau (T, n)."""
+        return np.asarray(traj.tau)
 
-        No rate: tau = f(q, dq, ddq) does not depend on how often it was sampled.
-        """
-        names = {t.joint_names for t in trajs}
-        robots = {t.robot for t in trajs}
-        if len(names) != 1 or len(robots) != 1:
-            raise ModelError(
-                f"trajectories of different joints or robots: {sorted(names)}, "
-                f"{sorted(robots, key=str)}"
-            )
-        self.joint_names_ = names.pop()
-        self.data_robot_ = robots.pop()
-
-    def predict(self, traj: Trajectory) -> np.ndarray:
+    def predict(self, traj: Trajectory, *, allow_mismatch: bool = False) -> np.ndarray:
         """tau (T, n) for every sample of ``traj``; ModelError if ``traj`` is of another
-        robot or other joints than the training data."""
-        check_data_record(self, traj)
-        return self.predict_arrays(*self.features(traj))
+        robot or other joints than the training data (unless ``allow_mismatch``)."""
+        return super().predict(traj, allow_mismatch=allow_mismatch)
 
 
 class InverseDynamics(_TorqueModel):
@@ -87,16 +85,18 @@ class InverseDynamics(_TorqueModel):
     not recorded.
     """
 
-    def __init__(self, learner: Any, window: int = 11, order: int = 3) -> None:
+    def __init__(self, learner: Learner, window: int = 11, order: int = 3) -> None:
         self.learner = learner
         self.window = window
         self.order = order
 
-    def _targets(self, q: np.ndarray, dq: np.ndarray, ddq: np.ndarray, tau: np.ndarray):
+    def _targets(
+        self, q: np.ndarray, dq: np.ndarray, ddq: np.ndarray, tau: np.ndarray
+    ) -> np.ndarray:
         return tau
 
-    def fit(self, trajs: Iterable[Trajectory] | Trajectory) -> InverseDynamics:
-        trajs = _as_list(trajs)
+    def fit(self, trajs: Trajectory | Iterable[Trajectory]) -> Self:
+        trajs = as_trajectories(trajs, type(self).__name__)
         X, Y = [], []
         for traj in trajs:
             q, dq, ddq = self.features(traj)
@@ -107,19 +107,11 @@ class InverseDynamics(_TorqueModel):
         self.learner_ = clone(self.learner).fit(np.vstack(X), np.vstack(Y))
         return self
 
-    def _check(self, q: np.ndarray) -> None:
-        if not hasattr(self, "learner_"):
-            raise ModelError("the model is not fitted")
-        if q.shape[-1] != self.n_joints_:
-            raise ModelError(f"the model was fitted on {self.n_joints_} joints, got {q.shape[-1]}")
-
     def predict_arrays(self, q: np.ndarray, dq: np.ndarray, ddq: np.ndarray) -> np.ndarray:
-        """tau (N, n) from (N, n) arrays."""
-        q = np.atleast_2d(q)
-        self._check(q)
-        return np.asarray(
-            self.learner_.predict(np.hstack([q, np.atleast_2d(dq), np.atleast_2d(ddq)]))
-        )
+        """tau (N, n) from (N, n) arrays, no labels checked."""
+        self._require_fitted()
+        q, dq, ddq = self._rows(q, dq, ddq)
+        return np.asarray(self.learner_.predict(np.hstack([q, dq, ddq])))
 
 
 def nominal_robot(robot: Robot | str, joint_names: tuple[str, ...]) -> Robot:
@@ -131,51 +123,6 @@ def nominal_robot(robot: Robot | str, joint_names: tuple[str, ...]) -> Robot:
         # Dynamics use no end effector: a URDF chain ending in several frames is no error.
         return resolve(robot, joint_names, any_tip=True)
     return Robot(robot.model, joint_names, robot.end_effector, robot.name, robot.source, robot.urdf)
-
-
-def robot_record(robot: Robot) -> dict[str, Any]:
-    """What a saved model keeps to rebuild ``robot`` without any file (see rebuild_robot).
-
-    A registry robot is rebuilt by name. A robot of a URDF file keeps the file's text and
-    its end effector, so that a loaded model never opens a path named in a model file.
-    """
-    if is_registered(robot.name) or not robot.urdf:
-        return {}
-    return {"robot_urdf_": robot.urdf, "robot_end_effector_": robot.end_effector}
-
-
-def keep_robot_record(model: Any, robot: Robot) -> None:
-    """Set (or clear, on a refit) ``model``'s :func:`robot_record` of ``robot``."""
-    for key in ("robot_urdf_", "robot_end_effector_"):
-        if hasattr(model, key):
-            delattr(model, key)
-    for key, value in robot_record(robot).items():
-        setattr(model, key, value)
-
-
-def rebuild_robot(model: Any, name: Any, joints: Any) -> Robot:
-    """The Robot a loaded ``model`` was fitted on: from its embedded URDF, else by name.
-
-    ``joints``: the joint order (None: the robot's own). Everything comes from a file that
-    may be a stranger's: the types are checked, and a name without an embedded URDF is
-    looked up in the registry only, never opened.
-    """
-    urdf = getattr(model, "robot_urdf_", None)
-    end_effector = getattr(model, "robot_end_effector_", None)
-    if not (
-        isinstance(name, str)
-        and (joints is None or isinstance(joints, tuple | list))
-        and all(isinstance(j, str) for j in joints or ())
-        and (urdf is None or (isinstance(urdf, str) and isinstance(end_effector, str)))
-    ):
-        raise ModelError(
-            f"the {type(model).__name__}'s record of its robot (name, joints, URDF) is "
-            "malformed: the file is damaged or not robomodel's"
-        )
-    order = None if joints is None else tuple(joints)
-    if urdf is not None:
-        return from_urdf_text(urdf, order, end_effector, name=name)
-    return load_robot(name, order)
 
 
 class _NominalRobot:
@@ -206,20 +153,26 @@ class ResidualInverseDynamics(_NominalRobot, InverseDynamics):
     fitted on a URDF file saves its text and loads without the file.
     """
 
-    def __init__(self, robot: Robot | str, learner: Any, window: int = 11, order: int = 3) -> None:
+    def __init__(
+        self, robot: Robot | str, learner: Learner, window: int = 11, order: int = 3
+    ) -> None:
         self.robot = robot
         super().__init__(learner, window, order)
 
-    def fit(self, trajs: Iterable[Trajectory] | Trajectory) -> ResidualInverseDynamics:
-        trajs = _as_list(trajs)
+    def fit(self, trajs: Trajectory | Iterable[Trajectory]) -> Self:
+        trajs = as_trajectories(trajs, type(self).__name__)
         self._set_robot(self.robot, tuple(trajs[0].joint_names))
         return super().fit(trajs)
 
-    def _targets(self, q, dq, ddq, tau):
+    def _targets(
+        self, q: np.ndarray, dq: np.ndarray, ddq: np.ndarray, tau: np.ndarray
+    ) -> np.ndarray:
         return tau - self.robot_.inverse_dynamics(q, dq, ddq)
 
     def predict_arrays(self, q: np.ndarray, dq: np.ndarray, ddq: np.ndarray) -> np.ndarray:
-        q, dq, ddq = np.atleast_2d(q), np.atleast_2d(dq), np.atleast_2d(ddq)
+        """tau (N, n): the nominal model's RNEA plus the learned residual, no labels checked."""
+        self._require_fitted()
+        q, dq, ddq = self._rows(q, dq, ddq)
         return self.robot_.inverse_dynamics(q, dq, ddq) + super().predict_arrays(q, dq, ddq)
 
 
@@ -238,6 +191,8 @@ class RigidBodyDynamics(_NominalRobot, _TorqueModel):
         (relative to the mean diagonal of the normal equations, so it does not
         depend on units); friction is not pulled.
     """
+
+    _fitted_by = "parameters_"
 
     def __init__(
         self,
@@ -278,8 +233,8 @@ class RigidBodyDynamics(_NominalRobot, _TorqueModel):
         n = self.robot_.n_joints
         return np.concatenate([pi, np.zeros(2 * n)]) if self.friction else pi
 
-    def fit(self, trajs: Iterable[Trajectory] | Trajectory) -> RigidBodyDynamics:
-        trajs = _as_list(trajs)
+    def fit(self, trajs: Trajectory | Iterable[Trajectory]) -> Self:
+        trajs = as_trajectories(trajs, type(self).__name__)
         if self.alpha < 0 or self.coulomb_velocity <= 0:
             raise ConfigError("alpha must be >= 0 and coulomb_velocity > 0")
         self._set_robot(self.robot, tuple(trajs[0].joint_names))
@@ -303,7 +258,7 @@ class RigidBodyDynamics(_NominalRobot, _TorqueModel):
         return self
 
     def predict_arrays(self, q: np.ndarray, dq: np.ndarray, ddq: np.ndarray) -> np.ndarray:
-        if not hasattr(self, "parameters_"):
-            raise ModelError("the model is not fitted")
-        q, dq, ddq = np.atleast_2d(q), np.atleast_2d(dq), np.atleast_2d(ddq)
+        """tau (N, n) of the identified parameters, no labels checked."""
+        self._require_fitted()
+        q, dq, ddq = self._rows(q, dq, ddq)
         return (self._regressor(q, dq, ddq) @ self.parameters_).reshape(len(q), -1)

@@ -36,17 +36,25 @@ mean rotation angle (rad).
 from __future__ import annotations
 
 import csv
-from collections.abc import Callable, Sequence
+from collections.abc import Callable, Iterable, Sequence
 from dataclasses import asdict, dataclass
 from pathlib import Path
-from typing import Any
+from typing import Any, Self
 
 import numpy as np
 from scipy.spatial.transform import Rotation
 
+from robomodel.data import Trajectory
 from robomodel.data.encodings import encode
-from robomodel.data.preprocess import make_scaler
+from robomodel.data.preprocess import make_scaler, split
 from robomodel.errors import ConfigError, ModelError
+from robomodel.models.base import (
+    Model,
+    _where,
+    as_trajectories,
+    keep_robot_record,
+    rebuild_robot,
+)
 from robomodel.robots import resolve
 from robomodel.robots.batch import BatchKinematics
 from robomodel.saving import Saveable, register
@@ -54,6 +62,17 @@ from robomodel.saving import Saveable, register
 __all__ = ["LOSSES", "InverseKinematics", "TrainingConfig"]
 
 LOSSES = ("joint", "pose", "joint+pose")
+
+
+def _are_trajectories(validation: object) -> bool:
+    """Whether validation data are trajectories (rather than a (q, pose) pair of arrays)."""
+    if isinstance(validation, Trajectory):
+        return True
+    return (
+        isinstance(validation, Iterable)
+        and not isinstance(validation, np.ndarray)
+        and all(isinstance(v, Trajectory) for v in validation)
+    )
 
 
 @register
@@ -89,8 +108,14 @@ class TrainingConfig:
             raise ConfigError("rho and joint_weight must be >= 0")
 
 
-class InverseKinematics(Saveable):
+class InverseKinematics(Saveable, Model):
     """q = f(pose) for ``robot``, learned by a PyTorch network.
+
+    The task ``inverse-kinematics`` of :class:`~robomodel.models.base.Model`: inputs the
+    end-effector ``pose`` (7 columns: position, quaternion x y z w), outputs ``q`` (the
+    robot's joints, in its order). A trajectory's poses are its recorded ones, else the
+    robot's forward kinematics of its q; :meth:`targets` are its q. ``predict(pose)``
+    with an array, as in earlier versions, is :meth:`predict_arrays`.
 
     Parameters
     ----------
@@ -103,8 +128,14 @@ class InverseKinematics(Saveable):
     scaler : input scaler (:func:`robomodel.data.preprocess.make_scaler`).
     network_params : keyword arguments of the network.
     config : :class:`TrainingConfig`.
-    seed : seeds the network's initialisation and the batch order.
+    seed : seeds the network's initialisation and the batch order (and the validation
+        samples :meth:`fit` holds out when given none).
     """
+
+    task = "inverse-kinematics"
+    input_fields = ("pose",)
+    output_fields = ("q",)
+    _fitted_by = "net_"
 
     def __init__(
         self,
@@ -146,25 +177,71 @@ class InverseKinematics(Saveable):
 
     def fit(
         self,
-        q: np.ndarray,
-        pose: np.ndarray,
-        validation: tuple[np.ndarray, np.ndarray],
+        trajectories: Trajectory | Iterable[Trajectory] | np.ndarray | None = None,
+        pose: np.ndarray | None = None,
+        validation: tuple[np.ndarray, np.ndarray] | Trajectory | Iterable[Trajectory] | None = None,
         parts: Sequence[np.ndarray] | None = None,
         log: str | Path | None = None,
         progress: Callable[[dict[str, float]], None] | None = None,
-    ) -> InverseKinematics:
-        """Train on joints ``q`` (N, n) and their poses (N, 7); validate on ``validation``.
+        *,
+        q: np.ndarray | None = None,
+    ) -> Self:
+        """Train on the joints of every sample and their poses; validate on ``validation``.
 
-        ``parts``: nested index arrays into the training set (a curriculum),
-        easiest first; ``log``: a CSV file of the per-epoch history (and, when the
-        tensorboard package is installed, the same as scalars in ``LOG.tensorboard/``);
-        ``progress``: called with each epoch's history row.
+        Two forms. ``fit(trajectories)``: the q of every sample of a Trajectory or an
+        iterable of them, with its recorded pose (else the robot's forward kinematics of
+        q); their joints must be the robot's, in its order. ``fit(q, pose, validation)``
+        (the form of earlier versions; ``q=`` also by keyword): joints ``q`` (N, n) and
+        their poses (N, 7).
+
+        ``validation``: trajectories, a pair (q, pose) of arrays, or None: a seeded 10 %
+        of the training samples (``seed``), which then do not train. ``parts``: nested
+        index arrays into the training set (a curriculum), easiest first; ``log``: a CSV
+        file of the per-epoch history (and, when the tensorboard package is installed,
+        the same as scalars in ``LOG.tensorboard/``); ``progress``: called with each
+        epoch's history row.
         """
-        import torch
+        if q is not None:
+            if trajectories is not None:
+                raise ConfigError("give the training data once: trajectories or q=, not both")
+            trajectories = q
+        if trajectories is None:
+            raise ConfigError("fit needs trajectories, or joints q and their poses")
+        self._set_robot()
+        trajs = None
+        if pose is None:
+            trajs = as_trajectories(trajectories, type(self).__name__)
+            for traj in trajs:
+                self._check_joints(traj)
+            q_train = np.vstack([t.q for t in trajs])
+            pose_train = np.vstack([self._poses(t) for t in trajs])
+        else:
+            q_train, pose_train = trajectories, pose
+        if validation is None:
+            if parts is not None:
+                raise ConfigError(
+                    "a curriculum's parts index the training samples: give validation data"
+                )
+            held = split(q_train, pose_train, (0.9, 0.1, 0.0), seed=self.seed)
+            (q_train, pose_train), validation = held["train"], held["validation"]
+        elif _are_trajectories(validation):
+            checked = as_trajectories(validation, type(self).__name__)
+            for traj in checked:
+                self._check_joints(traj)
+            validation = (
+                np.vstack([t.q for t in checked]),
+                np.vstack([self._poses(t) for t in checked]),
+            )
+        self._train(q_train, pose_train, validation, parts, log, progress)
+        if trajs is not None:
+            self._record_data(trajs)
+        else:  # arrays name no robot nor rate: the record is the robot's joints
+            self.data_robot_, self.data_urdf_digest_, self.rate_hz_ = None, None, None
+            self.joint_names_ = self.robot_.joint_names
+        self.n_joints_ = self.robot_.n_joints
+        return self
 
-        cfg = self.config
-        from robomodel.models.inverse_dynamics import keep_robot_record
-
+    def _set_robot(self) -> None:
         self.robot_ = resolve(self.robot)
         keep_robot_record(self, self.robot_)
         if hasattr(self, "robot_urdf_"):  # the chain's joints, to rebuild it in that order
@@ -172,6 +249,33 @@ class InverseKinematics(Saveable):
         elif hasattr(self, "robot_joints_"):
             del self.robot_joints_
         self.kinematics_ = BatchKinematics(self.robot_)
+
+    def _check_joints(self, traj: Trajectory) -> None:
+        if tuple(traj.joint_names) != self.robot_.joint_names:
+            raise ModelError(
+                f"{_where(traj)} has joints {list(traj.joint_names)}; the robot "
+                f"{self.robot!r} of this InverseKinematics has {list(self.robot_.joint_names)} "
+                "(expected the same joints, in the same order)"
+            )
+
+    def _poses(self, traj: Trajectory) -> np.ndarray:
+        """(T, 7) poses of ``traj``: recorded, else the robot's forward kinematics of q."""
+        if traj.pose is not None:
+            return np.asarray(traj.pose)
+        return self.robot_.fk(np.asarray(traj.q)).as_array()
+
+    def _train(
+        self,
+        q: np.ndarray,
+        pose: np.ndarray,
+        validation: tuple[np.ndarray, np.ndarray],
+        parts: Sequence[np.ndarray] | None,
+        log: str | Path | None,
+        progress: Callable[[dict[str, float]], None] | None,
+    ) -> None:
+        import torch
+
+        cfg = self.config
         q, pose = np.asarray(q, dtype=np.float64), np.asarray(pose, dtype=np.float64)
         if q.shape[1] != self.robot_.n_joints or len(q) != len(pose):
             raise ConfigError(f"q must be (N, {self.robot_.n_joints}) beside a pose per row")
@@ -224,7 +328,6 @@ class InverseKinematics(Saveable):
         del self._objective, self._objective_val
         if log is not None:
             self._write_log(Path(log))
-        return self
 
     def _make_objective(self, pose: np.ndarray) -> Callable[[Any, Any, Any], Any]:
         """The training loss of network outputs against targets, rows ``batch`` of ``pose``."""
@@ -317,8 +420,6 @@ class InverseKinematics(Saveable):
         weights = self.__dict__.pop("net_weights_", None)
         if weights is None:
             return
-        from robomodel.models.inverse_dynamics import rebuild_robot
-
         self.robot_ = rebuild_robot(self, self.robot, getattr(self, "robot_joints_", None))
         self.kinematics_ = BatchKinematics(self.robot_)
         self.net_ = self._build(*self.n_io_)
@@ -330,12 +431,33 @@ class InverseKinematics(Saveable):
 
     # -- use --------------------------------------------------------------------------------
 
-    def predict(self, pose: np.ndarray) -> np.ndarray:
+    def predict(self, traj: Trajectory | np.ndarray, *, allow_mismatch: bool = False) -> np.ndarray:
+        """Joint values (T, n) for the poses of a trajectory (checked against the record).
+
+        An array of poses (N, 7) is the form of earlier versions: :meth:`predict_arrays`.
+        """
+        if not isinstance(traj, Trajectory):
+            return self.predict_arrays(traj)
+        return super().predict(traj, allow_mismatch=allow_mismatch)
+
+    def input_arrays(self, traj: Trajectory) -> dict[str, np.ndarray]:
+        """The poses (T, 7) of ``traj``: recorded, else the robot's forward kinematics of q."""
+        self._require_fitted()
+        return {"pose": self._poses(traj)}
+
+    def targets(self, traj: Trajectory) -> np.ndarray:
+        """The joints q (T, n) of ``traj``."""
+        return np.asarray(traj.q)
+
+    def _layout_joints(self) -> tuple[str, ...]:
+        self._require_fitted()
+        return tuple(self.robot_.joint_names)
+
+    def predict_arrays(self, pose: np.ndarray) -> np.ndarray:
         """Joint values (N, n) for target poses (N, 7), within the joint limits."""
         import torch
 
-        if not hasattr(self, "net_"):
-            raise ModelError("InverseKinematics is not fitted")
+        self._require_fitted()
         self.net_.eval()
         with torch.no_grad():
             out = self.net_(torch.as_tensor(self._inputs(pose), dtype=torch.float32)).numpy()

@@ -20,7 +20,7 @@ whose URDF is known is the textbook exercise; of a robot whose URDF is wrong
 from __future__ import annotations
 
 from collections.abc import Iterable
-from typing import Any
+from typing import Self
 
 import numpy as np
 from sklearn.base import clone
@@ -28,17 +28,12 @@ from sklearn.base import clone
 from robomodel.data import Trajectory
 from robomodel.data.filters import savgol_derivative
 from robomodel.errors import ConfigError, ModelError
+from robomodel.models.base import Model, as_trajectories
 from robomodel.robots import Robot, is_registered, resolve
 from robomodel.saving import Saveable
+from robomodel.types import Learner
 
 __all__ = ["ForwardKinematics", "VelocityKinematics"]
-
-
-def _trajs(trajs: Iterable[Trajectory] | Trajectory) -> list[Trajectory]:
-    out = [trajs] if isinstance(trajs, Trajectory) else list(trajs)
-    if not out:
-        raise ConfigError("fit needs at least one trajectory")
-    return out
 
 
 def _robot(robot: Robot | str | None, traj: Trajectory) -> Robot | None:
@@ -64,43 +59,74 @@ def _positions(traj: Trajectory, robot: Robot | None) -> np.ndarray:
     return robot.position(traj.q)
 
 
-class ForwardKinematics(Saveable):
-    """x = f(q): the end-effector position (3,) learned by ``learner``."""
+class ForwardKinematics(Saveable, Model):
+    """x = f(q): the end-effector position (3,) learned by ``learner``.
 
-    def __init__(self, learner: Any, robot: str | Robot | None = None) -> None:
+    The task ``forward-kinematics`` of :class:`~robomodel.models.base.Model`: inputs
+    ``q`` (n columns), outputs ``pose_x, pose_y, pose_z`` (m). ``predict(q)`` with an
+    array, as in earlier versions, is :meth:`predict_arrays`.
+    """
+
+    task = "forward-kinematics"
+    input_fields = ("q",)
+    output_fields = ("position",)
+
+    def __init__(self, learner: Learner, robot: str | Robot | None = None) -> None:
         self.learner = learner
         self.robot = robot
 
-    def fit(self, trajs: Iterable[Trajectory] | Trajectory) -> ForwardKinematics:
-        trajs = _trajs(trajs)
+    def fit(self, trajs: Trajectory | Iterable[Trajectory]) -> Self:
+        trajs = as_trajectories(trajs, type(self).__name__)
         robot = _robot(self.robot, trajs[0])
         X = np.vstack([t.q for t in trajs])
         Y = np.vstack([_positions(t, robot) for t in trajs])
         self.n_joints_ = X.shape[1]
+        self._record_data(trajs)
         self.learner_ = clone(self.learner).fit(X, Y)
         return self
 
     def targets(self, traj: Trajectory) -> np.ndarray:
-        """The true positions of ``traj`` (recorded, or by the robot's kinematics)."""
+        """The true positions of ``traj`` (recorded, or by the robot's kinematics): (T, 3)."""
         return _positions(traj, _robot(self.robot, traj))
 
-    def predict(self, q: np.ndarray) -> np.ndarray:
-        """(N, 3) positions for (N, n) joint values."""
-        if not hasattr(self, "learner_"):
-            raise ModelError("the model is not fitted")
-        return np.asarray(self.learner_.predict(np.atleast_2d(q)))
+    def input_arrays(self, traj: Trajectory) -> dict[str, np.ndarray]:
+        """q (T, n)."""
+        return {"q": traj.q}
+
+    def predict(self, traj: Trajectory | np.ndarray, *, allow_mismatch: bool = False) -> np.ndarray:
+        """(T, 3) positions for the samples of a trajectory (checked against the record).
+
+        An array q (N, n) is the form of earlier versions: :meth:`predict_arrays`.
+        """
+        if not isinstance(traj, Trajectory):
+            return self.predict_arrays(traj)
+        return super().predict(traj, allow_mismatch=allow_mismatch)
+
+    def predict_arrays(self, q: np.ndarray) -> np.ndarray:
+        """(N, 3) positions for (N, n) joint values, no labels checked."""
+        self._require_fitted()
+        (q,) = self._rows(q)
+        return np.asarray(self.learner_.predict(q))
 
 
-class VelocityKinematics(Saveable):
+class VelocityKinematics(Saveable, Model):
     """dx = f(q, dq): the end-effector linear velocity (3,) learned by ``learner``.
 
     The learner sees x = [q, dq] (2n columns). Targets: J(q) dq of ``robot``
     where given, else the Savitzky-Golay derivative of the recorded position
     (``window``, ``order``).
+
+    The task ``velocity-kinematics`` of :class:`~robomodel.models.base.Model`: inputs
+    ``q, dq`` (n columns each), outputs ``velocity_x, velocity_y, velocity_z`` (m/s).
+    ``predict(q, dq)`` with arrays, as in earlier versions, is :meth:`predict_arrays`.
     """
 
+    task = "velocity-kinematics"
+    input_fields = ("q", "dq")
+    output_fields = ("velocity",)
+
     def __init__(
-        self, learner: Any, robot: str | Robot | None = None, window: int = 11, order: int = 3
+        self, learner: Learner, robot: str | Robot | None = None, window: int = 11, order: int = 3
     ) -> None:
         self.learner = learner
         self.robot = robot
@@ -118,19 +144,44 @@ class VelocityKinematics(Saveable):
         dt = 1.0 / traj.rate_hz if traj.rate_hz else float(np.median(np.diff(traj.t)))
         return savgol_derivative(np.asarray(traj.pose)[:, :3], dt, self.window, self.order)
 
-    def fit(self, trajs: Iterable[Trajectory] | Trajectory) -> VelocityKinematics:
-        trajs = _trajs(trajs)
+    def fit(self, trajs: Trajectory | Iterable[Trajectory]) -> Self:
+        trajs = as_trajectories(trajs, type(self).__name__)
         X = np.vstack([np.hstack([t.q, t.dq]) for t in trajs])
         Y = np.vstack([self.targets(t) for t in trajs])
         self.n_joints_ = trajs[0].n_joints
+        self._record_data(trajs)
         self.learner_ = clone(self.learner).fit(X, Y)
         return self
 
-    def predict(self, q: np.ndarray, dq: np.ndarray) -> np.ndarray:
-        """(N, 3) end-effector velocities."""
-        if not hasattr(self, "learner_"):
-            raise ModelError("the model is not fitted")
-        return np.asarray(self.learner_.predict(np.hstack([np.atleast_2d(q), np.atleast_2d(dq)])))
+    def input_arrays(self, traj: Trajectory) -> dict[str, np.ndarray]:
+        """q, dq (T, n) each."""
+        return {"q": traj.q, "dq": traj.dq}
+
+    def predict(
+        self,
+        traj: Trajectory | np.ndarray,
+        dq: np.ndarray | None = None,
+        *,
+        allow_mismatch: bool = False,
+    ) -> np.ndarray:
+        """(T, 3) end-effector velocities for the samples of a trajectory (checked against
+        the record).
+
+        Arrays q, dq (N, n) are the form of earlier versions: :meth:`predict_arrays`.
+        """
+        if not isinstance(traj, Trajectory):
+            if dq is None:
+                raise ModelError("predict(q, dq) needs dq, or give a trajectory")
+            return self.predict_arrays(traj, dq)
+        if dq is not None:
+            raise ModelError("predict(traj) takes no dq: the trajectory has it")
+        return super().predict(traj, allow_mismatch=allow_mismatch)
+
+    def predict_arrays(self, q: np.ndarray, dq: np.ndarray) -> np.ndarray:
+        """(N, 3) end-effector velocities for (N, n) q and dq, no labels checked."""
+        self._require_fitted()
+        q, dq = self._rows(q, dq)
+        return np.asarray(self.learner_.predict(np.hstack([q, dq])))
 
     def jacobian(self, q: np.ndarray) -> np.ndarray:
         """(3, n) learned Jacobian at q (a batch (N, n) gives (N, 3, n))."""
@@ -141,6 +192,6 @@ class VelocityKinematics(Saveable):
         # Rows: for each configuration, +e_j then -e_j for every joint j.
         Q = np.repeat(rows, 2 * n, axis=0)
         DQ = np.tile(np.vstack([eye, -eye]), (len(rows), 1))
-        dx = self.predict(Q, DQ).reshape(len(rows), 2, n, 3)
+        dx = self.predict_arrays(Q, DQ).reshape(len(rows), 2, n, 3)
         J = ((dx[:, 0] - dx[:, 1]) / 2).transpose(0, 2, 1)
         return J[0] if q.ndim == 1 else J

@@ -16,20 +16,17 @@ semi-implicit Euler step, the increment a rigid-body model predicts::
 from __future__ import annotations
 
 from collections.abc import Iterable
-from typing import Any
+from typing import Any, Self
 
 import numpy as np
 
 from robomodel.data import Trajectory
-from robomodel.errors import ConfigError, ModelError
+from robomodel.errors import ConfigError
+from robomodel.models.base import as_trajectories, keep_robot_record, rebuild_robot
 from robomodel.models.forward_dynamics import ForwardDynamics, _window
-from robomodel.models.inverse_dynamics import (
-    RigidBodyDynamics,
-    keep_robot_record,
-    nominal_robot,
-    rebuild_robot,
-)
+from robomodel.models.inverse_dynamics import RigidBodyDynamics, nominal_robot
 from robomodel.robots import Robot, require_dynamics
+from robomodel.types import Learner
 
 __all__ = ["ResidualForwardDynamics", "RigidBodyForwardDynamics"]
 
@@ -58,14 +55,12 @@ class ResidualForwardDynamics(ForwardDynamics):
 
     _unsaved = ("robot_",)
 
-    def __init__(self, robot: str, learner: Any, **kwargs: Any) -> None:
+    def __init__(self, robot: str, learner: Learner, **kwargs: Any) -> None:
         super().__init__(learner, **kwargs)
         self.robot = robot
 
-    def fit(self, trajectories: Iterable[Trajectory]) -> ResidualForwardDynamics:
-        trajs = list(trajectories)
-        if not trajs:
-            raise ModelError("fit needs at least one trajectory")
+    def fit(self, trajectories: Trajectory | Iterable[Trajectory]) -> Self:
+        trajs = as_trajectories(trajectories, type(self).__name__)
         self.dt_ = _period(trajs)
         self.robot_joints_ = tuple(trajs[0].joint_names)
         self.robot_: Robot = require_dynamics(
@@ -92,26 +87,21 @@ class RigidBodyForwardDynamics(ForwardDynamics):
     alpha, ...).
     """
 
+    _fitted_by = "identified_"
+
     def __init__(self, robot: str, **identification: Any) -> None:
         super().__init__(learner=None)
         self.robot = robot
         self.identification = identification
 
-    def fit(self, trajectories: Iterable[Trajectory]) -> RigidBodyForwardDynamics:
-        trajs = list(trajectories)
-        if not trajs:
-            raise ModelError("fit needs at least one trajectory")
+    def fit(self, trajectories: Trajectory | Iterable[Trajectory]) -> Self:
+        trajs = as_trajectories(trajectories, type(self).__name__)
         self.dt_ = _period(trajs)
         self.n_joints_ = trajs[0].n_joints
         self._record_data(trajs)
         self.identified_ = RigidBodyDynamics(self.robot, **self.identification).fit(trajs)
         self.learner_ = None
         return self
-
-    def _check_fitted(self, traj: Trajectory) -> None:
-        if not hasattr(self, "identified_"):
-            raise ModelError("RigidBodyForwardDynamics is not fitted")
-        self.check_data(traj)
 
     def _accelerations(self, q: np.ndarray, dq: np.ndarray, tau: np.ndarray) -> np.ndarray:
         model = self.identified_
@@ -135,11 +125,13 @@ class RigidBodyForwardDynamics(ForwardDynamics):
         q, dq, tau = x[:, :n], x[:, n : 2 * n], x[:, 2 * n :]
         return _euler(q, dq, self._accelerations(q, dq, tau), self.dt_)
 
-    def predict(self, traj: Trajectory) -> np.ndarray:
+    def _predict(self, traj: Trajectory) -> np.ndarray:
         """One-step predictions s_t + d_identified(s_t, tau_t): (T-1, 2n)."""
-        self._check_fitted(traj)
         x = np.hstack([traj.state, traj.tau])[:-1]
         return traj.state[:-1] + self._nominal(x)
+
+    def _one_step(self, x: np.ndarray, state: np.ndarray) -> np.ndarray:
+        return state + self._nominal(x)
 
     def rollout(
         self, traj: Trajectory, start: int = 0, steps: int | None = None, warmup: int = 0

@@ -38,10 +38,7 @@ def _fake_run(calls: list[dict[str, Any]]) -> Any:
     [
         (["bench", "regression", "--dataset", "kuka"], "robomodel.bench.engine.run"),
         (["bench", "ik-study", "--tables", "encoding"], "robomodel.bench.engine.run"),
-        (
-            ["bench", "forward-dynamics", "--dataset", "kuka"],
-            "robomodel.bench.studies.forward_dynamics.runner.run_study",
-        ),
+        (["bench", "forward-dynamics", "--dataset", "kuka"], "robomodel.bench.engine.run"),
     ],
 )
 def test_the_engine_options_reach_the_engine(tmp_path, monkeypatch, args, target):
@@ -65,14 +62,12 @@ def test_a_benchmark_writes_under_results_by_default(tmp_path, monkeypatch):
 
 def test_folds_0_runs_every_fold_in_forward_dynamics_as_in_regression(tmp_path, monkeypatch):
     calls: list[dict[str, Any]] = []
-    monkeypatch.setattr(
-        "robomodel.bench.studies.forward_dynamics.runner.run_study", _fake_run(calls)
-    )
+    monkeypatch.setattr("robomodel.bench.engine.run", _fake_run(calls))
     args = ["bench", "forward-dynamics", "--dataset", "kuka", "--out", str(tmp_path)]
     for folds, expected in (("0", None), ("2", (0, 1))):
         result = runner.invoke(app, [*args, "--folds", folds, "--quiet"])
         assert result.exit_code == 0, result.output
-        assert calls.pop()["study"].folds == expected  # None: every trajectory once
+        assert calls.pop()["study"].spec.folds == expected  # None: every trajectory once
 
 
 # -- old spellings: hidden, still accepted for one release, with a note ----------------------

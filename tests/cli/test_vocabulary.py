@@ -152,7 +152,11 @@ def test_shared_options_have_one_help_text_and_one_range():
 
 def test_every_benchmark_has_quiet_out_and_seed_and_writes_under_results_by_default():
     folders: dict[Path, str] = {}
+    studies: set[object] = set()  # an older command that runs a study: the same function
     for path, command in _benchmarks():
+        if command.callback.__wrapped__ in studies:
+            continue
+        studies.add(command.callback.__wrapped__)
         by_name = {n: o for o in _options(command) for n in _names(o) if not o.hidden}
         missing = {"--quiet", "--out", "--seed"} - set(by_name)
         assert not missing, f"{path} lacks {sorted(missing)}"

@@ -44,7 +44,8 @@ from robomodel.bench.engine import CellOutput, run
 from robomodel.bench.report import pyplot, save_figure, select, write_markdown
 from robomodel.bench.specs import SEED, check, integer, number, record, string
 from robomodel.bench.studies.rmrc import Progress, run_trial
-from robomodel.control.rmrc import RMRC, AdaptiveRMRC, MinimumJerkReference, RobotKinematics
+from robomodel.control import registry as controller_registry
+from robomodel.control.rmrc import RMRC, MinimumJerkReference, RobotKinematics
 from robomodel.envs import ReachingEnv
 from robomodel.errors import ConfigError
 from robomodel.learners import registry
@@ -162,7 +163,8 @@ def _signed_deviation(path: np.ndarray, start: np.ndarray, goal: np.ndarray) -> 
     return float(cross[np.argmax(np.abs(cross))])
 
 
-CONTROLLERS = ("fixed", "adaptive")
+# The study's controllers: those of the controller registry that name it.
+CONTROLLERS = controller_registry.names(study="adaptation")
 
 
 @dataclass(frozen=True)
@@ -305,22 +307,18 @@ def _environment(s: AdaptationSettings) -> ReachingEnv:
 
 
 def _controller(name: str, env: ReachingEnv, s: AdaptationSettings) -> RMRC:
-    """A fresh controller ``name`` (of :data:`CONTROLLERS`) for ``env``."""
+    """A fresh controller ``name`` (of :data:`CONTROLLERS`) for ``env``: the true Jacobian and
+    the arm's rigid body, the study's gains, and the adaptive one's residual learner, learning
+    at ``learn_rate_hz``."""
+    entry, _ = controller_registry.parse(name, study="adaptation")
     robot = env.robot
-    gains = {"kp": s.kp, "kv": s.kv, "ki": s.ki}
-    kin = RobotKinematics(robot, env.axes)
-    if name == "fixed":
-        return RMRC(kin, robot, **gains)
-    if name == "adaptive":
-        return AdaptiveRMRC(
-            kin,
-            robot,
-            residual_learner(s.learner, robot.n_joints, s.seed),
-            dt=env.dt,
-            learn_every=max(1, round(1.0 / (s.learn_rate_hz * env.dt))),
-            **gains,
-        )
-    raise ConfigError(f"unknown controller {name!r}; choose from {', '.join(CONTROLLERS)}")
+    params: dict[str, Any] = {"kinematics": RobotKinematics(robot, env.axes), "dynamics": robot}
+    params |= {"kp": s.kp, "kv": s.kv, "ki": s.ki}
+    if entry.tags.learns == "online":
+        params["learner"] = residual_learner(s.learner, robot.n_joints, s.seed)
+        params["dt"] = env.dt
+        params["learn_every"] = max(1, round(1.0 / (s.learn_rate_hz * env.dt)))
+    return controller_registry.make(name, **params)
 
 
 def _goals(env: ReachingEnv, s: AdaptationSettings) -> np.ndarray:

@@ -59,6 +59,7 @@ from robomodel.collect.cutting import (
     run_stiffness,
     tune_stiffness,
 )
+from robomodel.control import registry as controller_registry
 from robomodel.control.guard import CuttingGuard, GuardSettings
 from robomodel.control.mpc import SawingStarts
 from robomodel.control.stiffness import StiffnessCutter, StiffnessParams
@@ -94,7 +95,8 @@ __all__ = [
     "tune_controllers",
 ]
 
-CONTROLLERS = ("generic", "cluster", "tuned", "saw-guarded", "deepmpc", "deepmpc-unguarded")
+# The study's controllers: those of the controller registry that name it.
+CONTROLLERS = controller_registry.names(study="cutting-control")
 N_CATEGORIES = 5
 METRICS = (
     "cut_rate_cm_s",
@@ -319,6 +321,22 @@ def mpc_cut(
     from robomodel.control.mpc import MPCOptimizer
 
     opt = MPCOptimizer(model, cost, horizon=horizon, saw_starts=saw_starts)
+    return _planned_cut(
+        opt, items, warmup, start_height, rng, iterations_per_step, max_seconds, guard
+    )
+
+
+def _planned_cut(
+    opt: Any,
+    items: dict[str, np.ndarray],
+    warmup: StiffnessParams,
+    start_height: float,
+    rng: np.random.Generator,
+    iterations_per_step: int,
+    max_seconds: float,
+    guard: GuardSettings | None,
+) -> dict[str, float]:
+    """One cut of :func:`mpc_cut` by the optimiser ``opt`` (an :class:`MPCOptimizer`)."""
     B = opt.rollout.B
     ctx = -1  # the step of the current context (-1: none yet)
 
@@ -778,13 +796,17 @@ class CuttingControlStudy:
         from robomodel.control.mpc import CuttingCost
 
         settings = self._mpc_settings(controller)
-        kw: dict[str, Any] = {"cost": CuttingCost(**{"saw_center": 0.0, **settings["cost"]})}
-        if controller == "deepmpc":
-            kw |= {"guard": DEEPMPC_GUARD, "saw_starts": DEEPMPC_SAW_STARTS}
-        return mpc_cut(
-            self._model(), one, warmup, h, rng, horizon=s.horizon,
-            iterations_per_step=s.iterations_per_step, max_seconds=s.max_seconds, **kw,
-        )  # fmt: skip
+        cost = CuttingCost(**{"saw_center": 0.0, **settings["cost"]})
+        guarded = controller == "deepmpc"
+        opt = controller_registry.make(
+            controller,
+            model=self._model(),
+            cost=cost,
+            horizon=s.horizon,
+            saw_starts=DEEPMPC_SAW_STARTS if guarded else None,
+        )
+        guard = DEEPMPC_GUARD if guarded else None
+        return _planned_cut(opt, one, warmup, h, rng, s.iterations_per_step, s.max_seconds, guard)
 
     def settings(self, arrays: dict[str, dict[str, np.ndarray]]) -> dict[str, Any]:
         """``settings.json``: the tuned settings from the cells' arrays (None where the cell

@@ -99,6 +99,7 @@ from robomodel.bench.specs import (
     string,
 )
 from robomodel.collect import babbling
+from robomodel.control import registry as controller_registry
 from robomodel.control.rmrc import (
     RMRC,
     BroydenKinematics,
@@ -181,7 +182,8 @@ ARMS = tuple(ARM_CONSTANTS)
 # The home posture of an arm without one (envs.reaching.HOME_POSTURES): the most manipulable
 # of this many configurations drawn (seeded) in the central babbling span of its limits.
 HOME_CANDIDATES = 256
-CONTROLLERS = ("true", "constant-J", "learned-J", "learned", "learned-fk")
+# The study's controllers: those of the controller registry that name it.
+CONTROLLERS = controller_registry.names(study="rmrc")
 GOAL_SETS = ("near", "far")
 REFERENCES = ("minimum-jerk", "step")
 # The study's settings of registry learners, over the registry's defaults (every other
@@ -574,20 +576,34 @@ def _controller(
     secondary: JointTask | None = None,
     broyden: bool = False,
 ) -> RMRC:
-    robot, axes, limit = env.robot, env.axes, env.plant.torque_limit
-    if name == "true":
-        return RMRC(RobotKinematics(robot, axes), robot, secondary=secondary, torque_limit=limit)
-    if name == "constant-J":
+    """The controller ``name`` of :meth:`RMRCSettings.controller_names` (``learned:MODEL``:
+    the registry's ``learned`` with the dynamics model MODEL) for ``env``: the kinematics and
+    dynamics it acts through, the secondary task, and the motors' torque limits."""
+    robot, axes = env.robot, env.axes
+    kind, _, spec = name.partition(":")  # learned:MODEL, learned-fk:MODEL
+    tags = controller_registry.parse(kind, study="rmrc")[0].tags
+    if tags.kinematics == "true":
+        kin: Any = RobotKinematics(robot, axes)
+    elif tags.kinematics == "frozen":
         kin = _ConstantJacobian(robot, axes, env.home)
-        return RMRC(kin, robot, secondary=secondary, torque_limit=limit)
-    assert models is not None
-    kind, _, spec = name.partition(":")
-    forward = models.forward if kind == "learned-fk" else None
-    kin = LearnedKinematics(models.velocity, forward=forward, robot=robot, axes=axes)
-    if broyden:
-        kin = BroydenKinematics(kin)
-    dynamics = robot if kind == "learned-J" else models.dynamics[spec]
-    return RMRC(kin, dynamics, secondary=secondary, torque_limit=limit)
+    else:
+        assert models is not None
+        forward = models.forward if kind == "learned-fk" else None
+        kin = LearnedKinematics(models.velocity, forward=forward, robot=robot, axes=axes)
+        if broyden:
+            kin = BroydenKinematics(kin)
+    if tags.dynamics == "true":
+        dynamics: Any = robot
+    else:
+        assert models is not None
+        dynamics = models.dynamics[spec]
+    return controller_registry.make(
+        kind,
+        kinematics=kin,
+        dynamics=dynamics,
+        secondary=secondary,
+        torque_limit=env.plant.torque_limit,
+    )
 
 
 def run_trial(

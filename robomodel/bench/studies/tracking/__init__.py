@@ -1,6 +1,7 @@
 """The trajectory-tracking study: learning controllers against PD on 2R/3R arms.
 
-Controllers (``--controllers``):
+Controllers (``--controllers``; the entries of :mod:`robomodel.control.registry` that name the
+study, built by :func:`make_controller` with the study's :data:`SETTINGS`):
 
 - ``pd``: fixed-gain PD, the reference (no model, no gravity compensation);
 - ``ct-true``: computed torque with the hidden plant's rigid body and friction (an
@@ -8,7 +9,8 @@ Controllers (``--controllers``):
 - ``ct-learned``: computed torque through an ISSGPR inverse-dynamics model identified on
   train-family trajectories 100-104 (never tracked in the study): first under PD, then
   ``CT_ROUNDS`` times under computed torque through the model so far, refitted on all
-  the episodes each time; ddq by a Savitzky-Golay filter;
+  the episodes each time; ddq by a Savitzky-Golay filter; ``ct-learned:LEARNER`` the same
+  with another static regressor of the learner registry;
 - ``evolution``: :class:`~robomodel.control.evolution.NeuroEvolution` (Algorithm 1 with
   mirrored trials); ``evolution-half`` the same with the study's rule for failed trials;
 - ``qlearning``: :class:`~robomodel.control.qlearning.QLearningGains` (Algorithm 2), the
@@ -36,7 +38,7 @@ takes the finished ones from the results folder and ``--engine ray`` runs them a
 from __future__ import annotations
 
 import time
-from collections.abc import Mapping, Sequence
+from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
@@ -46,9 +48,8 @@ import numpy as np
 from robomodel import robots
 from robomodel.bench.engine import CellOutput, Engine, RunSummary, run
 from robomodel.control import PD, ComputedTorque
-from robomodel.control.actor_critic import ActorCritic
+from robomodel.control import registry as controller_registry
 from robomodel.control.evolution import NeuroEvolution
-from robomodel.control.feedback_error import FeedbackErrorLearning, FeedbackErrorRegression
 from robomodel.control.learned_computed_torque import LearnedComputedTorque
 from robomodel.control.qlearning import QLearningGains
 from robomodel.envs.tracking import Episode, TrackingEnv, centre, desired_trajectory
@@ -65,20 +66,11 @@ __all__ = [
     "run_tracking",
 ]
 
-CONTROLLERS = (
-    "pd",
-    "ct-true",
-    "ct-learned",
-    "evolution",
-    "evolution-half",
-    "qlearning",
-    "qlearning-torque",
-    "actor-critic",
-    "fel-trig",
-    "fel:LEARNER",
-)
-EVOLUTION = ("evolution", "evolution-half")
-LEARNING = (*EVOLUTION, "qlearning", "qlearning-torque", "actor-critic", "fel-trig")
+# The study's controllers: those of the controller registry that name it.
+CONTROLLERS = controller_registry.names(study="tracking")
+# The controllers that learn from episode to episode (Algorithm 1 compares episodes, so they
+# track the same trajectory every episode): evolution, evolution-half.
+EVOLUTION = controller_registry.names(study="tracking", learns="episodic")
 # PD gains per arm (Kp N m/rad, Kd N m s/rad): about 1.5-2 Hz of bandwidth on each joint's
 # own inertia, stiff enough to be stable under the torque limits, loose enough to leave a
 # clear tracking error for the learners to remove.
@@ -127,9 +119,9 @@ DEFAULT_EPISODES = {
     "fel": 10,
 }
 # The torque-cost variant of Q-learning's reward: c ||tau / tau_ref||^2 / n with tau_ref a
-# quarter of the torque limits (about PD's RMS torque on these arms), so that a gain schedule
-# that doubles the torque pays about as much as it gains from halving the errors.
-TORQUE_COST = 0.5
+# quarter of the torque limits (about PD's RMS torque on these arms), c the registry's
+# qlearning-torque default (0.5).
+TORQUE_COST = controller_registry.get("qlearning-torque").defaults["torque_cost"]
 N_TRAIN = 5
 N_UNSEEN = 3
 IDENTIFICATION = range(100, 105)
@@ -175,9 +167,7 @@ FEL_SCALED = ("lwpr",)
 
 def fel_learners() -> tuple[str, ...]:
     """The learners of ``fel:NAME``: registered online static regressors."""
-    from robomodel.learners import registry
-
-    return registry.names(online=True, sequence=False)
+    return controller_registry.get("fel:LEARNER").learner_choices()
 
 
 def parse_episodes(value: str, controllers: Sequence[str]) -> dict[str, int]:
@@ -189,10 +179,11 @@ def parse_episodes(value: str, controllers: Sequence[str]) -> dict[str, int]:
     value = value.strip()
     if not value:
         return out
+    learning = [name for name in controllers if _learns(name)]  # before ValueError is caught
     try:
         if "=" not in value:
             n = int(value)
-            return {k: (n if k not in ("pd", "ct-true", "ct-learned") else 1) for k in out}
+            return {k: (n if k in learning else 1) for k in out}
         for item in value.split(","):
             name, n = item.split("=")
             name = name.strip()
@@ -208,17 +199,18 @@ def parse_episodes(value: str, controllers: Sequence[str]) -> dict[str, int]:
     return out
 
 
+def _learns(name: str) -> bool:
+    """Whether controller ``name`` learns while it tracks (from episode to episode or online),
+    so that it has training episodes; the others track each trajectory once."""
+    learns = controller_registry.parse(name, study="tracking")[0].tags.learns
+    return learns in ("episodic", "online")
+
+
 def _check(arm: str, controllers: Sequence[str]) -> None:
     if not controllers:
         raise ConfigError("no controller given")
     for name in controllers:
-        if name.startswith("fel:"):
-            if name[4:] not in fel_learners():
-                raise ConfigError(
-                    f"fel:{name[4:]}: choose an online learner from {', '.join(fel_learners())}"
-                )
-        elif name not in CONTROLLERS:
-            raise ConfigError(f"unknown controller {name!r}; choose from {', '.join(CONTROLLERS)}")
+        controller_registry.parse(name, study="tracking")  # a ConfigError names the choices
 
 
 @dataclass
@@ -271,8 +263,8 @@ def run_episode(
     return Log(episode, seconds, fb, ff)
 
 
-class _TrueComputedTorque(ComputedTorque):
-    """Computed torque on the hidden plant, friction included: the oracle bound."""
+class TrueComputedTorque(ComputedTorque):
+    """Computed torque on the hidden plant, friction included: the oracle bound (``ct-true``)."""
 
     def __init__(self, env: TrackingEnv, bandwidth_hz: float = 5.0) -> None:
         robot, plant = env.true_model()
@@ -284,13 +276,27 @@ class _TrueComputedTorque(ComputedTorque):
         return super().__call__(t, state, reference) + self._plant.friction(state[n:])
 
 
+_TrueComputedTorque = TrueComputedTorque  # its former name, which benchmarks/ import
+
+
 def _learned_ct(
     env: TrackingEnv, arm: str, seed: int, rounds: int = CT_ROUNDS
 ) -> LearnedComputedTorque:
-    """Computed torque through ISSGPR, identified with the controller in the loop.
+    """``ct-learned``: computed torque through ISSGPR identified by :func:`identified_model`."""
+    return controller_registry.make(
+        "ct-learned", model=identified_model(env, seed, rounds), n_joints=env.n_joints
+    )
+
+
+def identified_model(
+    env: TrackingEnv, seed: int, rounds: int = CT_ROUNDS, learner: str = "issgpr"
+) -> Any:
+    """The inverse-dynamics model of ``ct-learned`` (``learner``: of ``ct-learned:LEARNER``),
+    identified with the controller in the loop.
 
     Round 0: PD tracks the identification trajectories (train family, indices 100-104,
-    never tracked in the study) and ISSGPR is fitted on what it recorded. Each of the
+    never tracked in the study) and the learner (the regression study's: registry defaults
+    behind input and target standardisation) is fitted on what it recorded. Each of the
     ``rounds`` that follow (default ``CT_ROUNDS``): computed torque through the current
     model tracks the same trajectories, its episodes join the data and the model is
     refitted on all of it. PD alone does not visit the states and accelerations computed
@@ -298,7 +304,7 @@ def _learned_ct(
     hundreds of rad/s^2 at the start error); a GP fitted on PD's episodes falls back to its
     prior mean there, so the feedback vanishes where it is needed.
     """
-    from robomodel.bench.studies.regression import make_learner  # the regression study's ISSGPR
+    from robomodel.bench.studies.regression import make_learner
     from robomodel.data import Trajectory
     from robomodel.models import InverseDynamics
 
@@ -317,12 +323,12 @@ def _learned_ct(
         )
 
     trajs = [record(PD(kp, kd), index) for index in IDENTIFICATION]
-    model = InverseDynamics(make_learner("issgpr", seed)).fit(trajs)
+    model = InverseDynamics(make_learner(learner, seed)).fit(trajs)
     for _ in range(rounds):
         controller = LearnedComputedTorque(model, env.n_joints)
         trajs += [record(controller, index) for index in IDENTIFICATION]
-        model = InverseDynamics(make_learner("issgpr", seed)).fit(trajs)
-    return LearnedComputedTorque(model, env.n_joints)
+        model = InverseDynamics(make_learner(learner, seed)).fit(trajs)
+    return model
 
 
 def _train_family_spread(env: TrackingEnv) -> np.ndarray:
@@ -336,43 +342,63 @@ def _train_family_spread(env: TrackingEnv) -> np.ndarray:
     return np.vstack([np.hstack([d.q, d.dq, d.ddq]) for d in rows]).std(axis=0)
 
 
-def make_controller(name: str, env: TrackingEnv, arm: str, seed: int) -> Any:
-    """The controller ``name`` for ``arm`` with the study's settings (stated in the docs)."""
+def _pd(env: TrackingEnv, arm: str) -> dict[str, Any]:
     kp, kd = gains(env.robot)
-    n = env.n_joints
-    limit = env.robot.limits.effort
-    if name == "pd":
-        return PD(kp, kd)
-    if name == "ct-true":
-        return _TrueComputedTorque(env)
-    if name == "ct-learned":
-        return _learned_ct(env, arm, seed)
-    if name in EVOLUTION:
-        hidden = (8, 6) if n == 2 else (8, 5)
-        rule = "half" if name == "evolution-half" else "mirror"
-        return NeuroEvolution(
-            kp, kd, n, hidden=hidden, torque_scale=limit / 4, on_failure=rule, seed=seed
-        )
-    if name in ("qlearning", "qlearning-torque"):
-        cost = TORQUE_COST if name == "qlearning-torque" else 0.0
-        return QLearningGains(kp, kd, n, torque_cost=cost, torque_scale=limit / 4, seed=seed)
-    if name == "actor-critic":
-        return ActorCritic(kp, kd, n, max_action=limit / 4, exploration=limit / 20, seed=seed)
-    if name == "fel-trig":
-        return FeedbackErrorLearning(arm, kp, kd)
-    if name.startswith("fel:"):
-        from robomodel.learners import registry
+    return {"kp": kp, "kd": kd}
 
-        learner_name = name[4:]
-        if learner_name not in fel_learners():
-            raise ConfigError(f"fel:{learner_name}: choose from {', '.join(fel_learners())}")
-        params = dict(FEL_LEARNERS.get(learner_name, {}))
-        if learner_name in FEL_SCALED:
-            params["norm_in"] = _train_family_spread(env)
-        learner = registry.make(learner_name, seed, **params)
-        gain = FEL_GAIN.get(learner_name, 1.0)
-        return FeedbackErrorRegression(learner, kp, kd, n, gain=gain)
-    raise ConfigError(f"unknown controller {name!r}")
+
+def _beside_pd(env: TrackingEnv, arm: str) -> dict[str, Any]:
+    return {**_pd(env, arm), "n_joints": env.n_joints}
+
+
+def _evolution(env: TrackingEnv, arm: str) -> dict[str, Any]:
+    hidden = (8, 6) if env.n_joints == 2 else (8, 5)
+    return {**_beside_pd(env, arm), "hidden": hidden, "torque_scale": _quarter(env)}
+
+
+def _quarter(env: TrackingEnv) -> np.ndarray:
+    """A quarter of the torque limits: the torque scale of the learning controllers."""
+    return env.robot.limits.effort / 4
+
+
+# The study's settings of its controllers over the registry's defaults, from what only the
+# study knows (the arm's PD gains, its joints and torque limits); ct-learned's model and
+# fel:LEARNER's learner settings are made by make_controller. A controller not named here
+# runs at its registry defaults.
+SETTINGS: dict[str, Callable[[TrackingEnv, str], dict[str, Any]]] = {
+    "pd": _pd,
+    "ct-true": lambda env, arm: {"env": env},
+    "evolution": _evolution,
+    "evolution-half": _evolution,
+    "qlearning": lambda env, arm: {**_beside_pd(env, arm), "torque_scale": _quarter(env)},
+    "qlearning-torque": lambda env, arm: {**_beside_pd(env, arm), "torque_scale": _quarter(env)},
+    "actor-critic": lambda env, arm: {
+        **_beside_pd(env, arm),
+        "max_action": _quarter(env),
+        "exploration": env.robot.limits.effort / 20,
+    },
+    "fel-trig": lambda env, arm: {"basis": arm, **_pd(env, arm)},
+    "fel:LEARNER": _beside_pd,
+}
+
+
+def make_controller(name: str, env: TrackingEnv, arm: str, seed: int, **params: Any) -> Any:
+    """The controller ``name`` (of the controller registry) for ``arm`` with the study's
+    settings (:data:`SETTINGS`, stated in the docs), then ``params``."""
+    entry, learner = controller_registry.parse(name, study="tracking")
+    settings = SETTINGS.get(entry.name, lambda env, arm: {})(env, arm)
+    learner_params = None
+    if entry.name in ("ct-learned", "ct-learned:LEARNER"):
+        model = identified_model(env, seed, learner=learner or "issgpr")
+        settings = {"model": model, "n_joints": env.n_joints}
+    elif entry.name == "fel:LEARNER":
+        learner_params = dict(FEL_LEARNERS.get(learner, {}))
+        if learner in FEL_SCALED:
+            learner_params["norm_in"] = _train_family_spread(env)
+        settings["gain"] = FEL_GAIN.get(learner, 1.0)
+    return controller_registry.make(
+        name, seed, learner_params=learner_params, **{**settings, **params}
+    )
 
 
 def _metric_records(base: dict[str, Any], metrics: dict[str, float]) -> list[dict[str, Any]]:
