@@ -79,6 +79,7 @@ nav:
       - Robots, plants and data: robots.md
       - Learners: learners.md
       - Controllers: controllers.md
+      - Studies: studies.md
       - Forward dynamics: forward-dynamics.md
       - The regression family: regression.md
       - Inverse kinematics: ik.md

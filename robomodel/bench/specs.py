@@ -56,7 +56,9 @@ __all__ = [
     "mapping",
     "number",
     "read_spec_file",
+    "read_study_spec",
     "record",
+    "settings_from_dict",
     "string",
 ]
 
@@ -406,6 +408,82 @@ def load_spec(
         if not isinstance(payload, Mapping):
             raise ConfigError(f"{where}: field {section!r}: a spec is a mapping of settings")
     return dict(check(payload, schema, where))
+
+
+def read_study_spec(path: str | Path, study: str) -> tuple[dict[str, Any], bool]:
+    """The settings of ``study`` in a spec file, and whether a run wrote the file.
+
+    The file is the ``spec.json`` a run wrote into its results folder, or a YAML or
+    JSON file of settings, bare or under the study's name. The spec of another study's
+    run is refused, naming both.
+    """
+    payload = read_spec_file(path)
+    if not isinstance(payload, Mapping):
+        kind = "an empty file" if payload is None else f"a {type(payload).__name__}"
+        raise ConfigError(f"{path}: a spec is a mapping of settings (name: value), not {kind}")
+    # A results folder's spec.json: {"study", "spec", "machine", ...} as the engine writes it;
+    # older runs wrote {"spec", "machine", ...} (forward dynamics) or the settings beside
+    # {"study": NAME} (rmrc, adaptation).
+    ran = payload.get("study", study)
+    if ran != study:
+        raise ConfigError(f"{path}: the spec of a {ran!r} run, not of {study!r}")
+    by_run = "study" in payload or "machine" in payload
+    if isinstance(payload.get("spec"), Mapping) and by_run:
+        payload = payload["spec"]
+    elif "study" in payload:
+        payload = {k: v for k, v in payload.items() if k != "study"}
+    return load_spec(payload, {"type": "object"}, section=study, name=str(path)), by_run
+
+
+def _frozen(value: Any) -> Any:
+    """JSON's lists as tuples (a spec's sequences are tuples), all the way down."""
+    if isinstance(value, list):
+        return tuple(_frozen(v) for v in value)
+    return value
+
+
+def _plain(value: Any) -> Any:
+    return json.loads(json.dumps(value, default=str))
+
+
+def settings_from_dict(
+    cls: Any,
+    payload: Mapping[str, Any],
+    source: str,
+    written: Any = None,
+    renamed: Mapping[str, str] | None = None,
+) -> Any:
+    """``cls(**settings)`` from the plain data of a spec file (what ``written(spec)`` wrote).
+
+    Keys that are ``cls``'s arguments (``renamed`` maps a written name to the argument's)
+    build it, and ``cls`` checks them as it checks any call. Any other key must be one
+    that ``written`` (default: ``spec.to_dict()``) derives from them, with the value it
+    derives: an edited derived value (a spec.json whose ``span`` was changed by hand) is
+    refused instead of silently ignored, and so is an unknown key. Errors name ``source``.
+    """
+    import inspect
+
+    renamed = dict(renamed or {})
+    arguments = set(inspect.signature(cls).parameters)
+    given = {renamed.get(k, k): v for k, v in payload.items()}
+    try:
+        spec = cls(**{k: _frozen(v) for k, v in given.items() if k in arguments})
+    except ConfigError as error:
+        raise ConfigError(f"{source}: {error}") from None
+    derived = _plain(written(spec) if written else spec.to_dict())
+    for key, value in payload.items():
+        if renamed.get(key, key) in arguments:
+            continue
+        if key not in derived:
+            raise ConfigError(
+                f"{source}: unknown field {key!r}; the settings are {', '.join(sorted(arguments))}"
+            )
+        if _plain(value) != derived[key]:
+            raise ConfigError(
+                f"{source}: field {key!r} is derived from the other settings "
+                f"({reprlib.repr(derived[key])}), not {reprlib.repr(value)}: remove it or fix it"
+            )
+    return spec
 
 
 def schema_fields(schema: dict[str, Any]) -> Sequence[str]:

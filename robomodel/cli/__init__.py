@@ -177,6 +177,8 @@ _FD_HELP = (
     cls=_live_help(_fd_help),
     seed_help="Seed of every random choice (reservoir, GP); default: the spec's, or 0.",
     seed_default=None,
+    spec_help="A spec: the spec.json of a results folder, or a YAML (e.g. written by "
+    "`robomodel tune`); the options given here override its settings.",
 )
 def forward_dynamics_cmd(
     dataset: DatasetChoice = typer.Option(
@@ -208,11 +210,9 @@ def forward_dynamics_cmd(
         help="Comma-separated: one-step, rollout, convergence, horizons, timing (default: all).",
     ),
     folds: int | None = folds_option(None),
-    spec_file: Path | None = spec_option(
-        "A YAML spec (e.g. written by `robomodel tune`); the options given here override it."
-    ),
     *,
     seed: int | None,
+    spec_file: Path | None,
 ) -> Any:
     from dataclasses import replace
 

@@ -387,7 +387,9 @@ def run_on_engine(
 def finish_run(summary: Any, out: Path) -> None:
     """Print the study's results.md, warn of each stored cell file that was not used, and
     exit 1 if a cell failed (after the others' results are written and shown)."""
-    console.print((out / "results.md").read_text(), markup=False, highlight=False)
+    tables = out / "results.md"
+    if tables.is_file():  # a study that writes no tables still gets its records and exit code
+        console.print(tables.read_text(), markup=False, highlight=False)
     for line in summary.warnings():  # a cell file that was not used, and why
         err_console.print(f"warning: {line}", style="yellow", markup=False, soft_wrap=True)
     if summary.failed:

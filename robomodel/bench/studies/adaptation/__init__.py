@@ -33,7 +33,7 @@ the trials the path figure shows.
 from __future__ import annotations
 
 import time
-from collections.abc import Sequence
+from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
@@ -42,7 +42,7 @@ import numpy as np
 
 from robomodel.bench.engine import CellOutput, run
 from robomodel.bench.report import pyplot, save_figure, select, write_markdown
-from robomodel.bench.specs import SEED, check, integer, number, record, string
+from robomodel.bench.specs import SEED, check, integer, number, record, settings_from_dict, string
 from robomodel.bench.studies.rmrc import Progress, run_trial
 from robomodel.control import registry as controller_registry
 from robomodel.control.rmrc import RMRC, MinimumJerkReference, RobotKinematics
@@ -191,6 +191,12 @@ class AdaptationStudy:
     def __getstate__(self) -> dict[str, Any]:
         # A worker reports nothing back: a callback (often a lambda) need not pickle.
         return {**self.__dict__, "progress": None}
+
+    @classmethod
+    def from_spec(cls, settings: Mapping[str, Any], source: str, out: Path) -> AdaptationStudy:
+        """The study of the settings of a spec file (``--spec FILE``): the spec.json of
+        a results folder, or YAML; ``source`` names the file in errors."""
+        return cls(settings_from_dict(AdaptationSettings, settings, source))
 
     def spec_dict(self) -> dict[str, Any]:
         return self.settings.to_dict()

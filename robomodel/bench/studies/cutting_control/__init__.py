@@ -42,7 +42,7 @@ from __future__ import annotations
 
 import hashlib
 import time
-from collections.abc import Callable, Sequence
+from collections.abc import Callable, Mapping, Sequence
 from dataclasses import asdict, dataclass, field
 from pathlib import Path
 from typing import Any
@@ -51,7 +51,17 @@ import numpy as np
 
 from robomodel.bench.engine import CellOutput, Engine, write_json_atomic
 from robomodel.bench.report import pyplot, save_figure, values, write_markdown
-from robomodel.bench.specs import SEED, array, check, integer, mapping, number, record, string
+from robomodel.bench.specs import (
+    SEED,
+    array,
+    check,
+    integer,
+    mapping,
+    number,
+    record,
+    settings_from_dict,
+    string,
+)
 from robomodel.collect.cutting import (
     SAW_RANGE,
     SUCCESS,
@@ -662,6 +672,12 @@ class CuttingControlStudy:
 
     def __getstate__(self) -> dict[str, Any]:  # a worker starts with nothing memoised
         return {"spec": self.spec, "_memo": {}}
+
+    @classmethod
+    def from_spec(cls, settings: Mapping[str, Any], source: str, out: Path) -> CuttingControlStudy:
+        """The study of the settings of a spec file (``--spec FILE``): the spec.json of
+        a results folder, or YAML; ``source`` names the file in errors."""
+        return cls(settings_from_dict(CuttingControlSpec, settings, source))
 
     def spec_dict(self) -> dict[str, Any]:
         return self.spec.to_dict()

@@ -23,14 +23,14 @@ from __future__ import annotations
 import hashlib
 import inspect
 import time
-from collections.abc import Callable, Sequence
+from collections.abc import Callable, Mapping, Sequence
 from dataclasses import asdict, dataclass
 from pathlib import Path
 from typing import Any
 
 import numpy as np
 
-from robomodel.bench.specs import SEED, array, check, integer, record, string
+from robomodel.bench.specs import SEED, array, check, integer, record, settings_from_dict, string
 from robomodel.errors import ConfigError, DataError, RobomodelError
 
 __all__ = [
@@ -345,6 +345,15 @@ class CuttingPredictionStudy:
             self._loaded = _Cuts(X, U, len(Xt), test, digest)
             self._digest = digest
         return self._loaded
+
+    @classmethod
+    def from_spec(
+        cls, settings: Mapping[str, Any], source: str, out: Path
+    ) -> CuttingPredictionStudy:
+        """The study of the settings of a spec file (``--spec FILE``): the spec.json of
+        a results folder, or YAML; ``source`` names the file in errors."""
+        spec = settings_from_dict(CuttingPredictionSpec, settings, source)
+        return cls(spec, prepare_cuts(out, spec))
 
     def spec_dict(self) -> dict[str, Any]:
         return self.spec.to_dict()

@@ -33,6 +33,7 @@ from robomodel.bench.specs import (
     load_spec,
     mapping,
     number,
+    read_study_spec,
     record,
     string,
 )
@@ -312,10 +313,10 @@ class StudySpec:
 
     @classmethod
     def from_yaml(cls, path: str | Path) -> StudySpec:
-        """Read a spec written by :meth:`to_yaml` (or by hand), safely (see
-        :func:`robomodel.bench.specs.load_spec`)."""
-        body = load_spec(path, SCHEMA, section="forward-dynamics")
-        return cls.from_dict(body, source=str(path))
+        """Read a spec written by :meth:`to_yaml` (or by hand, or the spec.json of a results
+        folder), safely (see :func:`robomodel.bench.specs.read_study_spec`)."""
+        settings, _ = read_study_spec(path, "forward-dynamics")
+        return cls.from_dict(settings, source=str(path))
 
     def to_yaml(self, path: str | Path) -> None:
         """Write the spec as YAML, under the study's name."""
@@ -582,6 +583,12 @@ class ForwardDynamicsStudy:
 
     def __init__(self, spec: StudySpec) -> None:
         self.spec = spec
+
+    @classmethod
+    def from_spec(cls, settings: Mapping[str, Any], source: str, out: Path) -> ForwardDynamicsStudy:
+        """The study of the settings of a spec file (``--spec FILE``): the spec.json of
+        a results folder, or YAML; ``source`` names the file in errors."""
+        return cls(StudySpec.from_dict(dict(settings), source))
 
     def spec_dict(self) -> dict[str, Any]:
         return self.spec.to_dict()

@@ -36,7 +36,7 @@ from __future__ import annotations
 
 import hashlib
 import time
-from collections.abc import Sequence
+from collections.abc import Mapping, Sequence
 from dataclasses import asdict, dataclass
 from pathlib import Path
 from typing import Any
@@ -47,7 +47,16 @@ from scipy.spatial.transform import Rotation
 from robomodel import ik, robots
 from robomodel.bench.engine import CellOutput
 from robomodel.bench.report import pyplot, save_figure, select, write_markdown
-from robomodel.bench.specs import SEED, array, check, integer, number, record, string
+from robomodel.bench.specs import (
+    SEED,
+    array,
+    check,
+    integer,
+    number,
+    record,
+    settings_from_dict,
+    string,
+)
 from robomodel.errors import ConfigError, RobomodelError
 from robomodel.robots import Robot
 from robomodel.robots import resolve as load_robot  # a registry name or a URDF path
@@ -357,6 +366,12 @@ class IkBenchStudy:
     def __getstate__(self) -> dict[str, Any]:
         # A worker rebuilds the robot and the poses: a Pinocchio model does not travel.
         return {"spec": self.spec, "_setup": None}
+
+    @classmethod
+    def from_spec(cls, settings: Mapping[str, Any], source: str, out: Path) -> IkBenchStudy:
+        """The study of the settings of a spec file (``--spec FILE``): the spec.json of
+        a results folder, or YAML; ``source`` names the file in errors."""
+        return cls(settings_from_dict(IkBenchSpec, settings, source))
 
     def spec_dict(self) -> dict[str, Any]:
         return self.spec.to_dict()

@@ -28,6 +28,7 @@ orientation error is the study's quaternion pseudometric min(|q1 - q2|, |q1 + q2
 from __future__ import annotations
 
 import time
+from collections.abc import Mapping
 from dataclasses import asdict, dataclass, field
 from functools import cache, partial
 from pathlib import Path
@@ -38,7 +39,17 @@ from scipy.spatial.transform import Rotation
 
 from robomodel.bench.report import first, fmt, pyplot, save_figure, write_markdown
 from robomodel.bench.reported import IK_STUDY_REPORTED, IK_STUDY_SOURCE
-from robomodel.bench.specs import SEED, array, check, integer, mapping, number, record, string
+from robomodel.bench.specs import (
+    SEED,
+    array,
+    check,
+    integer,
+    mapping,
+    number,
+    record,
+    settings_from_dict,
+    string,
+)
 from robomodel.errors import ConfigError
 
 __all__ = ["IkStudy", "IkStudySpec", "StudyCell"]
@@ -145,6 +156,12 @@ class IkStudy:
 
     def __init__(self, spec: IkStudySpec) -> None:
         self.spec = spec
+
+    @classmethod
+    def from_spec(cls, settings: Mapping[str, Any], source: str, out: Path) -> IkStudy:
+        """The study of the settings of a spec file (``--spec FILE``): the spec.json of
+        a results folder, or YAML; ``source`` names the file in errors."""
+        return cls(settings_from_dict(IkStudySpec, settings, source))
 
     def spec_dict(self) -> dict[str, Any]:
         return self.spec.to_dict()

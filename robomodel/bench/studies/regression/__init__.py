@@ -23,7 +23,7 @@ from __future__ import annotations
 
 import hashlib
 import time
-from collections.abc import Sequence
+from collections.abc import Mapping, Sequence
 from dataclasses import asdict, dataclass, field, replace
 from functools import lru_cache
 from pathlib import Path
@@ -36,7 +36,17 @@ from sklearn.pipeline import make_pipeline
 from sklearn.preprocessing import StandardScaler
 
 from robomodel import datasets, robots
-from robomodel.bench.specs import SEED, array, check, integer, mapping, number, record, string
+from robomodel.bench.specs import (
+    SEED,
+    array,
+    check,
+    integer,
+    mapping,
+    number,
+    record,
+    settings_from_dict,
+    string,
+)
 from robomodel.data import TrajectorySet, read
 from robomodel.errors import ConfigError
 from robomodel.eval.metrics import nmse
@@ -321,6 +331,12 @@ class RegressionStudy:
 
     def __init__(self, spec: RegressionSpec) -> None:
         self.spec = spec
+
+    @classmethod
+    def from_spec(cls, settings: Mapping[str, Any], source: str, out: Path) -> RegressionStudy:
+        """The study of the settings of a spec file (``--spec FILE``): the spec.json of
+        a results folder, or YAML; ``source`` names the file in errors."""
+        return cls(settings_from_dict(RegressionSpec, settings, source))
 
     def spec_dict(self) -> dict[str, Any]:
         return self.spec.to_dict()

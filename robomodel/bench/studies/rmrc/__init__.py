@@ -78,7 +78,7 @@ from __future__ import annotations
 import hashlib
 import itertools
 import time
-from collections.abc import Callable, Sequence
+from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
@@ -96,6 +96,7 @@ from robomodel.bench.specs import (
     integer,
     number,
     record,
+    settings_from_dict,
     string,
 )
 from robomodel.collect import babbling
@@ -835,6 +836,12 @@ class RMRCStudy:
         # A worker builds its own models and reports nothing back: neither the memo nor a
         # callback (often a lambda) travels.
         return {**self.__dict__, "progress": None, "_memo": {}}
+
+    @classmethod
+    def from_spec(cls, settings: Mapping[str, Any], source: str, out: Path) -> RMRCStudy:
+        """The study of the settings of a spec file (``--spec FILE``): the spec.json of
+        a results folder, or YAML; ``source`` names the file in errors."""
+        return cls(settings_from_dict(RMRCSettings, settings, source))
 
     def spec_dict(self) -> dict[str, Any]:
         return self.settings.to_dict()

@@ -47,6 +47,7 @@ import numpy as np
 
 from robomodel import robots
 from robomodel.bench.engine import CellOutput, Engine, RunSummary, run
+from robomodel.bench.specs import settings_from_dict
 from robomodel.control import PD, ComputedTorque
 from robomodel.control import registry as controller_registry
 from robomodel.control.evolution import NeuroEvolution
@@ -584,6 +585,20 @@ class TrackingStudy:
             }
             self._baseline = (env, pd_train, pd_unseen)
         return self._baseline
+
+    @classmethod
+    def from_spec(cls, settings: Mapping[str, Any], source: str, out: Path) -> TrackingStudy:
+        """The study of the settings of a spec file (``--spec FILE``): the spec.json of
+        a results folder, or YAML; ``source`` names the file in errors."""
+        # spec.json names the episode length duration_s and adds what the spec derives.
+        spec = settings_from_dict(
+            TrackingSpec,
+            settings,
+            source,
+            written=lambda s: cls(s).spec_dict(),
+            renamed={"duration_s": "duration"},
+        )
+        return cls(spec)
 
     def spec_dict(self) -> dict[str, Any]:
         return dict(self._spec)
