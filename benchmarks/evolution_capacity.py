@@ -27,7 +27,7 @@ from rich.progress import Progress
 
 from robomodel.bench.studies.tracking import (
     GAINS,
-    _TrueComputedTorque,
+    TrueComputedTorque,
     make_controller,
     run_episode,
 )
@@ -78,7 +78,7 @@ def one_seed(arm: str, seed: int, rounds: int, tick) -> dict:
         return float(log.episode.metrics["integrated_error"])
 
     pd_error = error(PD(kp, kd))
-    oracle = _TrueComputedTorque(env)
+    oracle = TrueComputedTorque(env)
     net = make_controller("evolution", env, arm, seed)
     net.learning = False
     teacher = _Labelled(oracle, net, oracle, PD(kp, kd))

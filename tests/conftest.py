@@ -15,6 +15,7 @@ long profile searches further on demand::
 
 import os
 
+import pytest
 from hypothesis import HealthCheck, settings
 from threadpoolctl import threadpool_limits
 
@@ -35,3 +36,20 @@ settings.register_profile(
     suppress_health_check=[HealthCheck.too_slow, HealthCheck.function_scoped_fixture],
 )
 settings.load_profile(os.environ.get("HYPOTHESIS_PROFILE", "ci"))
+
+
+@pytest.fixture(scope="session")
+def ray_runtime():
+    """One local Ray runtime for every test that runs a study on Ray.
+
+    Starting Ray and warming its workers (each imports robomodel, torch and Pinocchio)
+    costs tens of seconds on two cores; the engine joins a runtime that is already
+    running and leaves it be, so the tests share this one and it stops at the end.
+    """
+    ray = pytest.importorskip("ray")
+    started = not ray.is_initialized()
+    if started:
+        ray.init(num_cpus=2, include_dashboard=False, log_to_driver=False)
+    yield ray
+    if started:
+        ray.shutdown()

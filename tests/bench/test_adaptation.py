@@ -4,7 +4,6 @@ from __future__ import annotations
 
 import json
 
-import pytest
 from typer.testing import CliRunner
 
 from robomodel.bench.engine import run
@@ -105,8 +104,7 @@ def test_a_pool_of_two_gives_the_in_process_records(tmp_path):
     assert _results(pool.records) == _results(local.records)
 
 
-def test_ray_engine_gives_the_local_records(tmp_path):
-    pytest.importorskip("ray")
+def test_ray_engine_gives_the_local_records(tmp_path, ray_runtime):
     local = run(AdaptationStudy(_small()), tmp_path / "local", show_progress=False)
     study = AdaptationStudy(_small(), progress=lambda d, t: None)  # the callback stays here
     ray_run = run(study, tmp_path / "ray", engine="ray", jobs=2, show_progress=False)

@@ -186,8 +186,7 @@ def test_a_failing_cell_does_not_stop_the_others(tmp_path, monkeypatch):
         run_cutting_control(tmp_path / "other", **TINY.to_dict())
 
 
-def test_ray_gives_the_local_records(tmp_path):
-    pytest.importorskip("ray")
+def test_ray_gives_the_local_records(tmp_path, ray_runtime):
     local = run(_TwoClasses(TINY), tmp_path / "local", show_progress=False)
     ray = run(_TwoClasses(TINY), tmp_path / "ray", engine="ray", jobs=2,
               show_progress=False)  # fmt: skip

@@ -148,8 +148,7 @@ def test_a_changed_cuts_file_fails_the_cell_instead_of_mixing_data(cuts_file, ot
         worker.run_cell("persistence")
 
 
-def test_ray_gives_the_local_records(cuts_file, tmp_path):
-    pytest.importorskip("ray")
+def test_ray_gives_the_local_records(cuts_file, tmp_path, ray_runtime):
     local = run(_study(cuts_file), tmp_path / "local", show_progress=False)
     ray_run = run(_study(cuts_file), tmp_path / "ray", engine="ray", jobs=2, show_progress=False)
     assert not ray_run.failed and _results(ray_run.records) == _results(local.records)

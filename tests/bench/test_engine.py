@@ -155,8 +155,7 @@ def _by_cell(records):
     return sorted(records, key=lambda r: json.dumps(r, sort_keys=True))
 
 
-def test_ray_engine_gives_the_local_records(tmp_path):
-    pytest.importorskip("ray")
+def test_ray_engine_gives_the_local_records(tmp_path, ray_runtime):
     local = run_study(SMALL_FD, tmp_path / "local", show_progress=False)
     ray_run = run_study(SMALL_FD, tmp_path / "ray", jobs=2, engine="ray", show_progress=False)
     assert _by_cell(ray_run.records) == _by_cell(local.records)

@@ -133,8 +133,7 @@ def test_run_ik_bench_raises_when_a_solver_fails(tmp_path):
         run_ik_bench("tiago-arm", 3, 0, [f"hybrid:{broken}"], tmp_path / "out")
 
 
-def test_ray_gives_the_local_records(tmp_path):
-    pytest.importorskip("ray")
+def test_ray_gives_the_local_records(tmp_path, ray_runtime):
     local = run(_study(), tmp_path / "local", show_progress=False)
     remote = run(_study(), tmp_path / "ray", engine="ray", jobs=2, show_progress=False)
     assert _untimed(remote.records) == _untimed(local.records)

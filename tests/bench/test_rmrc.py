@@ -2,7 +2,6 @@
 
 import json
 
-import pytest
 from typer.testing import CliRunner
 
 from robomodel.bench.engine import cell_key, run
@@ -119,8 +118,7 @@ def test_run_rmrc_bench_returns_the_records_with_nan_for_no_time(tmp_path):
             assert r == s
 
 
-def test_ray_engine_gives_the_local_records(tmp_path):
-    pytest.importorskip("ray")
+def test_ray_engine_gives_the_local_records(tmp_path, ray_runtime):
     settings = _settings(controllers=("true", "learned"), dynamics=("rbd",), n_redundancy_goals=0)
     local = run(RMRCStudy(settings), tmp_path / "local", show_progress=False)
     ray_run = run(RMRCStudy(settings), tmp_path / "ray", engine="ray", jobs=2, show_progress=False)

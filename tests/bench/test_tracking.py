@@ -118,8 +118,7 @@ def test_a_failing_controller_does_not_stop_the_others(tmp_path, monkeypatch):
     assert "| fel-trig |" in (tmp_path / "results.md").read_text()
 
 
-def test_ray_gives_the_local_records(tmp_path):
-    pytest.importorskip("ray")
+def test_ray_gives_the_local_records(tmp_path, ray_runtime):
     spec = PAIR
     local = run_tracking(
         spec.arm, spec.controllers, spec.episodes, 0, tmp_path / "local", duration=0.1

@@ -237,22 +237,6 @@ def _max_train(name: str) -> int | None:
     return registry.get(name).tags.max_train
 
 
-def _targets(model: Any, traj: Any) -> np.ndarray:
-    if hasattr(model, "targets"):
-        return model.targets(traj)
-    return np.asarray(traj.tau)
-
-
-def _predict(model: Any, traj: Any) -> np.ndarray:
-    from robomodel.models import ForwardKinematics, VelocityKinematics
-
-    if isinstance(model, ForwardKinematics):
-        return model.predict(traj.q)
-    if isinstance(model, VelocityKinematics):
-        return model.predict(traj.q, traj.dq)
-    return model.predict(traj)
-
-
 def _subsample(trajs: list, limit: int | None) -> list:
     """Every k-th sample of each trajectory so that at most ``limit`` remain in all."""
     total = sum(t.n_samples for t in trajs)
@@ -407,9 +391,9 @@ class RegressionStudy:
         start = time.perf_counter()
         model.fit(fit_on)
         fit_seconds = time.perf_counter() - start
-        truth = _targets(model, test)
+        truth = model.targets(test)
         start = time.perf_counter()
-        pred = _predict(model, test)
+        pred = model.predict(test)
         per_sample = (time.perf_counter() - start) / len(truth)
         columns = test.joint_names if self.spec.task == "inverse-dynamics" else ("x", "y", "z")
         # A planar arm's hand never leaves its plane: a constant column has no nMSE.

@@ -277,9 +277,6 @@ class TrueComputedTorque(ComputedTorque):
         return super().__call__(t, state, reference) + self._plant.friction(state[n:])
 
 
-_TrueComputedTorque = TrueComputedTorque  # its former name, which benchmarks/ import
-
-
 def _learned_ct(
     env: TrackingEnv, arm: str, seed: int, rounds: int = CT_ROUNDS
 ) -> LearnedComputedTorque:
