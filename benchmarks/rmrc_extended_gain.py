@@ -16,14 +16,8 @@ from __future__ import annotations
 import numpy as np
 import torch
 
-from robomodel.bench.studies.rmrc import (
-    RMRCSettings,
-    _compatible_task,
-    _controller,
-    _goals,
-    _Models,
-    run_trial,
-)
+from robomodel.bench.studies.rmrc import RMRCSettings, run_trial
+from robomodel.bench.studies.rmrc.cells import _compatible_task, _controller, _goals, _Models
 from robomodel.envs import ReachingEnv
 
 

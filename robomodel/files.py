@@ -13,12 +13,14 @@ from __future__ import annotations
 
 import os
 import secrets
-from collections.abc import Iterator
+from collections.abc import Callable, Iterator
 from contextlib import contextmanager
 from pathlib import Path
 from typing import IO, Any
 
-__all__ = ["atomic_write"]
+__all__ = ["GENERATED_END", "atomic_write", "replace_generated", "table_command"]
+
+GENERATED_END = "<!-- end of the generated table -->"
 
 
 @contextmanager
@@ -43,3 +45,25 @@ def atomic_write(path: str | os.PathLike[str], *, binary: bool = True) -> Iterat
     except BaseException:
         tmp.unlink(missing_ok=True)
         raise
+
+
+def replace_generated(path: str | os.PathLike[str], begin: str, table: str) -> None:
+    """Put ``table`` between the ``begin`` marker and :data:`GENERATED_END` of the Markdown
+    file ``path`` (a page of the docs that a registry generates), keeping the rest."""
+    from robomodel.errors import ConfigError
+
+    text = Path(path).read_text(encoding="utf-8")
+    head, found, rest = text.partition(begin)
+    _, end, tail = rest.partition(GENERATED_END)
+    if not found or not end:
+        raise ConfigError(f"{path}: no generated-table markers ({begin} ... {GENERATED_END})")
+    with atomic_write(path, binary=False) as fh:
+        fh.write(f"{head}{begin}\n{table}{GENERATED_END}{tail}")
+
+
+def table_command(argv: list[str], update: Callable[[str], None], table: Callable[[], str]) -> None:
+    """A registry's ``python -m MODULE``: print its table, or ``--update FILE`` rewrites it."""
+    if argv[:1] == ["--update"] and len(argv) == 2:
+        update(argv[1])
+    else:
+        print(table(), end="")

@@ -76,7 +76,7 @@ def test_every_module_is_in_the_graph(robomodel_graph):
         ("robomodel.learners.xcsf", "robomodel.robots.robot", {"layers"}),
         ("robomodel.data.io", "robomodel.learners.linear", {"layers"}),
         # errors is the bottom.
-        ("robomodel.errors", "robomodel.files", {"layers"}),
+        ("robomodel.errors", "robomodel.threads", {"layers"}),
         # Within one package: rmrc imports base, the engine its store; not the other way too.
         ("robomodel.control.base", "robomodel.control.rmrc", {"acyclic"}),
         ("robomodel.bench.store", "robomodel.bench.engine", {"acyclic"}),

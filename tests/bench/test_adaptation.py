@@ -9,6 +9,7 @@ from typer.testing import CliRunner
 from robomodel.bench.engine import run
 from robomodel.bench.studies import adaptation
 from robomodel.bench.studies.adaptation import AdaptationSettings, AdaptationStudy
+from robomodel.bench.studies.adaptation import cells as adaptation_cells
 from robomodel.cli import app
 
 runner = CliRunner()
@@ -82,7 +83,7 @@ def test_a_failing_controller_does_not_stop_the_other(tmp_path, monkeypatch):
     def broken(*args, **kwargs):
         raise RuntimeError("no learner today")
 
-    monkeypatch.setattr(adaptation, "residual_learner", broken)
+    monkeypatch.setattr(adaptation_cells, "residual_learner", broken)
     summary = run(AdaptationStudy(_small()), tmp_path, show_progress=False)
     assert list(summary.failed) == ["adaptive"] and "no learner today" in summary.failed["adaptive"]
     assert summary.ran == ["fixed"]
@@ -136,7 +137,9 @@ def test_the_command_takes_the_engine_options_and_resumes(tmp_path):
 
 def test_the_command_exits_1_when_a_cell_failed(tmp_path, monkeypatch):
     monkeypatch.setattr(
-        adaptation, "residual_learner", lambda *a, **k: (_ for _ in ()).throw(RuntimeError("x"))
+        adaptation_cells,
+        "residual_learner",
+        lambda *a, **k: (_ for _ in ()).throw(RuntimeError("x")),
     )
     args = ["control", "bench", "adaptation", "--learner", "rls", "--baseline", "1"]
     args += ["--field", "1", "--after", "1", "--quiet", "--out", str(tmp_path)]

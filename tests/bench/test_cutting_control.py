@@ -181,7 +181,7 @@ def test_a_failing_cell_does_not_stop_the_others(tmp_path, monkeypatch):
         raise RuntimeError("the tuning broke")
 
     # Every cell tunes the generic setting first: here they all fail at once.
-    monkeypatch.setattr(cutting_control, "_tune_generic", broken)
+    monkeypatch.setattr(cutting_control.cells, "_tune_generic", broken)
     with pytest.raises(RobomodelError, match=r"20 cutting-control cells failed.*tuning broke"):
         run_cutting_control(tmp_path / "other", **TINY.to_dict())
 
@@ -200,7 +200,7 @@ def test_ray_gives_the_local_records(tmp_path, ray_runtime):
 
 
 def test_the_command_runs_on_the_engine(tmp_path, monkeypatch):
-    monkeypatch.setattr(cutting_control, "TUNING_GRID", ONE)  # the command has no --grid
+    monkeypatch.setattr(cutting_control.spec, "TUNING_GRID", ONE)  # the command has no --grid
     out = tmp_path / "cli"
     args = ["bench", "cutting-control", "--out", str(out), "--classes", ",".join(FIVE),
             "--trials", "1", "--tuning-items", "1", "--jobs", "1", "--engine", "local",

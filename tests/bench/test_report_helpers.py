@@ -230,6 +230,15 @@ def test_report_modules_never_import_their_study():
         (f"{studies}.forward_dynamics.figures", f"{studies}.forward_dynamics"),
         (f"{studies}.tracking.report", f"{studies}.tracking"),
         (f"{studies}.regression.report", f"{studies}.regression"),
+        (f"{studies}.rmrc.report", f"{studies}.rmrc"),
+        (f"{studies}.rmrc.report", f"{studies}.rmrc.cells"),
+        (f"{studies}.adaptation.report", f"{studies}.adaptation"),
+        (f"{studies}.adaptation.report", f"{studies}.adaptation.cells"),
+        *[
+            (f"{studies}.{name}.report", f"{studies}.{name}{module}")
+            for name in ("cutting_control", "cutting_prediction", "ik_bench", "ik_study")
+            for module in ("", ".cells")
+        ],
         ("robomodel.bench.report", "robomodel.bench.engine"),
     ]:
         # The study is its package's __init__; its report is a module inside that package.

@@ -5,8 +5,8 @@ import json
 from typer.testing import CliRunner
 
 from robomodel.bench.engine import cell_key, run
-from robomodel.bench.studies import rmrc
 from robomodel.bench.studies.rmrc import RMRCSettings, RMRCStudy, run_rmrc_bench
+from robomodel.bench.studies.rmrc import cells as rmrc_cells
 from robomodel.cli import app
 
 # A few short trials: every kind of cell (models, practice, reaching, redundancy) in seconds.
@@ -96,7 +96,7 @@ def test_models_that_cannot_be_fitted_fail_their_cells_only(tmp_path, monkeypatc
     def broken(*args, **kwargs):
         raise RuntimeError("no babbling today")
 
-    monkeypatch.setattr(rmrc, "_Models", broken)
+    monkeypatch.setattr(rmrc_cells, "_Models", broken)
     out = tmp_path / "rmrc"
     summary = run(RMRCStudy(_settings(controllers=("true", "learned"))), out, show_progress=False)
     assert sorted(summary.ran) == ["reaching/true", "redundancy/true"]
@@ -143,7 +143,7 @@ def test_the_command_resumes_and_exits_1_when_a_cell_failed(tmp_path, monkeypatc
     assert "# RMRC on planar-3r" in result.output
     result = runner.invoke(app, [*args, "--resume"], env={"COLUMNS": "200"})
     assert result.exit_code == 0 and "3 cells were already in" in result.output
-    monkeypatch.setattr(rmrc, "_Models", lambda *a, **k: 1 / 0)
+    monkeypatch.setattr(rmrc_cells, "_Models", lambda *a, **k: 1 / 0)
     result = runner.invoke(app, [*args, "--no-resume"], env={"COLUMNS": "200"})
     assert result.exit_code == 1
     assert "2 cells failed" in result.output

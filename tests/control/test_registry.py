@@ -36,6 +36,7 @@ def _concrete(name: str) -> str:
 def rmrc_setup():
     """A short RMRC run on planar-3r: its settings, environment and learned models (rbd)."""
     from robomodel.bench.studies import rmrc
+    from robomodel.bench.studies.rmrc import cells
 
     settings = rmrc.RMRCSettings(
         arm="planar-3r",
@@ -47,8 +48,8 @@ def rmrc_setup():
         duration=0.1,
         movement_time=0.05,
     )
-    setup = rmrc._Setup.build(settings)
-    return settings, setup, rmrc._Models(setup.env.robot, settings)
+    setup = cells._Setup.build(settings)
+    return settings, setup, cells._Models(setup.env.robot, settings)
 
 
 @pytest.fixture(scope="module")
@@ -99,27 +100,28 @@ def _check_reaching(controller, env, reference, goal, learn: bool) -> None:
 
 
 def _check_rmrc(name: str, setup) -> None:
-    from robomodel.bench.studies import rmrc
+    from robomodel.bench.studies.rmrc import cells
 
     settings, reaching, models = setup
     # The study names a learned controller by its dynamics model: learned:rbd.
     built = [c for c in settings.controller_names() if c.partition(":")[0] == name]
     assert built, f"{name} builds none of {settings.controller_names()}"
     env, (goal, _) = reaching.env, reaching.goals["near"][0]
-    controller = rmrc._controller(built[0], env, models, broyden=True)
+    controller = cells._controller(built[0], env, models, broyden=True)
     _check_reaching(controller, env, settings.reference_for(env.centre, goal), goal, False)
 
 
 def _check_adaptation(name: str) -> None:
     from robomodel.bench.studies import adaptation
+    from robomodel.bench.studies.adaptation import cells
     from robomodel.control.rmrc import MinimumJerkReference
 
     s = adaptation.AdaptationSettings(
         learner="rls", baseline=1, field=1, after=1, duration=0.2, movement_time=0.2
     )
-    env = adaptation._environment(s)
-    controller = adaptation._controller(name, env, s)
-    goal = adaptation._goals(env, s)[0]
+    env = cells._environment(s)
+    controller = cells._controller(name, env, s)
+    goal = cells._goals(env, s)[0]
     reference = MinimumJerkReference(env.centre, goal, s.movement_time)
     learns = registry.get(name).tags.learns == "online"
     _check_reaching(controller, env, reference, goal, learns)

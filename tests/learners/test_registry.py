@@ -154,14 +154,15 @@ def test_names_filter_by_tags_and_unknown_names_are_config_errors() -> None:
 
 def test_studies_choose_their_learners_by_tag() -> None:
     from robomodel.bench.studies import adaptation, rmrc, tracking
+    from robomodel.bench.studies.rmrc.spec import _parse_dynamics
 
     online = set(registry.names(online=True, sequence=False))
     assert {"issgpr", "lwpr", "rls"} <= online
     assert set(adaptation.adaptation_learners()) == online == set(tracking.fel_learners())
     assert {"xcsf", "lwpr"} <= set(rmrc.jacobian_learners())
-    assert rmrc._parse_dynamics("residual:lwpr+online") == ("residual:lwpr", True)
+    assert _parse_dynamics("residual:lwpr+online") == ("residual:lwpr", True)
     with pytest.raises(ConfigError, match=r"krr\+online: \+online needs a learner with partial"):
-        rmrc._parse_dynamics("krr+online")
+        _parse_dynamics("krr+online")
 
 
 def test_the_docs_table_is_current() -> None:

@@ -89,7 +89,7 @@ DAMPING_RATIO = 0.7
 INERTIA_FLOOR = 0.05
 
 
-def gains(robot: Any) -> tuple[tuple[float, ...], tuple[float, ...]]:
+def gains(robot: robots.Robot) -> tuple[tuple[float, ...], tuple[float, ...]]:
     """PD gains (Kp N m/rad, Kd N m s/rad) per joint of ``robot`` (a Robot).
 
     :data:`GAINS` for the study's arms; for any other robot, from the joint-space inertia
