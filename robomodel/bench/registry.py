@@ -59,7 +59,9 @@ class StudyEntry:
         return getattr(importlib.import_module(module), attr)
 
 
-def _entry(name: str, package: str, cls: str, title: str, source: str, docs: str, *aliases: str):
+def _entry(
+    name: str, package: str, cls: str, title: str, source: str, docs: str, *aliases: str
+) -> StudyEntry:
     return StudyEntry(
         name, f"robomodel.bench.studies.{package}:{cls}", title, source, docs, tuple(aliases)
     )
