@@ -349,8 +349,8 @@ class Lstm(_IkNetwork):
 
     The widths are the authors' code's (LSTM 1000, 800, 600, 400, 100; dense 1000, 800, 600,
     400, 100). That code interleaves a dense layer after each LSTM; here, as the study's text
-    and issue 6 describe, all LSTMs come first and the dense layers after, with dropout after
-    every hidden dense layer.
+    describes, all LSTMs come first and the dense layers after, with dropout after every
+    hidden dense layer.
 
     Parameters
     ----------
