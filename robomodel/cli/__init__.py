@@ -526,9 +526,9 @@ def _load_data(dataset: str | None, data: Path | None, rate: float | None) -> An
 
 
 _RATE_HELP = (
-    "Sampling rate (Hz) of a --data file that stores no time: a .mat, or a CSV without a "
-    "'t' column (a ROS bag is resampled to it). Refused for a .npz, a CSV with 't' and a "
-    "bundled data set, which have their own."
+    "Sampling rate (Hz) of a --data file that stores no time: a .mat, or a CSV or a plain "
+    "NumPy .npz without 't' (a ROS bag is resampled to it). Refused for a file with its "
+    "own time (robomodel's .npz, a CSV or NumPy log with 't') and a bundled data set."
 )
 
 

@@ -785,8 +785,21 @@ def _npz_header(archive: Any, p: Path) -> dict[str, Any]:
     return header
 
 
-def read_npz(path: PathLike) -> TrajectorySet:
-    """Read an archive written by :func:`write_npz`.
+def read_npz(
+    path: PathLike,
+    *,
+    rate_hz: float | None = None,
+    joint_names: Sequence[str] = (),
+    robot: str | None = None,
+) -> TrajectorySet:
+    """Read an archive written by :func:`write_npz`, or a plain NumPy log.
+
+    A plain log is what ``np.savez(path, t=t, q=q, dq=dq, tau=tau)`` writes: arrays
+    ``q``, ``dq``, ``tau`` (T, n) (or (T,) for one joint), ``t`` (T,) in s, or no ``t``
+    and a ``rate_hz``; optional ``ddq`` (T, n), ``pose`` (T, 7: xyz, quaternion w
+    last), ``trajectory`` (T,) integer ids (rows with the same id form one
+    trajectory, ids ordered by first appearance) and ``joint_names`` (n,) strings.
+    Any other array is refused, so that a misspelt ``tau`` is never ignored.
 
     Parameters
     ----------
@@ -794,6 +807,10 @@ def read_npz(path: PathLike) -> TrajectorySet:
         The .npz file. It is read by :func:`robomodel.archive.read_npz`: no
         pickle (loading cannot run code), and at most ``ROBOMODEL_MAX_INFLATE_MB``
         (512 MiB by default) inflated.
+    rate_hz, joint_names, robot
+        For a plain log only (an archive of :func:`write_npz` stores them): the
+        sampling rate when there is no ``t``, the joints' names when there is no
+        ``joint_names`` array (default ``joint_0``, ...), and the robot label.
 
     Returns
     -------
@@ -818,6 +835,17 @@ def read_npz(path: PathLike) -> TrajectorySet:
     if not magic.startswith(b"PK"):
         raise DataError("not a .npz archive (no zip signature)", file=p)
     archive = read_npz_arrays(p)  # bounded: no pickle, no zip bomb, no forged shapes
+    # robomodel's archives name their arrays traj<i>/<field>: one without its header is
+    # damaged, not a plain log.
+    if "__header__" not in archive and not any("/" in key for key in archive):
+        return _read_plain_npz(archive, p, rate_hz, joint_names, robot)
+    given = [k for k, v in (("rate_hz", rate_hz), ("robot", robot)) if v is not None]
+    if given or joint_names:
+        option = (given or ["joint_names"])[0]
+        raise ConfigError(
+            f"{p}: an archive written by robomodel stores its own time, joints and robot: "
+            f"{option} applies to a plain NumPy log only"
+        )
     header = _npz_header(archive, p)
     trajectories = [
         _npz_trajectory(archive, i, entry, p) for i, entry in enumerate(header["trajectories"])
@@ -828,6 +856,112 @@ def read_npz(path: PathLike) -> TrajectorySet:
         )
     except DataError as exc:
         raise DataError(exc.reason, file=p, field=exc.field, row=exc.row) from exc
+
+
+_PLAIN_ARRAYS = ("t", "q", "dq", "tau", "ddq", "pose", "trajectory", "joint_names")
+
+
+def _plain_array(
+    archive: Mapping[str, np.ndarray], key: str, p: Path, rows: int | None
+) -> np.ndarray:
+    """Array ``key`` of a plain log as float64 (T, ...) with a named error for anything else."""
+    a = archive[key]
+    if a.dtype.kind not in "fiu" or a.dtype == np.bool_:
+        raise DataError(f"expected numbers, got an array of dtype {a.dtype}", file=p, field=key)
+    if key in _JOINT_FIELDS and a.ndim == 1:  # one joint
+        a = a[:, None]
+    ndim = 1 if key in ("t", "trajectory") else 2
+    if a.ndim != ndim or (rows is not None and a.shape[0] != rows):
+        expected = "(T,)" if ndim == 1 else "(T, n)"
+        raise DataError(
+            f"shape {a.shape}, expected {expected}"
+            + ("" if rows is None else f" with T = {rows} (the rows of q)"),
+            file=p,
+            field=key,
+        )
+    return a.astype(np.float64)
+
+
+def _read_plain_npz(
+    archive: Mapping[str, np.ndarray],
+    p: Path,
+    rate_hz: float | None,
+    joint_names: Sequence[str],
+    robot: str | None,
+) -> TrajectorySet:
+    """A plain NumPy log (see :func:`read_npz`) as trajectories, grouped as read_csv does."""
+    unknown = sorted(set(archive) - set(_PLAIN_ARRAYS))
+    if unknown:
+        raise DataError(
+            f"array {unknown[0]!r} is not part of a log; a plain .npz holds "
+            f"{', '.join(_PLAIN_ARRAYS)}",
+            file=p,
+            field=unknown[0],
+        )
+    for key in ("q", "dq", "tau"):
+        if key not in archive:
+            raise DataError(
+                f"no array {key!r}: a log needs q, dq and tau (and t, or a rate)",
+                file=p,
+                field=key,
+            )
+    q = _plain_array(archive, "q", p, None)
+    arrays = {"q": q}
+    for key in ("dq", "tau", "ddq", "pose"):
+        if key in archive:
+            arrays[key] = _plain_array(archive, key, p, q.shape[0])
+    if "t" in archive:
+        if rate_hz is not None:
+            raise ConfigError(f"{p}: the log has its own time 't': rate_hz does not apply")
+        t_all = _plain_array(archive, "t", p, q.shape[0])
+    elif rate_hz is None:
+        raise DataError("no time array 't': give the log's rate_hz", file=p, field="t")
+    else:
+        t_all, rate_hz = None, checked_rate(rate_hz, p)
+    names = tuple(joint_names)
+    if "joint_names" in archive:
+        stored = archive["joint_names"]
+        if stored.dtype.kind != "U" or stored.ndim != 1:
+            raise DataError(
+                f"expected a 1-D array of strings, got dtype {stored.dtype}",
+                file=p,
+                field="joint_names",
+            )
+        if names and names != tuple(stored.tolist()):
+            raise ConfigError(f"{p}: joint_names given, and the log names its own joints")
+        names = tuple(str(n) for n in stored.tolist())
+    names = names or tuple(f"joint_{j}" for j in range(q.shape[1]))
+    if "trajectory" in archive:
+        ids = _plain_array(archive, "trajectory", p, q.shape[0])
+        fractional = ids != np.round(ids)
+        if fractional.any():
+            row = int(np.flatnonzero(fractional)[0])
+            raise DataError("trajectory id is not an integer", file=p, field="trajectory", row=row)
+        _, first = np.unique(ids, return_index=True)
+        groups = [(int(ids[i]), np.flatnonzero(ids == ids[i])) for i in np.sort(first)]
+    else:
+        groups = [(None, np.arange(q.shape[0]))]
+    trajectories = []
+    for traj_id, rows in groups:
+        t = t_all[rows] if t_all is not None else np.arange(rows.size) / rate_hz
+        try:
+            trajectories.append(
+                Trajectory(
+                    t=t,
+                    **{key: a[rows] for key, a in arrays.items()},
+                    joint_names=names,
+                    rate_hz=rate_hz,
+                    robot=robot,
+                    name=p.stem if traj_id is None else f"{p.stem}[{traj_id}]",
+                    source=str(p),
+                    meta={} if traj_id is None else {"trajectory_id": traj_id},
+                )
+            )
+        except DataError as exc:
+            where = "" if traj_id is None else f"trajectory {traj_id}: "
+            row = None if exc.row is None else int(rows[exc.row])  # back to the file's rows
+            raise DataError(where + exc.reason, file=p, field=exc.field, row=row) from exc
+    return TrajectorySet(trajectories, name=p.stem, provenance=f"read from {p}")
 
 
 def _npz_trajectory(archive: Any, i: int, entry: dict[str, Any], p: Path) -> Trajectory:

@@ -352,17 +352,33 @@ def _csv_has_time(path: Path) -> bool:
     return "t" in (name.strip() for name in header)
 
 
+def _plain_npz_without_time(path: Path) -> bool:
+    """Whether a .npz is a plain NumPy log with no ``t`` array (from its zip directory only;
+    a damaged file is left to the reader, which names what is wrong)."""
+    import zipfile
+
+    try:
+        with zipfile.ZipFile(path) as archive:
+            members = set(archive.namelist())
+    except (OSError, zipfile.BadZipFile):
+        return False
+    return "__header__.npy" not in members and "t.npy" not in members
+
+
 def _check_rate_applies(path: Path) -> None:
     """Refuse a rate for a file that has its own timing, where it could only contradict it.
 
-    A .mat transition file and a CSV without a ``t`` column store no time: the
-    rate gives it. A ROS bag is resampled onto the rate
-    (:func:`robomodel.data.read_bag`). A .npz and a CSV with ``t`` are refused.
+    A .mat transition file, a CSV without a ``t`` column and a plain NumPy log
+    without ``t`` store no time: the rate gives it. A ROS bag is resampled onto the
+    rate (:func:`robomodel.data.read_bag`). Other .npz files and a CSV with ``t`` are
+    refused.
     """
     suffix = path.suffix.lower()
     if suffix == ".mat" or suffix in BAG_SUFFIXES or path.is_dir() or path.name == "metadata.yaml":
         return
     if suffix == ".csv" and not _csv_has_time(path):
+        return
+    if suffix == ".npz" and _plain_npz_without_time(path):
         return
     what = "its own time column 't'" if suffix == ".csv" else "its own timing"
     raise ConfigError(
