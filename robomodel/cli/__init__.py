@@ -919,6 +919,19 @@ def regression_cmd(
         help="trajectory: leave one trajectory out (extrapolation); random: test on a random "
         "20 % of all samples (interpolation, the SARCOS protocol).",
     ),
+    segments: int | None = typer.Option(
+        None,
+        "--segments",
+        min=2,
+        help="Cut each recording into K contiguous pieces of equal length: with the "
+        "trajectory split, leave one piece out (the honest protocol for one long log).",
+    ),
+    segment_seconds: float | None = typer.Option(
+        None,
+        "--segment",
+        help="Cut each recording into pieces of SECONDS instead (a last piece under 2 "
+        "samples joins the one before).",
+    ),
     folds: int = folds_option(3),
     *,
     seed: int,
@@ -928,7 +941,7 @@ def regression_cmd(
         RegressionSpec,
         RegressionStudy,
         check_learner_name,
-        load_data,
+        study_data,
     )
     from robomodel.bench.studies.regression import learners as regression_learners
 
@@ -947,8 +960,12 @@ def regression_cmd(
     if not sources:  # the robot simulated: it names itself, no override
         sources, robot = [f"simulate:{robot or 'planar-3r'}"], None
     name = str(sources[0])
-    base = RegressionSpec()
-    n = len(load_data(name, base.simulate_trajectories, base.simulate_duration, seed))
+    if segments is not None and segment_seconds is not None:
+        raise ConfigError("give --segments or --segment, not both")
+    base = RegressionSpec(
+        split=split.value, seed=seed, segments=segments, segment_seconds=segment_seconds
+    )
+    n = len(study_data(base, name))
     spec = RegressionSpec(
         task=task.value,
         datasets=(name,),
@@ -960,6 +977,8 @@ def regression_cmd(
         else tuple(range(min(folds, n if split is SplitChoice.trajectory else 5))),
         seed=seed,
         robot=robot,
+        segments=segments,
+        segment_seconds=segment_seconds,
     )
     return RegressionStudy(spec)
 

@@ -14,6 +14,7 @@ The forward-dynamics view of a trajectory is its transitions
 
 from __future__ import annotations
 
+import itertools
 import math
 import operator
 import os
@@ -617,6 +618,53 @@ class TrajectorySet(Sequence[Trajectory]):
             raise IndexError(f"trajectory index {index} out of range for a set of {n}")
         i %= n
         return self._derived(self._trajectories[:i] + self._trajectories[i + 1 :])
+
+    def segments(self, count: int | None = None, seconds: float | None = None) -> TrajectorySet:
+        """Each trajectory cut into contiguous pieces, for leave-one-segment-out on long logs.
+
+        Give ``count`` (pieces of equal length, to a sample) or ``seconds`` (pieces of that
+        duration from each trajectory's start; a last piece under 2 samples joins the one
+        before). Piece k of trajectory ``NAME`` is named ``NAME/k`` and keeps
+        ``meta["segment"] = k``; samples are not copied between pieces, so held-out pieces
+        share no sample with the others.
+
+        Raises
+        ------
+        DataError
+            If neither or both are given, ``count`` < 1, ``seconds`` not finite and > 0, or
+            a trajectory is too short for ``count`` pieces of at least 2 samples.
+        """
+        if (count is None) == (seconds is None):
+            raise DataError("give the number of segments or their duration, not both or neither")
+        pieces = []
+        for traj in self._trajectories:
+            n = traj.n_samples
+            if count is not None:
+                if isinstance(count, bool) or not isinstance(count, int) or count < 1:
+                    raise DataError(f"segments: expected a count >= 1, got {count!r}")
+                if n < 2 * count:
+                    raise DataError(
+                        f"{traj.name or 'a trajectory'} has {n} samples: too few for {count} "
+                        "segments of at least 2",
+                        file=traj.source,
+                        field="t",
+                    )
+                edges = np.linspace(0, n, count + 1).round().astype(int)
+            else:
+                if not (
+                    isinstance(seconds, int | float) and math.isfinite(seconds) and seconds > 0
+                ):
+                    raise DataError(f"segment duration must be finite and > 0 s, got {seconds!r}")
+                k = np.floor((traj.t - traj.t[0]) / seconds).astype(int)
+                edges = np.append(np.flatnonzero(np.diff(k)) + 1, n)
+                edges = np.insert(edges, 0, 0)
+                if edges[-1] - edges[-2] < 2 and len(edges) > 2:  # a stub joins the piece before
+                    edges = np.delete(edges, -2)
+            for j, (a, b) in enumerate(itertools.pairwise(edges)):
+                piece = traj.slice(int(a), int(b))
+                name = f"{traj.name}/{j}" if traj.name else str(j)
+                pieces.append(replace(piece, name=name, meta={**piece.meta, "segment": j}))
+        return self._derived(pieces)
 
     def transitions(self) -> tuple[np.ndarray, np.ndarray]:
         """Transitions of every trajectory, stacked in order.

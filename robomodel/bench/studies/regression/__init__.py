@@ -48,11 +48,18 @@ from robomodel.bench.specs import (
     string,
 )
 from robomodel.data import TrajectorySet, read
-from robomodel.errors import ConfigError
+from robomodel.errors import ConfigError, DataError
 from robomodel.eval.metrics import nmse
 from robomodel.learners import registry
 
-__all__ = ["TASKS", "RegressionSpec", "RegressionStudy", "learners", "make_learner"]
+__all__ = [
+    "TASKS",
+    "RegressionSpec",
+    "RegressionStudy",
+    "learners",
+    "make_learner",
+    "study_data",
+]
 
 TASKS = ("inverse-dynamics", "forward-kinematics", "velocity-kinematics")
 PROTOCOLS = ("batch", "online")
@@ -103,6 +110,8 @@ SCHEMA = record(
         "simulate_duration": number(exclusive_minimum=0),
         "learner_params": mapping(mapping()),
         "robot": string(),
+        "segments": integer(2),
+        "segment_seconds": number(exclusive_minimum=0),
     }
 )
 
@@ -125,9 +134,15 @@ class RegressionSpec:
     # The nominal robot of rbd and residual:NAME (a registry name or a URDF path), in place
     # of the robot the data name; None: the data's.
     robot: str | None = None
+    # Each recording cut into this many contiguous pieces, or pieces of this many seconds
+    # (TrajectorySet.segments): leave-one-segment-out on one long log. None: as recorded.
+    segments: int | None = None
+    segment_seconds: float | None = None
 
     def __post_init__(self) -> None:
         check(self.to_dict(), SCHEMA, "RegressionSpec")
+        if self.segments is not None and self.segment_seconds is not None:
+            raise ConfigError("RegressionSpec: give segments or segment_seconds, not both")
         if self.robot is not None and not self.robot:
             raise ConfigError("RegressionSpec: robot must be a registry name or a URDF path")
         for name in self.learner_params:
@@ -147,9 +162,31 @@ class RegressionSpec:
 
     def to_dict(self) -> dict[str, Any]:
         out = asdict(self)
-        if out["robot"] is None:  # the data's robot: the spec (and cell keys) as before
-            del out["robot"]
+        for key in ("robot", "segments", "segment_seconds"):  # unset: the spec (and cell
+            if out[key] is None:  # keys) as before these settings existed
+                del out[key]
         return out
+
+
+def study_data(spec: RegressionSpec, name: str) -> TrajectorySet:
+    """Data set ``name`` as the study sees it: loaded, then cut into the spec's segments.
+
+    With the trajectory split, leave-one-trajectory-out needs two trajectories at least: one
+    recording is refused here, before any cell runs, with what to do instead.
+    """
+    data = load_data(name, spec.simulate_trajectories, spec.simulate_duration, spec.seed)
+    if spec.segments is not None or spec.segment_seconds is not None:
+        try:
+            data = data.segments(spec.segments, spec.segment_seconds)
+        except DataError as error:
+            raise ConfigError(f"{name}: {error.reason}") from None
+    if spec.split == "trajectory" and len(data) < 2:
+        raise ConfigError(
+            f"{name} holds one trajectory: leaving it out leaves nothing to train on; cut it "
+            "into pieces (--segments K or --segment SECONDS) or test on random samples "
+            "(--split random)"
+        )
+    return data
 
 
 @lru_cache(maxsize=8)
@@ -326,8 +363,7 @@ class RegressionStudy:
         return self.spec.to_dict()
 
     def data(self, name: str) -> TrajectorySet:
-        s = self.spec
-        return load_data(name, s.simulate_trajectories, s.simulate_duration, s.seed)
+        return study_data(self.spec, name)
 
     def cells(self) -> list[Cell]:
         out = []
