@@ -174,6 +174,25 @@ def test_import_a_foreign_csv_with_a_column_map(tmp_path):
     assert bad.exit_code == 1
 
 
+def test_import_refuses_a_robot_it_cannot_load_before_reading_the_log(tmp_path):
+    log = tmp_path / "log.csv"
+    log.write_text("t,q_a,dq_a,tau_a\n0,0,0,0\n0.01,0,0,0\n")
+    out = tmp_path / "log.npz"
+    for robot in ("ur10", str(tmp_path / "missing.urdf")):
+        result = runner.invoke(
+            app,
+            ["data", "import", str(log), "--robot", robot, "--out", str(out)],
+            terminal_width=300,
+        )
+        assert result.exit_code == 1 and "error:" in result.output, robot
+        assert not out.exists()
+    ok = runner.invoke(app, ["data", "import", str(log), "--robot", "planar-2r", "--out", str(out)])
+    assert ok.exit_code == 0, ok.output
+    from robomodel.data import read
+
+    assert read(out)[0].robot == "planar-2r"
+
+
 def test_control_bench_adaptation_writes_results_and_names_a_bad_arm(tmp_path):
     args = ["control", "bench", "adaptation", "--baseline", "1", "--field", "1", "--after", "1"]
     ok = runner.invoke(app, [*args, "--learner", "rls", "--quiet", "--out", str(tmp_path)])

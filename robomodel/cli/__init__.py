@@ -467,9 +467,12 @@ def data_import_cmd(
         "--column tau=eff1;eff2",
     ),
 ) -> None:
+    from robomodel import robots
     from robomodel.data import read_bag, read_csv, write
 
     try:
+        if robot is not None:  # the label must name a robot the models can load, now
+            robots.resolve(robot, any_tip=True)
         if file.suffix.lower() == ".csv":
             columns: dict[str, Any] = {}
             for item in column:
