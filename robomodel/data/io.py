@@ -260,7 +260,7 @@ def read_mat_transitions(
     joint_names : sequence of str
         Names of the n joints, in column order; ``joint_0``, ... when empty.
     robot : str, optional
-        Robot label stored on each trajectory.
+        Robot label stored on each trajectory; a ``robot`` column must agree with it.
 
     Returns
     -------
@@ -496,8 +496,8 @@ def read_csv(
     ``trajectory`` (integer id; rows with the same id form one trajectory, ids
     ordered by first appearance), ``t`` (s), ``q_<joint>``, ``dq_<joint>``,
     ``tau_<joint>`` for each joint, optional ``ddq_<joint>``, optional
-    ``pose_x, pose_y, pose_z, pose_qx, pose_qy, pose_qz, pose_qw``. Other columns
-    are ignored.
+    ``pose_x, pose_y, pose_z, pose_qx, pose_qy, pose_qz, pose_qw``, optional ``robot``
+    (the robot's label, one per trajectory). Other columns are ignored.
 
     Parameters
     ----------
@@ -569,8 +569,10 @@ def read_csv(
         _, first = np.unique(ids, return_index=True)
         groups = [(int(ids[i]), np.flatnonzero(ids == ids[i])) for i in np.sort(first)]
 
+    labels = None if "robot" not in index else [r[index["robot"]].strip() for r in data]
     trajectories = []
     for traj_id, rows in groups:
+        label = robot if labels is None else _robot_label(labels, rows, robot, p)
         if t_all is not None:
             t = t_all[rows]
         else:
@@ -582,7 +584,7 @@ def read_csv(
                 **{key: None if a is None else a[rows] for key, a in arrays.items()},
                 joint_names=names,
                 rate_hz=rate_hz,
-                robot=robot,
+                robot=label,
                 name=p.stem if traj_id is None else f"{p.stem}[{traj_id}]",
                 source=str(p),
                 meta={} if traj_id is None else {"trajectory_id": traj_id},
@@ -597,12 +599,30 @@ def read_csv(
     return TrajectorySet(trajectories, name=p.stem, provenance=f"read from {p}")
 
 
+def _robot_label(labels: list[str], rows: np.ndarray, given: str | None, p: Path) -> str:
+    """The one robot a trajectory's ``robot`` column names (``given``, if any, must agree)."""
+    label = labels[rows[0]]
+    for row in rows:
+        if labels[row] != label or not labels[row]:
+            what = "is empty" if not labels[row] else f"is {labels[row]!r}, above it {label!r}"
+            raise DataError(
+                f"the robot column {what}: one robot per trajectory",
+                file=p,
+                field="robot",
+                row=int(row),
+            )
+    if given is not None and given != label:
+        raise ConfigError(f"{p}: the log names its robot {label!r}, not {given!r}")
+    return label
+
+
 def write_csv(trajs: TrajectorySet | Trajectory, path: PathLike) -> None:
     """Write trajectories to CSV in the default layout of :func:`read_csv`.
 
     Values are written as the shortest repr of each float64, so reading the file
-    back gives bitwise-equal arrays. Names, robot, rate and meta are not stored
-    (CSV has no place for them; use :func:`write_npz` to keep them).
+    back gives bitwise-equal arrays. The robot label, where the trajectories have one,
+    is a ``robot`` column, so that the physics models find the robot again. Names,
+    rate and meta are not stored (CSV has no place for them; use :func:`write_npz`).
 
     Parameters
     ----------
@@ -615,10 +635,19 @@ def write_csv(trajs: TrajectorySet | Trajectory, path: PathLike) -> None:
     Raises
     ------
     DataError
-        If some trajectories have ``ddq`` (or ``pose``) and others do not.
+        If some trajectories have ``ddq`` (or ``pose``, or a robot label) and others do
+        not.
     """
     tset = _as_set(trajs)
     multi = len(tset) > 1
+    labelled = [traj.robot is not None for traj in tset]
+    if any(labelled) and not all(labelled):
+        raise DataError(
+            f"trajectory {labelled.index(False)} names no robot but others do; CSV needs all "
+            "or none",
+            file=path,
+            field="robot",
+        )
     extras = []
     for key in ("ddq", "pose"):
         has = [getattr(traj, key) is not None for traj in tset]
@@ -633,6 +662,7 @@ def write_csv(trajs: TrajectorySet | Trajectory, path: PathLike) -> None:
 
     joints = tset.joint_names
     header = ["trajectory"] if multi else []
+    header += ["robot"] if all(labelled) else []
     header += ["t"] + [f"{key}_{j}" for key in ("q", "dq", "tau") for j in joints]
     if "ddq" in extras:
         header += [f"ddq_{j}" for j in joints]
@@ -646,6 +676,7 @@ def write_csv(trajs: TrajectorySet | Trajectory, path: PathLike) -> None:
             parts = [traj.t[:, None], traj.q, traj.dq, traj.tau]
             parts += [getattr(traj, key) for key in extras]
             prefix = [str(i)] if multi else []
+            prefix += [traj.robot] if all(labelled) else []
             writer.writerows(
                 prefix + [repr(value) for value in row] for row in np.hstack(parts).tolist()
             )

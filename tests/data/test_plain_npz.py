@@ -120,3 +120,44 @@ def test_fit_takes_a_rate_for_a_log_without_time_and_refuses_it_with_time(tmp_pa
     args = ["fit", "--data", str(timed), "--learner", "linear", "--rate", "100"]
     refused = runner.invoke(app, [*args, "--save", str(tmp_path / "n.npz")], terminal_width=300)
     assert refused.exit_code == 1 and "its own timing" in refused.output
+
+
+# -- the robot label travels with a CSV ---------------------------------------------------------
+
+
+def _labelled(robot="planar-2r"):
+    from robomodel.data import Trajectory, TrajectorySet
+
+    arrays = _log()
+    trajs = [
+        Trajectory(**arrays, joint_names=("a", "b"), robot=robot, name=f"x{i}") for i in range(2)
+    ]
+    return TrajectorySet(trajs)
+
+
+def test_a_csv_keeps_the_robot_label(tmp_path):
+    from robomodel.data import read_csv, write_csv
+
+    path = tmp_path / "x.csv"
+    write_csv(_labelled(), path)
+    assert path.read_text().splitlines()[0].startswith("trajectory,robot,t,")
+    back = read_csv(path)
+    assert [t.robot for t in back] == ["planar-2r", "planar-2r"]
+    assert read_csv(path, robot="planar-2r")[0].robot == "planar-2r"
+    with pytest.raises(ConfigError, match="names its robot 'planar-2r', not 'ur5'"):
+        read_csv(path, robot="ur5")
+    write_csv(_labelled(robot=None), path)  # no label: no column, as before
+    assert "robot" not in path.read_text().splitlines()[0]
+
+
+def test_a_robot_column_names_one_robot_per_trajectory(tmp_path):
+    from robomodel.data import read_csv, write_csv
+
+    path = tmp_path / "x.csv"
+    write_csv(_labelled(), path)
+    lines = path.read_text().splitlines()
+    lines[3] = lines[3].replace("planar-2r", "ur5", 1)  # data row 2, in trajectory 0
+    path.write_text("\n".join(lines) + "\n")
+    with pytest.raises(DataError, match="one robot per trajectory") as info:
+        read_csv(path)
+    assert info.value.field == "robot" and info.value.row == 2
