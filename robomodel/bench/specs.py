@@ -39,7 +39,7 @@ import reprlib
 from collections.abc import Iterable, Mapping, Sequence
 from functools import cache
 from pathlib import Path
-from typing import Any
+from typing import Any, ClassVar
 
 from robomodel.errors import ConfigError
 
@@ -48,6 +48,7 @@ __all__ = [
     "MAX_SPEC_BYTES",
     "SEED",
     "SEED_MAX",
+    "FromSettings",
     "array",
     "boolean",
     "check",
@@ -484,6 +485,19 @@ def settings_from_dict(
                 f"({reprlib.repr(derived[key])}), not {reprlib.repr(value)}: remove it or fix it"
             )
     return spec
+
+
+class FromSettings:
+    """``from_spec`` for a study built as ``cls(settings)`` from one settings class
+    (``settings_class``) whose ``to_dict`` writes its arguments (:func:`settings_from_dict`)."""
+
+    settings_class: ClassVar[Any]
+
+    @classmethod
+    def from_spec(cls, settings: Mapping[str, Any], source: str, out: Path) -> Any:
+        """The study of the settings of a spec file (``--spec FILE``): the spec.json of
+        a results folder, or YAML; ``source`` names the file in errors."""
+        return cls(settings_from_dict(cls.settings_class, settings, source))
 
 
 def schema_fields(schema: dict[str, Any]) -> Sequence[str]:

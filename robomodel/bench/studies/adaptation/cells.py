@@ -4,7 +4,7 @@ cell per controller, the reaching task, the controllers and the trials they run.
 from __future__ import annotations
 
 import time
-from collections.abc import Mapping, Sequence
+from collections.abc import Sequence
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
@@ -13,7 +13,7 @@ import numpy as np
 
 from robomodel.bench.engine import CellOutput, run
 from robomodel.bench.report import write_markdown
-from robomodel.bench.specs import settings_from_dict
+from robomodel.bench.specs import FromSettings
 from robomodel.bench.studies.adaptation.report import results_md, shown_trials, write_figures
 from robomodel.bench.studies.adaptation.spec import (
     CONTROLLERS,
@@ -72,12 +72,14 @@ class Cell:
     controller: str
 
 
-class AdaptationStudy:
+class AdaptationStudy(FromSettings):
     """The adaptation study as the engine sees it: one cell per controller (see the module).
 
     ``progress(done, total)``, if given, is called after every trial of a cell run in this
     process (it does not travel to worker processes or Ray tasks).
     """
+
+    settings_class = AdaptationSettings
 
     name = "adaptation"
 
@@ -89,12 +91,6 @@ class AdaptationStudy:
     def __getstate__(self) -> dict[str, Any]:
         # A worker reports nothing back: a callback (often a lambda) need not pickle.
         return {**self.__dict__, "progress": None}
-
-    @classmethod
-    def from_spec(cls, settings: Mapping[str, Any], source: str, out: Path) -> AdaptationStudy:
-        """The study of the settings of a spec file (``--spec FILE``): the spec.json of
-        a results folder, or YAML; ``source`` names the file in errors."""
-        return cls(settings_from_dict(AdaptationSettings, settings, source))
 
     def spec_dict(self) -> dict[str, Any]:
         return self.settings.to_dict()

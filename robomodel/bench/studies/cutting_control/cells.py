@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import hashlib
 import time
-from collections.abc import Callable, Mapping, Sequence
+from collections.abc import Callable, Sequence
 from dataclasses import asdict, dataclass
 from pathlib import Path
 from typing import Any
@@ -13,7 +13,7 @@ import numpy as np
 
 from robomodel.bench.engine import CellOutput, Engine, write_json_atomic
 from robomodel.bench.report import write_markdown
-from robomodel.bench.specs import settings_from_dict
+from robomodel.bench.specs import FromSettings
 from robomodel.bench.studies.cutting_control.report import _figure, _table
 from robomodel.bench.studies.cutting_control.spec import N_CATEGORIES, CuttingControlSpec
 from robomodel.collect.cutting import SAW_RANGE, SUCCESS, TUNING_GRID, run_stiffness, tune_stiffness
@@ -364,7 +364,7 @@ class Cell:
         return f"{self.material}/{self.controller}"
 
 
-class CuttingControlStudy:
+class CuttingControlStudy(FromSettings):
     """The benchmark as the engine sees it.
 
     A cell is (class, controller): the controller cuts the class's ``trials`` test items. The
@@ -379,6 +379,8 @@ class CuttingControlStudy:
     ``settings.json`` and the table's settings are written, also after a resume.
     """
 
+    settings_class = CuttingControlSpec
+
     name = "cutting-control"
 
     def __init__(self, spec: CuttingControlSpec) -> None:
@@ -388,12 +390,6 @@ class CuttingControlStudy:
 
     def __getstate__(self) -> dict[str, Any]:  # a worker starts with nothing memoised
         return {"spec": self.spec, "_memo": {}}
-
-    @classmethod
-    def from_spec(cls, settings: Mapping[str, Any], source: str, out: Path) -> CuttingControlStudy:
-        """The study of the settings of a spec file (``--spec FILE``): the spec.json of
-        a results folder, or YAML; ``source`` names the file in errors."""
-        return cls(settings_from_dict(CuttingControlSpec, settings, source))
 
     def spec_dict(self) -> dict[str, Any]:
         return self.spec.to_dict()

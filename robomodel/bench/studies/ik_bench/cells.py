@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import hashlib
 import time
-from collections.abc import Mapping, Sequence
+from collections.abc import Sequence
 from pathlib import Path
 from typing import Any
 
@@ -13,7 +13,7 @@ from scipy.spatial.transform import Rotation
 
 from robomodel import ik, robots
 from robomodel.bench.engine import CellOutput
-from robomodel.bench.specs import settings_from_dict
+from robomodel.bench.specs import FromSettings
 from robomodel.bench.studies.ik_bench.report import _error_figure, write_tables
 from robomodel.bench.studies.ik_bench.spec import SOLVERS, IkBenchSpec
 from robomodel.errors import ConfigError, RobomodelError
@@ -240,7 +240,7 @@ def _records(
     return [{**base, "metric": k, "value": v} for k, v in values.items()]
 
 
-class IkBenchStudy:
+class IkBenchStudy(FromSettings):
     """The IK bench as the engine sees it: one cell per solver.
 
     A cell is one solver on every pose: the poses are drawn from the spec's
@@ -249,6 +249,8 @@ class IkBenchStudy:
     poses, is cheap and is memoised on the study for the cells of a process).
     The solver's setup (a model loaded, a pool started) is outside its clock.
     """
+
+    settings_class = IkBenchSpec
 
     name = "ik-bench"
 
@@ -259,12 +261,6 @@ class IkBenchStudy:
     def __getstate__(self) -> dict[str, Any]:
         # A worker rebuilds the robot and the poses: a Pinocchio model does not travel.
         return {"spec": self.spec, "_setup": None}
-
-    @classmethod
-    def from_spec(cls, settings: Mapping[str, Any], source: str, out: Path) -> IkBenchStudy:
-        """The study of the settings of a spec file (``--spec FILE``): the spec.json of
-        a results folder, or YAML; ``source`` names the file in errors."""
-        return cls(settings_from_dict(IkBenchSpec, settings, source))
 
     def spec_dict(self) -> dict[str, Any]:
         return self.spec.to_dict()

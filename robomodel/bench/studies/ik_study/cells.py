@@ -3,7 +3,6 @@
 from __future__ import annotations
 
 import time
-from collections.abc import Mapping
 from dataclasses import dataclass
 from functools import cache
 from pathlib import Path
@@ -12,7 +11,7 @@ from typing import Any
 import numpy as np
 from scipy.spatial.transform import Rotation
 
-from robomodel.bench.specs import settings_from_dict
+from robomodel.bench.specs import FromSettings
 from robomodel.bench.studies.ik_study.report import write_figure, write_tables
 from robomodel.bench.studies.ik_study.spec import (
     CURRICULA,
@@ -53,19 +52,15 @@ def _pseudometric(model: Any, q: np.ndarray, pose: np.ndarray) -> np.ndarray:
     return quaternion_pseudometric(Rotation.from_matrix(R).as_quat(), pose[:, 3:7])
 
 
-class IkStudy:
+class IkStudy(FromSettings):
     """The study as the benchmark engine sees it."""
+
+    settings_class = IkStudySpec
 
     name = "ik-study"
 
     def __init__(self, spec: IkStudySpec) -> None:
         self.spec = spec
-
-    @classmethod
-    def from_spec(cls, settings: Mapping[str, Any], source: str, out: Path) -> IkStudy:
-        """The study of the settings of a spec file (``--spec FILE``): the spec.json of
-        a results folder, or YAML; ``source`` names the file in errors."""
-        return cls(settings_from_dict(IkStudySpec, settings, source))
 
     def spec_dict(self) -> dict[str, Any]:
         return self.spec.to_dict()

@@ -23,7 +23,7 @@ from __future__ import annotations
 
 import hashlib
 import time
-from collections.abc import Mapping, Sequence
+from collections.abc import Sequence
 from dataclasses import asdict, dataclass, field, replace
 from functools import lru_cache
 from pathlib import Path
@@ -38,13 +38,13 @@ from sklearn.preprocessing import StandardScaler
 from robomodel import datasets, robots
 from robomodel.bench.specs import (
     SEED,
+    FromSettings,
     array,
     check,
     integer,
     mapping,
     number,
     record,
-    settings_from_dict,
     string,
 )
 from robomodel.data import TrajectorySet, read
@@ -345,19 +345,15 @@ class Cell:
         return f"{self.dataset}/{self.learner}/fold{self.fold}"
 
 
-class RegressionStudy:
+class RegressionStudy(FromSettings):
     """The benchmark as the engine sees it."""
+
+    settings_class = RegressionSpec
 
     name = "regression"
 
     def __init__(self, spec: RegressionSpec) -> None:
         self.spec = spec
-
-    @classmethod
-    def from_spec(cls, settings: Mapping[str, Any], source: str, out: Path) -> RegressionStudy:
-        """The study of the settings of a spec file (``--spec FILE``): the spec.json of
-        a results folder, or YAML; ``source`` names the file in errors."""
-        return cls(settings_from_dict(RegressionSpec, settings, source))
 
     def spec_dict(self) -> dict[str, Any]:
         return self.spec.to_dict()

@@ -5,7 +5,7 @@ from __future__ import annotations
 
 import hashlib
 import time
-from collections.abc import Callable, Mapping, Sequence
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
@@ -15,7 +15,7 @@ import pinocchio as pin
 
 from robomodel.bench.engine import CellOutput, run
 from robomodel.bench.report import write_markdown
-from robomodel.bench.specs import settings_from_dict
+from robomodel.bench.specs import FromSettings
 from robomodel.bench.studies.rmrc.report import SHOWN_PATHS, results_md, write_figures
 from robomodel.bench.studies.rmrc.spec import RMRCSettings, _parse_dynamics, jacobian_learners
 from robomodel.collect import babbling
@@ -452,7 +452,7 @@ def _median_curve(t: list[np.ndarray], y: list[np.ndarray]) -> tuple[np.ndarray,
     return t[0][:m], np.median(np.array([v[:m] for v in y]), axis=0)
 
 
-class RMRCStudy:
+class RMRCStudy(FromSettings):
     """The study as the engine sees it.
 
     A cell is one controller's trials of one experiment: ``reaching/NAME`` (every test goal
@@ -469,6 +469,8 @@ class RMRCStudy:
     and constant-J controllers need no model: each of their cells is a group of its own.
     """
 
+    settings_class = RMRCSettings
+
     name = "rmrc"
 
     def __init__(
@@ -484,12 +486,6 @@ class RMRCStudy:
         # A worker builds its own models and reports nothing back: neither the memo nor a
         # callback (often a lambda) travels.
         return {**self.__dict__, "progress": None, "_memo": {}}
-
-    @classmethod
-    def from_spec(cls, settings: Mapping[str, Any], source: str, out: Path) -> RMRCStudy:
-        """The study of the settings of a spec file (``--spec FILE``): the spec.json of
-        a results folder, or YAML; ``source`` names the file in errors."""
-        return cls(settings_from_dict(RMRCSettings, settings, source))
 
     def spec_dict(self) -> dict[str, Any]:
         return self.settings.to_dict()
