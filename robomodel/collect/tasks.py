@@ -37,12 +37,14 @@ Progress = Callable[[int, int], None]  # called with (done, total) after each tr
 __all__ = [
     "KINDS",
     "LAYOUTS",
+    "SINES_BANDWIDTH_HZ",
     "PickAndPlaceLayout",
     "PlantOptions",
     "babbling",
     "fk_samples",
     "generate",
     "pick_and_place",
+    "reference_sines",
     "sines",
 ]
 
@@ -376,6 +378,22 @@ class _Sines:
         return Reference(q, dq, ddq)
 
 
+SINES_BANDWIDTH_HZ = 3.0
+"""The bandwidth of the PD (plus gravity compensation) that tracks :func:`sines`."""
+
+
+def reference_sines(
+    robot: Robot,
+    rng: np.random.Generator,
+    *,
+    margin: float = 0.2,
+    n_components: int = 3,
+    frequency: tuple[float, float] = (0.05, 0.4),
+) -> Callable[..., Reference]:
+    """One random reference of :func:`sines`' family: ``reference(t)`` gives q, dq, ddq."""
+    return _Sines(robot, rng, margin, n_components, frequency)
+
+
 def sines(
     robot: Robot | str,
     n_trajectories: int = 10,
@@ -387,7 +405,7 @@ def sines(
     n_components: int = 3,
     frequency: tuple[float, float] = (0.05, 0.4),
     control_rate_hz: float = 1000.0,
-    bandwidth_hz: float = 3.0,
+    bandwidth_hz: float = SINES_BANDWIDTH_HZ,
     plant: PlantOptions | None = None,
     progress: Progress | None = None,
 ) -> TrajectorySet:

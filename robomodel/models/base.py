@@ -55,7 +55,7 @@ import numpy as np
 from robomodel.data import Trajectory
 from robomodel.data.io import POSE_COLUMNS
 from robomodel.errors import ModelError
-from robomodel.robots import Robot, from_urdf_text, is_registered, urdf_digest
+from robomodel.robots import Robot, from_urdf_text, is_registered, resolve, urdf_digest
 from robomodel.robots import load as load_robot
 
 __all__ = [
@@ -240,10 +240,15 @@ def check_data_record(model: object, traj: Trajectory) -> None:
 def robot_record(robot: Robot) -> dict[str, Any]:
     """What a saved model keeps to rebuild ``robot`` without any file (see rebuild_robot).
 
-    A registry robot is rebuilt by name. A robot of a URDF file keeps the file's text and
-    its end effector, so that a loaded model never opens a path named in a model file.
+    A registry robot is rebuilt by name (and its end effector, where it is not the
+    registry's). A robot of a URDF file keeps the file's text and its end effector, so
+    that a loaded model never opens a path named in a model file.
     """
-    if is_registered(robot.name) or not robot.urdf:
+    if is_registered(robot.name):
+        if robot.end_effector == load_robot(robot.name).end_effector:
+            return {}
+        return {"robot_end_effector_": robot.end_effector}
+    if not robot.urdf:
         return {}
     return {"robot_urdf_": robot.urdf, "robot_end_effector_": robot.end_effector}
 
@@ -270,7 +275,9 @@ def rebuild_robot(model: object, name: object, joints: object) -> Robot:
         isinstance(name, str)
         and (joints is None or isinstance(joints, tuple | list))
         and all(isinstance(j, str) for j in joints or ())
-        and (urdf is None or (isinstance(urdf, str) and isinstance(end_effector, str)))
+        and (urdf is None or isinstance(urdf, str))
+        and (end_effector is None or isinstance(end_effector, str))
+        and (urdf is None or end_effector is not None)
     ):
         raise ModelError(
             f"the {type(model).__name__}'s record of its robot (name, joints, URDF) is "
@@ -279,6 +286,8 @@ def rebuild_robot(model: object, name: object, joints: object) -> Robot:
     order = None if joints is None else tuple(joints)
     if urdf is not None:
         return from_urdf_text(urdf, order, end_effector, name=name)
+    if end_effector is not None and is_registered(name):  # a registry robot, another tool
+        return resolve(name, order, end_effector)
     return load_robot(name, order)
 
 

@@ -12,7 +12,7 @@ needs it.
 
 Targets come from the trajectories' recorded pose where there is one, else
 from a Robot's forward kinematics (``robot=``: a registry name, a URDF path or a
-Robot; a Robot is not saved with the model): learned kinematics of a robot
+Robot, saved with the model as its name, joints and URDF text): learned kinematics of a robot
 whose URDF is known is the textbook exercise; of a robot whose URDF is wrong
 (a bent link, an unknown tool), the useful one.
 """
@@ -28,8 +28,8 @@ from sklearn.base import clone
 from robomodel.data import Trajectory
 from robomodel.data.filters import savgol_derivative
 from robomodel.errors import ConfigError, ModelError
-from robomodel.models.base import Model, as_trajectories
-from robomodel.robots import Robot, is_registered, resolve
+from robomodel.models.base import Model, as_trajectories, keep_robot_record, rebuild_robot
+from robomodel.robots import Robot, resolve
 from robomodel.saving import Saveable
 from robomodel.types import Learner
 
@@ -39,14 +39,48 @@ __all__ = ["ForwardKinematics", "VelocityKinematics"]
 def _robot(robot: Robot | str | None, traj: Trajectory) -> Robot | None:
     """The robot whose kinematics give the targets, in ``traj``'s joint order.
 
-    A registry robot by name; a URDF path or a Robot of one (:func:`robomodel.robots.resolve`).
+    A registry name or a URDF path (:func:`robomodel.robots.resolve`), or a Robot (its end
+    effector kept).
     """
     if robot is None:
         return None
-    name = robot if isinstance(robot, str) else robot.name
-    if is_registered(name) or isinstance(robot, str):
-        return resolve(name, tuple(traj.joint_names))
     return resolve(robot, tuple(traj.joint_names))
+
+
+class _TargetRobot:
+    """A kinematics model whose targets come from a robot's kinematics (``robot=``).
+
+    The robot is saved as the physics-informed models save theirs (its name and joints,
+    and the URDF text of a robot that is not in the registry), so that a loaded model
+    computes targets without the file and never opens a path named in a model file.
+    """
+
+    # A Robot holds a Pinocchio model, which is not saved: its record is.
+    _unsaved = ("robot_", "robot")
+    robot: Robot | str | None
+
+    def _set_robot(self, traj: Trajectory) -> None:
+        for key in ("robot_name_", "robot_joints_"):
+            self.__dict__.pop(key, None)
+        self.robot_ = _robot(self.robot, traj)
+        if self.robot_ is not None:
+            self.robot_name_ = self.robot_.name
+            self.robot_joints_ = self.robot_.joint_names
+            keep_robot_record(self, self.robot_)
+
+    def _after_load(self) -> None:
+        if hasattr(self, "robot_name_"):
+            self.robot = self.robot_name_
+            self.robot_ = rebuild_robot(self, self.robot_name_, self.robot_joints_)
+        elif not hasattr(self, "robot"):
+            self.robot = None
+
+    def _target_robot(self, traj: Trajectory) -> Robot | None:
+        """The robot of the targets, in ``traj``'s joint order: the fitted one, if any."""
+        fitted = getattr(self, "robot_", None)
+        if fitted is not None:
+            return resolve(fitted, tuple(traj.joint_names))
+        return _robot(getattr(self, "robot", None), traj)
 
 
 def _positions(traj: Trajectory, robot: Robot | None) -> np.ndarray:
@@ -59,7 +93,7 @@ def _positions(traj: Trajectory, robot: Robot | None) -> np.ndarray:
     return robot.position(traj.q)
 
 
-class ForwardKinematics(Saveable, Model):
+class ForwardKinematics(_TargetRobot, Saveable, Model):
     """x = f(q): the end-effector position (3,) learned by ``learner``.
 
     The task ``forward-kinematics`` of :class:`~robomodel.models.base.Model`: inputs
@@ -77,9 +111,9 @@ class ForwardKinematics(Saveable, Model):
 
     def fit(self, trajs: Trajectory | Iterable[Trajectory]) -> Self:
         trajs = as_trajectories(trajs, type(self).__name__)
-        robot = _robot(self.robot, trajs[0])
+        self._set_robot(trajs[0])
         X = np.vstack([t.q for t in trajs])
-        Y = np.vstack([_positions(t, robot) for t in trajs])
+        Y = np.vstack([self.targets(t) for t in trajs])
         self.n_joints_ = X.shape[1]
         self._record_data(trajs)
         self.learner_ = clone(self.learner).fit(X, Y)
@@ -87,7 +121,7 @@ class ForwardKinematics(Saveable, Model):
 
     def targets(self, traj: Trajectory) -> np.ndarray:
         """The true positions of ``traj`` (recorded, or by the robot's kinematics): (T, 3)."""
-        return _positions(traj, _robot(self.robot, traj))
+        return _positions(traj, self._target_robot(traj))
 
     def input_arrays(self, traj: Trajectory) -> dict[str, np.ndarray]:
         """q (T, n)."""
@@ -109,7 +143,7 @@ class ForwardKinematics(Saveable, Model):
         return np.asarray(self.learner_.predict(q))
 
 
-class VelocityKinematics(Saveable, Model):
+class VelocityKinematics(_TargetRobot, Saveable, Model):
     """dx = f(q, dq): the end-effector linear velocity (3,) learned by ``learner``.
 
     The learner sees x = [q, dq] (2n columns). Targets: J(q) dq of ``robot``
@@ -135,7 +169,7 @@ class VelocityKinematics(Saveable, Model):
 
     def targets(self, traj: Trajectory) -> np.ndarray:
         """(T, 3) end-effector velocities of ``traj``."""
-        robot = _robot(self.robot, traj)
+        robot = self._target_robot(traj)
         if robot is not None:
             J = robot.jacobian(traj.q)[:, :3]
             return np.einsum("tij,tj->ti", J, traj.dq)
@@ -146,6 +180,7 @@ class VelocityKinematics(Saveable, Model):
 
     def fit(self, trajs: Trajectory | Iterable[Trajectory]) -> Self:
         trajs = as_trajectories(trajs, type(self).__name__)
+        self._set_robot(trajs[0])
         X = np.vstack([np.hstack([t.q, t.dq]) for t in trajs])
         Y = np.vstack([self.targets(t) for t in trajs])
         self.n_joints_ = trajs[0].n_joints

@@ -31,8 +31,6 @@ from typing import Any
 
 import numpy as np
 from sklearn.base import clone
-from sklearn.compose import TransformedTargetRegressor
-from sklearn.pipeline import make_pipeline
 from sklearn.preprocessing import StandardScaler
 
 from robomodel import datasets, robots
@@ -47,6 +45,7 @@ from robomodel.bench.specs import (
     record,
     string,
 )
+from robomodel.bench.studies.factory import learners, make_learner, make_model
 from robomodel.data import TrajectorySet, read
 from robomodel.errors import ConfigError, DataError
 from robomodel.eval.metrics import nmse
@@ -66,22 +65,6 @@ PROTOCOLS = ("batch", "online")
 
 
 PHYSICS = ("rbd",)  # and residual:NAME, on inverse dynamics with a robot
-
-
-def learners() -> tuple[str, ...]:
-    """The learners this study runs: every registered static regressor (the reservoirs, which
-    take sequences, are the forward-dynamics study's)."""
-    return registry.names(sequence=False)
-
-
-def make_learner(name: str, seed: int = 0, params: dict[str, Any] | None = None) -> Any:
-    """A fresh learner ``name`` (registry defaults, then ``params``) behind input and target
-    standardisation."""
-    check_learner_name(name, physics=False)
-    core = registry.make(name, seed, **(params or {}))
-    return TransformedTargetRegressor(
-        regressor=make_pipeline(StandardScaler(), core), transformer=StandardScaler()
-    )
 
 
 def check_learner_name(name: str, physics: bool = True) -> None:
@@ -239,35 +222,15 @@ def _robot_of(data: TrajectorySet, override: str | None = None) -> str:
 
 def _model(spec: RegressionSpec, learner: str, data: TrajectorySet) -> Any:
     """The model object of a cell: a learned, identified or residual model of the task."""
-    from robomodel.models import (
-        ForwardKinematics,
-        InverseDynamics,
-        ResidualInverseDynamics,
-        RigidBodyDynamics,
-        VelocityKinematics,
+    physics = learner in PHYSICS or learner.startswith("residual:")
+    return make_model(
+        spec.task,
+        learner,
+        robot=_robot_of(data, spec.robot) if physics else data.robot or None,
+        seed=spec.seed,
+        params=spec.learner_params.get(learner, {}),
+        n_joints=data[0].q.shape[1],
     )
-
-    params = spec.learner_params.get(learner, {})
-    if learner == "rbd":
-        return RigidBodyDynamics(_robot_of(data, spec.robot), **params)
-    base = learner.removeprefix("residual:")
-    # A local learner's receptive fields see the joint positions only (registry tag
-    # field_columns): every task's inputs start with q, and given q the targets are (nearly)
-    # linear in the rest; its own setting, if given, wins.
-    on_q = registry.get(base).tags.field_columns
-    if on_q:
-        params = {on_q: tuple(range(data[0].q.shape[1])), **params}
-    if base != learner:
-        return ResidualInverseDynamics(
-            _robot_of(data, spec.robot), make_learner(base, spec.seed, params)
-        )
-    est = make_learner(learner, spec.seed, params)
-    robot = data.robot if data.robot else None
-    if spec.task == "inverse-dynamics":
-        return InverseDynamics(est)
-    if spec.task == "forward-kinematics":
-        return ForwardKinematics(est, robot=robot)
-    return VelocityKinematics(est, robot=robot)
 
 
 def _max_train(name: str) -> int | None:
