@@ -34,6 +34,7 @@ from robomodel.cli._common import indices as _indices
 from robomodel.cli._common import names as _names
 from robomodel.cli._robot import (
     ROBOT_HELP,
+    check_robot,
     end_effector_option,
     joints_option,
     parse_joints,
@@ -728,6 +729,7 @@ def regression_cmd(
     if not sources:  # the robot simulated: it names itself, no override
         sources, robot = [f"simulate:{robot or 'planar-3r'}"], None
     name = str(sources[0])
+    check_robot(robot)
     if segments is not None and segment_seconds is not None:
         raise ConfigError("give --segments or --segment, not both")
     base = RegressionSpec(

@@ -16,6 +16,7 @@ from robomodel.errors import ConfigError
 __all__ = [
     "ROBOT_HELP",
     "arm_alias",
+    "check_robot",
     "end_effector_option",
     "joints_option",
     "parse_joints",
@@ -79,3 +80,12 @@ def parse_joints(value: str | None) -> tuple[str, ...] | None:
     if not all(joints):
         raise ConfigError(f"--joints must be joint names separated by commas, got {value!r}")
     return joints
+
+
+def check_robot(robot: str | None) -> None:
+    """Refuse, before any work, a robot that is neither a registry name nor a URDF that
+    Pinocchio reads (ConfigError or DataError naming it); None passes."""
+    if robot is not None:
+        from robomodel import robots
+
+        robots.resolve(robot, any_tip=True)  # dynamics use no end effector: any tip will do

@@ -28,7 +28,7 @@ from robomodel.cli._common import (
     status,
     writes,
 )
-from robomodel.cli._robot import robot_option
+from robomodel.cli._robot import check_robot, robot_option
 from robomodel.cli._study import study_command
 from robomodel.errors import ConfigError, DataError, RobomodelError
 
@@ -460,6 +460,7 @@ def bench_cmd(
 ) -> Any:
     from robomodel.bench.studies.ik_bench import SOLVERS, IkBenchSpec, IkBenchStudy
 
+    check_robot(robot)
     solver_processes = renamed(
         solver_processes, workers, new="--solver-processes", old="--workers", default=1
     )

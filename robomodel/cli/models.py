@@ -29,7 +29,13 @@ from robomodel.cli._common import (
     status,
     writes,
 )
-from robomodel.cli._robot import end_effector_option, joints_option, parse_joints, robot_option
+from robomodel.cli._robot import (
+    check_robot,
+    end_effector_option,
+    joints_option,
+    parse_joints,
+    robot_option,
+)
 from robomodel.errors import ConfigError, ModelError, RobomodelError
 
 __all__ = ["evaluate_cmd", "fit_cmd", "predict_cmd"]
@@ -136,14 +142,6 @@ def _robot_of(
     return robots.resolve(chosen, joints, end_effector, any_tip=end_effector is None)
 
 
-def _check_robot_now(robot: str | None) -> None:
-    """Refuse a --robot that is neither a registry name nor a URDF file, before any work."""
-    if robot is not None:
-        from robomodel import robots
-
-        robots.resolve(robot, any_tip=True)
-
-
 # -- fit ------------------------------------------------------------------------------------
 
 _FIT_HELP = (
@@ -204,7 +202,7 @@ def fit_cmd(
 
     try:
         entry = task_entry(task)
-        _check_robot_now(robot)
+        check_robot(robot)
         if spec_file is not None and task != "forward-dynamics":
             raise ConfigError("--spec gives forward-dynamics parameters; use --params")
         if spec_file is not None and params is not None:
@@ -567,7 +565,7 @@ def evaluate_cmd(
             raise ConfigError(f"--control {control!r}: the closed-loop test is 'tracking'")
         if out is not None and out.suffix.lower() != ".json":
             raise ConfigError(f"--out {out}: the scores are written as .json")
-        _check_robot_now(robot)
+        check_robot(robot)
         model = _load_model(model_path)
         if control and model.task != "inverse-dynamics":
             raise ConfigError(

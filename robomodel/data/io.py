@@ -482,6 +482,23 @@ def _csv_layout(
     return layout, names_out
 
 
+def rate_of(t: np.ndarray) -> float | None:
+    """The sampling rate (Hz) of the time stamps ``t`` where they are uniform (every
+    interval within 1 % of the median), else None: a log with a time column says its rate.
+
+    The rate is rounded to 6 decimals, so that stamps written as decimal text (0.01, 0.02,
+    ...) give 100.0 Hz, not 99.99999999999.
+    """
+    t = np.asarray(t, dtype=np.float64)
+    if t.ndim != 1 or len(t) < 2:
+        return None
+    dt = np.diff(t)
+    median = float(np.median(dt))
+    if not median > 0 or np.max(np.abs(dt - median)) > 0.01 * median:
+        return None
+    return float(np.round(1.0 / median, 6))
+
+
 def read_csv(
     path: PathLike,
     *,
@@ -583,7 +600,7 @@ def read_csv(
                 t=t,
                 **{key: None if a is None else a[rows] for key, a in arrays.items()},
                 joint_names=names,
-                rate_hz=rate_hz,
+                rate_hz=rate_hz if rate_hz is not None else rate_of(t),
                 robot=label,
                 name=p.stem if traj_id is None else f"{p.stem}[{traj_id}]",
                 source=str(p),
@@ -981,7 +998,7 @@ def _read_plain_npz(
                     t=t,
                     **{key: a[rows] for key, a in arrays.items()},
                     joint_names=names,
-                    rate_hz=rate_hz,
+                    rate_hz=rate_hz if rate_hz is not None else rate_of(t),
                     robot=robot,
                     name=p.stem if traj_id is None else f"{p.stem}[{traj_id}]",
                     source=str(p),

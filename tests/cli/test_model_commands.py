@@ -128,16 +128,23 @@ def test_a_model_of_a_urdf_reloads_bit_identically_in_a_fresh_process_without_th
     assert np.array_equal(np.load(out), here)
 
 
-def test_an_unknown_robot_is_refused_before_the_data_are_read(tmp_path):
-    missing = tmp_path / "missing.npz"  # not read: the robot is refused first
-    for command in (
-        ["fit", "--task", "inverse-dynamics", "--learner", "rbd", "--save", tmp_path / "m.npz"],
-        ["evaluate", "--model", __file__, "--control", "tracking"],
-    ):
-        result = _run([*command, "--robot", "no-such-arm", "--data", missing])
-        assert result.exit_code in (1, 2), result.output
-        assert "no-such-arm" in result.output or "does not exist" in result.output
-    assert not (tmp_path / "m.npz").exists()
+@pytest.mark.parametrize(
+    "command",
+    [
+        ["fit", "--task", "inverse-dynamics", "--learner", "rbd", "--data", "{data}"],
+        ["bench", "regression", "--data", "{data}", "--learners", "rbd"],
+        ["bench", "ik-bench", "--poses", "5"],
+    ],
+)
+def test_an_unknown_robot_is_refused_before_any_work(arm, tmp_path, command):
+    folder, _ = arm
+    out = tmp_path / "out"
+    where = ["--save", out] if command[0] == "fit" else ["--out", out]
+    args = [str(a).format(data=folder / "train.npz") for a in command]
+    result = _run([*args, "--robot", "no-such-arm", *where])
+    assert result.exit_code == 1, result.output
+    assert "unknown robot 'no-such-arm'" in result.output
+    assert not out.exists()
 
 
 def test_joints_name_a_logs_columns_by_the_urdfs_joints(arm, tmp_path):
