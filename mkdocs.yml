@@ -76,6 +76,7 @@ plugins:
 nav:
   - Home: index.md
   - Guide:
+      - Your robot, your data: your-robot.md
       - Robots, plants and data: robots.md
       - Learners: learners.md
       - Controllers: controllers.md

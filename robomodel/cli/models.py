@@ -690,7 +690,7 @@ def _print_scores(model_path: Path, task: str, scores: list, report: dict) -> No
             _TRACKING_TITLES[row["controller"]],
             "failed" if failed else f"{row['joint_rms_rad'] * 1e3:.3g}",
             "failed" if failed else f"{row['end_effector_rms_m'] * 1e3:.3g}",
-            f"{row['torque_max_nm']:.3g}",
+            "failed" if failed else f"{row['torque_max_nm']:.3g}",
         )
     console.print(loop)
     for row in report["tracking"]:
