@@ -5,7 +5,8 @@
 Data: babbling on the simulated Panda (robomodel.collect), x = [q, dq, ddq]
 (21-D), y = tau (7 outputs, or the first joint's only), shuffled. A model
 first learns 4000 samples; then 2000 one-sample ``partial_fit`` updates are
-timed, with BLAS on one thread. ``init_D`` sets how many receptive fields
+timed, with BLAS on one thread (the update is compiled: the first call compiles it or
+loads it from Numba's cache, before the timing). ``init_D`` sets how many receptive fields
 grow; the table gives fields per output beside the rate. Writes
 benchmarks/results/lwpr_speed.json.
 """

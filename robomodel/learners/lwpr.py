@@ -17,13 +17,16 @@ descending :math:`J = \frac{1}{W}\sum_i w_i (y_i - \hat y_{i,-i})^2
 + \frac{\gamma}{d}\sum_{ij} D_{ij}^2`.
 
 The update of one sample follows the paper and the reference library of Klanke, Vijayakumar
-and Schaal (C and MATLAB); this module is our own NumPy implementation of it, vectorised over
-the activated RFs of all outputs at once (RF state in stacked arrays, projections padded).
+and Schaal (C and MATLAB); this module is our own implementation of it: the RF state in
+stacked arrays (projections padded), updated by a compiled loop over the samples
+(robomodel.learners._compiled, Numba), with the NumPy form of the same update, vectorised over
+the activated RFs of all outputs at once, kept as its reference (the two give the same model).
 """
 
 from __future__ import annotations
 
 import math
+import operator
 from dataclasses import dataclass
 from numbers import Integral
 from typing import Any, ClassVar
@@ -33,6 +36,7 @@ from sklearn.base import BaseEstimator, MultiOutputMixin, RegressorMixin
 from sklearn.utils.validation import check_is_fitted, validate_data
 
 from robomodel.errors import ConfigError, DataError, ModelError
+from robomodel.learners._compiled import LWPR_FIELDS, LWPR_GROW, LWPR_RELAYOUT, lwpr_learn
 from robomodel.learners._params import (
     RANDOM_STATE,
     ArrayLike,
@@ -63,6 +67,9 @@ _CHUNK_ELEMENTS = 2**18
 _DIRECT_QUERIES = 16
 _PROJ_VEC = ("beta", "SSs2", "SSYres", "H", "r", "sum_w", "sum_e_cv2", "n_data", "lam", "s")
 _PROJ_MAT = ("SXY", "SSX", "U", "P")
+# Updates run in one compiled call (robomodel.learners._compiled.lwpr_learn); False: the
+# NumPy form below, one sample at a time (the reference the compiled update is tested against).
+_COMPILED = True
 
 
 @dataclass(frozen=True)
@@ -173,6 +180,9 @@ class _Config:
     init_alpha: np.ndarray  # same shape
     max_reg: int
     diag: bool
+    # w_gen, w_prune, the update threshold, init_lambda, final_lambda, tau_lambda,
+    # add_threshold, penalty, meta_rate, init_S2: lwpr_learn's floats, in its order
+    rates: tuple[float, ...]
 
 
 def _project(
@@ -222,6 +232,18 @@ def _same(value: Any, seen: Any) -> bool:
     if isinstance(seen, np.ndarray):
         return _is_array(value) and np.array_equal(np.asarray(value, dtype=object), seen)
     return type(value) is type(seen) and value == seen
+
+
+_OFFSETS: dict[tuple[int, int, bool, bool], np.ndarray] = {}
+
+
+def _offsets(L: _Layout) -> np.ndarray:
+    """Where the fields LWPR_FIELDS start in a state row of layout L (-1: not stored)."""
+    key = (L.d, L.n_reg, L.meta, L.diag)
+    if key not in _OFFSETS:
+        starts = [L.fields[name][0] if name in L.fields else -1 for name in LWPR_FIELDS]
+        _OFFSETS[key] = np.array(starts, dtype=np.int64)
+    return _OFFSETS[key]
 
 
 def _projection_maps(U: np.ndarray, P: np.ndarray) -> np.ndarray:
@@ -368,7 +390,9 @@ class LWPR(Saveable, MultiOutputMixin, RegressorMixin, BaseEstimator):
 
     A few queries right after an update are predicted RF by RF; larger batches use the RFs'
     PLS models composed into linear maps (built once and kept until the next update).
-    The update costs O(d) per activated RF with ``diag_only=True`` and O(d^3) without.
+    The update costs O(d) per activated RF with ``diag_only=True`` and O(d^3) without, and
+    runs compiled (Numba): the first update in a fresh environment compiles it (seconds; the
+    result is cached on disk).
 
     Examples
     --------
@@ -408,6 +432,10 @@ class LWPR(Saveable, MultiOutputMixin, RegressorMixin, BaseEstimator):
         "n_passes": [Integer(1, None)],
         "random_state": RANDOM_STATE,
     }
+
+    # The checked hyperparameters of the last update, kept to skip the check when they are
+    # unchanged: derived, not part of the model.
+    _unsaved = ("_cfg_cache",)
 
     def __init__(
         self,
@@ -463,7 +491,10 @@ class LWPR(Saveable, MultiOutputMixin, RegressorMixin, BaseEstimator):
         """
         params = [getattr(self, name) for name in _PARAM_NAMES]
         cached = getattr(self, "_cfg_cache", None)
-        if cached is not None and all(map(_same, params, cached[0])):
+        # The same objects are the same values (arrays are cached as copies, so never pass).
+        if cached is not None and (
+            all(map(operator.is_, params, cached[0])) or all(map(_same, params, cached[0]))
+        ):
             return cached[1]
         cfg = self._check_params(d, reset)
         self._cfg_cache = ([np.array(v, dtype=object) if _is_array(v) else v for v in params], cfg)
@@ -483,7 +514,13 @@ class LWPR(Saveable, MultiOutputMixin, RegressorMixin, BaseEstimator):
                 "diag_only cannot change once the model is initialised; call fit to restart"
             )
         init_M, init_alpha = self._init_cholesky(d, diag), self._init_alpha(d, diag)
-        return _Config(init_M, init_alpha, d if mp is None else int(mp), diag)
+        rates = (
+            self.w_gen, self.w_prune, _W_UPDATE, self.init_lambda, self.final_lambda,
+            self.tau_lambda, self.add_threshold, self.penalty, self.meta_rate, self.init_S2,
+        )  # fmt: skip
+        return _Config(
+            init_M, init_alpha, d if mp is None else int(mp), diag, tuple(map(float, rates))
+        )
 
     def _init_cholesky(self, d: int, diag: bool) -> np.ndarray:
         """M with M^T M = init_D: the (d,) diagonal, or the (d, d) upper Cholesky factor."""
@@ -656,9 +693,37 @@ class LWPR(Saveable, MultiOutputMixin, RegressorMixin, BaseEstimator):
         if bool(self.meta) and not self._layout.meta:
             self._relayout(self._layout.n_reg, True)
         self._cache.clear()
-        for i in range(len(Xn)):
-            self._update_one(Xn[i], Yn[i], cfg)
+        if _COMPILED:
+            self._learn_compiled(Xn, Yn, cfg)
+        else:
+            for i in range(len(Xn)):
+                self._update_one(Xn[i], Yn[i], cfg)
         self.n_samples_seen_ += len(Xn)
+
+    def _learn_compiled(self, Xn: np.ndarray, Yn: np.ndarray, cfg: _Config) -> None:
+        """The rows of (Xn, Yn) in order, in compiled calls that stop to grow or re-pack."""
+        # The kernel writes in place: the state must be contiguous, writable and of its dtype.
+        for name, dtype in (("_S", np.float64), ("_C", np.float64), ("_M", np.float64),
+                            ("_n_rf", np.int64), ("n_pruned_", np.int64)):  # fmt: skip
+            a = getattr(self, name)
+            if not (a.flags.c_contiguous and a.flags.writeable and a.dtype == dtype):
+                setattr(self, name, np.array(a, dtype=dtype, order="C"))
+        Xn = np.ascontiguousarray(Xn, dtype=np.float64)
+        Yn = np.ascontiguousarray(Yn, dtype=np.float64)
+        meta, update_D = bool(self.meta), bool(self.update_D)
+        init_M, init_alpha = cfg.init_M.reshape(-1), cfg.init_alpha.reshape(-1)
+        i = 0
+        while i < len(Xn):
+            L, (m, cap) = self._layout, self._S.shape[:2]
+            i, code = lwpr_learn(
+                Xn, Yn, i, self._S, self._C, self._M.reshape(m, cap, -1), self._n_rf,
+                self.n_pruned_, _offsets(L), L.n_reg, L.diag, L.meta and meta, update_D,
+                cfg.max_reg, init_M, init_alpha, *cfg.rates,
+            )  # fmt: skip
+            if code == LWPR_GROW:
+                self._grow()
+            elif code == LWPR_RELAYOUT:
+                self._relayout(L.n_reg + 1, L.meta)
 
     # ------------------------------------------------------------------ state storage
     def _relayout(self, n_reg: int, meta: bool) -> None:
@@ -744,6 +809,8 @@ class LWPR(Saveable, MultiOutputMixin, RegressorMixin, BaseEstimator):
         self.n_pruned_[o] += 1
 
     # ------------------------------------------------------------------ one update
+    # The NumPy form of the update (the reference of the compiled one, used when _COMPILED is
+    # False; robomodel.learners._compiled.lwpr_learn follows it line by line).
     def _update_one(self, xn: np.ndarray, yn: np.ndarray, cfg: _Config) -> None:
         m = len(self._n_rf)
         nmax = int(self._n_rf.max())

@@ -207,6 +207,41 @@ def test_vectorised_update_equals_one_rf_at_a_time(diag: bool, meta: bool) -> No
     np.testing.assert_allclose(model.predict(Xt)[hit], expected[hit], atol=1e-10)
 
 
+@pytest.mark.parametrize(
+    ("diag", "meta"), [(True, False), (False, False), (True, True), (False, True)]
+)
+def test_compiled_update_equals_numpy_update(diag: bool, meta: bool, monkeypatch) -> None:
+    # The compiled update (the default) against the NumPy form, on a batch and then one
+    # sample a call, with RFs created, pruned and grown past their storage, and projections
+    # added past their slots. The diagonal metric's update adds in NumPy's order (equal to
+    # the last bit on x86-64); the full one's matrix products round as BLAS does not.
+    from robomodel.learners import lwpr
+
+    rng = np.random.default_rng(15)
+    d, n = 4, 600
+    X = rng.uniform(-1, 1, size=(n, d)) * [1.0, 0.5, 0.25, 0.1]
+    Y = np.c_[X @ [1.0, 2.0, 4.0, 8.0] + 0.3 * np.sin(3 * X[:, 0]), np.cos(2 * X[:, 1]) * X[:, 0]]
+    Y += 0.02 * rng.standard_normal((n, 2))
+    kw = dict(init_D=10.0, init_alpha=20.0, diag_only=diag, meta=meta, penalty=1e-4, w_gen=0.3)
+    kw.update(w_prune=0.5, init_lambda=0.99, final_lambda=0.995, tau_lambda=0.99, norm_in=1.0)
+    models = []
+    for compiled in (True, False):
+        monkeypatch.setattr(lwpr, "_COMPILED", compiled)
+        model = LWPR(**kw).partial_fit(X[:300], Y[:300])
+        for i in range(300, n):
+            model.partial_fit(X[i : i + 1], Y[i : i + 1])
+        models.append(model)
+    ours, ref = models
+    assert np.all(ref.n_pruned_ > 0) and ref._S.shape[1] > 8 and ref._layout.n_reg == d
+    np.testing.assert_array_equal(ours.n_receptive_fields_, ref.n_receptive_fields_)
+    np.testing.assert_array_equal(ours.n_pruned_, ref.n_pruned_)
+    assert ours._S.shape == ref._S.shape and ours._layout.n_reg == ref._layout.n_reg
+    for a, b in ((ours._S, ref._S), (ours._C, ref._C), (ours._M, ref._M)):
+        np.testing.assert_allclose(a, b, rtol=1e-10, atol=1e-10)
+    Xt = rng.uniform(-1, 1, size=(200, d)) * [1.0, 0.5, 0.25, 0.1]
+    np.testing.assert_allclose(ours.predict(Xt), ref.predict(Xt), rtol=1e-10, atol=1e-12)
+
+
 # ---------------------------------------------------------------------------------- learning
 def test_learns_sine_within_bound_with_rfs_only_where_the_data_are() -> None:
     X, y = _sine_data(2000)
@@ -558,3 +593,15 @@ def test_hyperparameters_changed_between_online_updates_are_validated_again() ->
 @parametrize_with_checks([LWPR(init_D=0.05, n_passes=2, diag_only=False, meta=True)])
 def test_sklearn_estimator_checks(estimator, check) -> None:
     check(estimator)
+
+
+def test_a_model_updated_twice_saves_and_reloads_to_the_same_predictions(tmp_path):
+    import robomodel
+
+    rng = np.random.default_rng(0)
+    X = rng.normal(size=(200, 3))
+    Y = np.sin(X).sum(axis=1, keepdims=True)
+    model = LWPR().partial_fit(X[:100], Y[:100]).partial_fit(X[100:], Y[100:])
+    model.save(tmp_path / "lwpr.npz")  # the cached hyperparameter check is not saved
+    loaded = robomodel.load(tmp_path / "lwpr.npz")
+    assert np.array_equal(loaded.predict(X), model.predict(X))
