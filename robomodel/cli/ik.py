@@ -264,21 +264,9 @@ def _load_prepared(folder: Path) -> tuple[dict[str, tuple[np.ndarray, np.ndarray
 
 def _params(value: str | None) -> dict[str, Any]:
     """Network hyperparameters: a YAML file, or inline YAML / JSON."""
-    import yaml
+    from robomodel.cli.models import parse_params
 
-    if not value:
-        return {}
-    text = Path(value).read_text() if Path(value).is_file() else value
-    try:
-        params = yaml.safe_load(text)
-    except yaml.YAMLError as error:
-        mark = getattr(error, "problem_mark", None)
-        where = f" at line {mark.line + 1}, column {mark.column + 1}" if mark else ""
-        reason = getattr(error, "problem", None) or type(error).__name__
-        raise ConfigError(f"--params is neither a YAML file nor YAML: {reason}{where}") from None
-    if not isinstance(params, dict):
-        raise ConfigError("--params must be a mapping, e.g. '{units: 256}'")
-    return params
+    return parse_params(value)
 
 
 @ik_app.command("configs")
