@@ -3,7 +3,7 @@
 One factory for every task of :mod:`robomodel.models.tasks`, so that the command line,
 a script and the studies build the same model from the same words:
 
->>> from robomodel.bench.factory import make_model
+>>> from robomodel.bench.studies.factory import make_model
 >>> make_model("inverse-dynamics", "ridge").task
 'inverse-dynamics'
 >>> type(make_model("inverse-dynamics", "residual:ridge", robot="planar-3r")).__name__
