@@ -4,7 +4,7 @@ VENV := .venv
 BIN := $(VENV)/bin
 OUT ?= results/forward-dynamics
 
-.PHONY: demo test docs lint install clean
+.PHONY: demo study test docs lint install clean
 
 $(BIN)/robomodel: pyproject.toml
 	$(PY) -m venv $(VENV)
@@ -15,8 +15,11 @@ $(BIN)/robomodel: pyproject.toml
 
 install: $(BIN)/robomodel
 
-demo: install  ## the main job: the PC-ESN++ study on the bundled Baxter and KUKA data
-	$(BIN)/robomodel bench forward-dynamics --dataset all --jobs 2 --out $(OUT)
+demo: install  ## the headline of the PC-ESN++ study on the bundled Baxter and KUKA data (minutes)
+	$(BIN)/robomodel bench forward-dynamics --preset headline --dataset all --jobs 2 --out $(OUT)
+
+study: install  ## the whole PC-ESN++ study, the committed tables of docs/ (about 40 min on 2 cores)
+	$(BIN)/robomodel bench forward-dynamics --preset full --dataset all --jobs 2 --out $(OUT)
 
 test: install  ## lint, then the test suite
 	$(BIN)/ruff check robomodel tests benchmarks

@@ -14,6 +14,9 @@ runs again and :attr:`RunSummary.rejected` says why (:mod:`robomodel.bench.store
 One run at a time writes a folder: the second stops with a ``ConfigError``.
 Every cell runs with one BLAS and one torch thread, in-process as in a
 worker, so its records do not depend on the engine to the last bit.
+The warnings a cell raises (a library's numerical notes, robomodel's own) are
+collected with the cell instead of streaming over the progress bar, then told
+once per kind at the end (:meth:`RunSummary.warnings`) and kept in spec.json.
 
 Output folder::
 
@@ -22,7 +25,8 @@ Output folder::
     .robomodel.lock      the lock of the run writing the folder
     results.json         every record of the study's cells (compatibility)
     results.parquet      the same records, one row each
-    spec.json            the spec, the machine, the engine and the wall time
+    spec.json            the spec, the machine, the engine, the wall time, the seconds
+                         of each cell and the warnings the cells raised
     (tables and figures, written by the study)
 """
 
@@ -35,6 +39,7 @@ import platform
 import sys
 import time
 import traceback
+import warnings
 from collections.abc import Callable, Hashable, Iterator, Sequence
 from concurrent.futures import ProcessPoolExecutor, as_completed
 from contextlib import contextmanager
@@ -50,6 +55,7 @@ from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, T
 
 import robomodel
 from robomodel.bench.store import (
+    LOCK_NAME,
     CellResult,
     Rejected,
     ResultStore,
@@ -66,6 +72,7 @@ from robomodel.threads import torch_threads
 __all__ = [
     "CellOutput",
     "CellResult",
+    "CellWarning",
     "Engine",
     "Rejected",
     "ResultStore",
@@ -194,26 +201,79 @@ def _one_thread_per_worker() -> None:
         pass
 
 
+@dataclass(frozen=True)
+class CellWarning:
+    """One kind of warning a cell raised: its category, the first line of its message, and
+    how many times the cell raised it (as Python shows warnings: under the filters in force,
+    the same text from the same line counts once per cell)."""
+
+    category: str  # the class's name, with its module unless a built-in warning
+    message: str
+    count: int = 1
+    robomodel: bool = False  # raised by robomodel (it points into robomodel's code)
+
+
+@dataclass
+class RanCell(CellResult):
+    """A cell that ran in this run: its :class:`CellResult` and the warnings it raised
+    (``warnings``, not kept in its cell file: the run's spec.json keeps them)."""
+
+    warnings: tuple[CellWarning, ...] = ()
+
+
+def _category(cls: type) -> str:
+    module = cls.__module__
+    return cls.__qualname__ if module == "builtins" else f"{module}.{cls.__qualname__}"
+
+
+def _in_robomodel(filename: str) -> bool:
+    """Whether a warning points into robomodel's code: robomodel's own warnings name the
+    robomodel code that called for them (their stacklevel), a library's its own line."""
+    root = Path(robomodel.__file__).parent.resolve()
+    try:
+        return Path(filename).resolve().is_relative_to(root)
+    except (OSError, ValueError):
+        return False
+
+
+def _kinds(caught: list[warnings.WarningMessage]) -> tuple[CellWarning, ...]:
+    """Caught warnings counted by kind (category, first line of the message), in order."""
+    counts: dict[tuple[str, str, bool], int] = {}
+    for w in caught:
+        lines = str(w.message).strip().splitlines()
+        kind = (_category(w.category), lines[0] if lines else "", _in_robomodel(w.filename))
+        counts[kind] = counts.get(kind, 0) + 1
+    return tuple(CellWarning(c, m, n, ours) for (c, m, ours), n in counts.items())
+
+
 def run_group(study: Study, group: list[Any], keys: list[str]) -> list[CellResult]:
-    """Run the cells of a group in order; a failing cell records its traceback."""
-    out = []
+    """Run the cells of a group in order; a failing cell records its traceback.
+
+    Each result is a :class:`RanCell` that holds the warnings its cell raised: they are
+    caught under the filters in force (a warning filtered out stays out, an error stays
+    an error), not printed.
+    """
+    out: list[CellResult] = []
     for cell, key in zip(group, keys, strict=True):
         start = time.perf_counter()
         label = study.cell_label(cell)
-        try:
-            output = study.run_cell(cell)
-            records, arrays = (
-                (output.records, check_arrays(output.arrays))
-                if isinstance(output, CellOutput)
-                else (output, {})
-            )
-            check_records(records)  # here, so a record the store cannot hold fails its cell
-            seconds = time.perf_counter() - start
-            out.append(CellResult(key, label, records, seconds, study=study.name, arrays=arrays))
-        except Exception:  # a cell's failure is data: it must not stop the others
-            seconds = time.perf_counter() - start
-            error = traceback.format_exc()
-            out.append(CellResult(key, label, [], seconds, "error", error, study=study.name))
+        with warnings.catch_warnings(record=True) as caught:
+            try:
+                output = study.run_cell(cell)
+                records, arrays = (
+                    (output.records, check_arrays(output.arrays))
+                    if isinstance(output, CellOutput)
+                    else (output, {})
+                )
+                check_records(records)  # here, so a record the store cannot hold fails its cell
+                seconds = time.perf_counter() - start
+                result = RanCell(key, label, records, seconds, study=study.name, arrays=arrays)
+            except Exception:  # a cell's failure is data: it must not stop the others
+                seconds = time.perf_counter() - start
+                error = traceback.format_exc()
+                result = RanCell(key, label, [], seconds, "error", error, study=study.name)
+        result.warnings = _kinds(caught)
+        out.append(result)
     return out
 
 
@@ -252,6 +312,9 @@ class RunSummary:
 
     ``rejected`` maps the label of each cell whose stored file was not used
     to the reason (the cell ran again, unless ``fail_fast`` stopped first).
+    ``cell_warnings`` maps the label of each cell that ran and raised warnings to them
+    (cells skipped as already done raise none: they did not run). ``outputs`` are the
+    files the study wrote into the folder (its tables and figures), by name.
     """
 
     records: list[dict[str, Any]]
@@ -261,9 +324,33 @@ class RunSummary:
     failed: dict[str, str] = field(default_factory=dict)
     wall_seconds: float = 0.0
     rejected: dict[str, str] = field(default_factory=dict)
+    cell_warnings: dict[str, tuple[CellWarning, ...]] = field(default_factory=dict)
+    outputs: list[str] = field(default_factory=list)
+
+    def warning_kinds(self) -> list[dict[str, Any]]:
+        """The cells' warnings by kind: category, message, count (over all cells) and the
+        labels of the cells that raised it; robomodel's own first, then by count."""
+        kinds: dict[tuple[str, str, bool], dict[str, Any]] = {}
+        for label, raised in self.cell_warnings.items():
+            for w in raised:
+                kind = kinds.setdefault(
+                    (w.category, w.message, w.robomodel),
+                    {
+                        "category": w.category,
+                        "message": w.message,
+                        "robomodel": w.robomodel,
+                        "count": 0,
+                        "cells": [],
+                    },
+                )
+                kind["count"] += w.count
+                kind["cells"].append(label)
+        return sorted(kinds.values(), key=lambda k: (not k["robomodel"], -k["count"]))
 
     def warnings(self) -> list[str]:
-        """One line per rejected cell file, for the command line to print."""
+        """One line per rejected cell file, then one per kind of warning the cells raised
+        (category, first line of the message, how many times, in which cells), for the
+        command line to print."""
         lines = []
         for label, reason in self.rejected.items():
             outcome = (
@@ -274,6 +361,13 @@ class RunSummary:
                 else "it did not run again (the run stopped first)"
             )
             lines.append(f"cell {label}: its stored file was not used ({reason}); {outcome}")
+        for kind in self.warning_kinds():
+            cells = kind["cells"]
+            shown = ", ".join(cells[:3]) + (f" and {len(cells) - 3} more" if len(cells) > 3 else "")
+            times = "once" if kind["count"] == 1 else f"{kind['count']} times"
+            where = "cell" if len(cells) == 1 else f"{len(cells)} cells:"
+            by = ", raised by robomodel" if kind["robomodel"] else ""
+            lines.append(f"{kind['category']}{by}: {kind['message']} ({times}, in {where} {shown})")
         return lines
 
 
@@ -418,6 +512,8 @@ def _run_locked(
 
         def on_result(result: CellResult) -> None:
             stored = store.put(result)  # as a later run reads it: records to the last bit
+            if getattr(result, "warnings", ()):
+                summary.cell_warnings[result.label] = result.warnings
             progress.advance(task)
             if result.status == "ok":
                 done[result.label] = stored
@@ -448,17 +544,33 @@ def _run_locked(
     write_records(records, out)
     cells = {"ran": len(summary.ran), "skipped": len(summary.skipped)}
     cells |= {"failed": sorted(summary.failed), "rejected": dict(sorted(summary.rejected.items()))}
-    write_json_atomic(
-        out / "spec.json",
-        {
-            **base_spec,
-            "wall_seconds": summary.wall_seconds,
-            "cells": cells,
-            "cell_seconds": cell_seconds,
-        },
-    )
+    finished = {
+        **base_spec,
+        "wall_seconds": summary.wall_seconds,
+        "cells": cells,
+        "cell_seconds": cell_seconds,
+    }
+    if summary.cell_warnings:  # only where there are any: a quiet run's spec.json is as before
+        finished["warnings"] = summary.warning_kinds()
+    write_json_atomic(out / "spec.json", finished)
+    before = _listing(out)
     study.write_outputs(records, out, arrays)
+    after = _listing(out)
+    summary.outputs = sorted(name for name, stat in after.items() if before.get(name) != stat)
     return summary
+
+
+def _listing(out: Path) -> dict[str, tuple[int, int, int]]:
+    """The plain files directly in ``out`` (not the engine's own): name -> (inode, size,
+    mtime), to tell which files the study's tables and figures are."""
+    engine_files = {"results.json", "results.parquet", "spec.json", LOCK_NAME}
+    listing = {}
+    for path in out.iterdir():
+        if path.name in engine_files or path.name.endswith(".tmp") or not path.is_file():
+            continue
+        info = path.stat()
+        listing[path.name] = (info.st_ino, info.st_size, info.st_mtime_ns)
+    return listing
 
 
 def write_records(records: list[dict[str, Any]], out: Path) -> None:

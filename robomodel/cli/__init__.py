@@ -167,9 +167,18 @@ _FD_HELP = (
     "convergence with the number of training trajectories, end-effector error against the "
     "prediction horizon (Baxter), and seconds per model update. Writes results.json, "
     "results.md (the paper's tables beside ours), spec.json and PNG figures to --out.\n\n"
+    "Presets: --preset headline runs PC-ESN++ against persistence, linear least squares, "
+    "ReservoirPy's ESN and the GP on one-step prediction, rollout and update timing, on the "
+    "first three folds (a few minutes on 2 cores); --preset full, like no preset, runs the "
+    "whole study (about 40 minutes on 2 cores, most of it the GP's).\n\n"
     "Example: robomodel bench forward-dynamics --dataset baxter --learners pcesn,linear "
     "--out out/fd"
 )
+
+
+class PresetChoice(StrEnum):
+    headline = "headline"
+    full = "full"
 
 
 @study_command(
@@ -211,6 +220,28 @@ def forward_dynamics_cmd(
         help="Comma-separated: one-step, rollout, convergence, horizons, timing (default: all).",
     ),
     folds: int | None = folds_option(None),
+    preset: PresetChoice | None = typer.Option(
+        None,
+        "--preset",
+        help="The grid to run: headline (PC-ESN++, persistence, linear LS, ReservoirPy's ESN "
+        "and the GP; one-step, rollout and timing; the first three folds; refits timed up to "
+        "500 samples, online updates up to 10,000) or full (the whole study, the committed "
+        "tables). Default: the whole study, or the --spec file's grid. --learners, "
+        "--protocols and --folds given override the preset's; spec.json records it.",
+    ),
+    segments: int | None = typer.Option(
+        None,
+        "--segments",
+        min=2,
+        help="Cut each recording into K contiguous pieces of equal length and leave one "
+        "piece out (the honest protocol for one long log).",
+    ),
+    segment_seconds: float | None = typer.Option(
+        None,
+        "--segment",
+        help="Cut each recording into pieces of SECONDS instead (a last piece under 2 "
+        "samples joins the one before).",
+    ),
     *,
     seed: int | None,
     spec_file: Path | None,
@@ -218,12 +249,12 @@ def forward_dynamics_cmd(
     from dataclasses import replace
 
     from robomodel.bench.studies.forward_dynamics import (
-        DEFAULT_LEARNERS,
         PROTOCOLS,
         ForwardDynamicsStudy,
         StudySpec,
         check_learner,
-        load_dataset,
+        preset_spec,
+        study_data,
     )
     from robomodel.bench.studies.forward_dynamics import learners as fd_learners
 
@@ -236,6 +267,12 @@ def forward_dynamics_cmd(
     )
     chosen_protocols = _names(protocols, "--protocols", PROTOCOLS, what="protocol")
     base = StudySpec.from_yaml(spec_file) if spec_file else StudySpec()
+    if preset is not None:
+        base = preset_spec(preset.value, base)
+    if segments is not None and segment_seconds is not None:
+        raise ConfigError("give --segments or --segment, not both")
+    if segments is not None or segment_seconds is not None:
+        base = replace(base, segments=segments, segment_seconds=segment_seconds)
     if rate is not None and not data:
         raise ConfigError(
             "--rate applies to a --data file that carries no timing (a .mat); the "
@@ -248,15 +285,18 @@ def forward_dynamics_cmd(
     else:
         names = ("baxter", "kuka") if dataset is DatasetChoice.all else (dataset.value,)
     fold_ids = base.folds
+    if folds is None and preset is not None and fold_ids is not None:
+        folds = len(fold_ids)  # the preset's first K folds, of data that may have fewer
     if folds == 0:  # every fold, whatever the spec says
         fold_ids = None
     elif folds is not None:
-        shortest = min(len(load_dataset(n, rate if data else None)) for n in names)
+        sized = replace(base, data_rate_hz=rate if data else base.data_rate_hz)
+        shortest = min(len(study_data(sized, n)) for n in names)
         fold_ids = tuple(range(min(folds, shortest)))
     spec = replace(
         base,
         datasets=names,
-        learners=chosen or (base.learners if spec_file else DEFAULT_LEARNERS),
+        learners=chosen or base.learners,
         protocols=chosen_protocols or base.protocols,
         folds=fold_ids,
         seed=seed if seed is not None else base.seed,

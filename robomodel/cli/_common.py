@@ -385,17 +385,25 @@ def run_on_engine(
 
 
 def finish_run(summary: Any, out: Path) -> None:
-    """Print the study's results.md, warn of each stored cell file that was not used, and
-    exit 1 if a cell failed (after the others' results are written and shown)."""
+    """Print the study's results.md, the warnings of the run (a stored cell file that was
+    not used; each kind of warning the cells raised) and where the study's tables and
+    figures are; exit 1 if a cell failed (after the others' results are written)."""
     tables = out / "results.md"
     if tables.is_file():  # a study that writes no tables still gets its records and exit code
         console.print(tables.read_text(), markup=False, highlight=False)
-    for line in summary.warnings():  # a cell file that was not used, and why
+    for line in summary.warnings():
         err_console.print(f"warning: {line}", style="yellow", markup=False, soft_wrap=True)
+    if not summary.failed:
+        console.print(
+            f"[green]wrote[/] {out}: results.json, results.parquet, spec.json", highlight=False
+        )
+    written = list(getattr(summary, "outputs", None) or [])
+    kinds = {".md": "tables", ".png": "figures", ".svg": "figures", ".pdf": "figures"}
+    for what in ("tables", "figures", "files"):
+        names = [n for n in written if kinds.get(Path(n).suffix, "files") == what]
+        if names:
+            paths = ", ".join(str(out / name) for name in names)
+            console.print(f"{what}: {paths}", markup=False, highlight=False, soft_wrap=True)
     if summary.failed:
         err_console.print(f"[bold red]{len(summary.failed)} cells failed[/]: see {out}/cells")
         raise typer.Exit(code=1)
-    console.print(
-        f"[green]wrote[/] {out}: results.json, results.parquet, results.md, spec.json, figures",
-        highlight=False,
-    )

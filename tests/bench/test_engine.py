@@ -235,3 +235,80 @@ def test_a_cells_arrays_reach_write_outputs_and_survive_a_resume(tmp_path):
     assert summary.arrays.keys() == again.seen.keys()
     # Figure data never enters the results.
     assert all(set(r) == {"cell", "metric", "value"} for r in summary.records)
+
+
+class NumericalNote(UserWarning):
+    """A library's warning, as GPyTorch's jitter notes are."""
+
+
+@dataclass
+class NoisyStudy(ToyStudy):
+    """Cells 1 and 4 warn as a library does (cell 4 twice, with two texts); cell 2 warns as
+    robomodel does (pointing into robomodel's code); cell 5 warns into a filter that ignores
+    it."""
+
+    name: str = "noisy"
+
+    def run_cell(self, cell):
+        import warnings
+
+        import robomodel
+
+        if cell in (1, 4):
+            warnings.warn("added jitter of 1e-08\nsecond line", NumericalNote, stacklevel=1)
+        if cell == 4:
+            warnings.warn("added jitter of 1e-07", NumericalNote, stacklevel=1)
+        if cell == 2:
+            warnings.warn_explicit(
+                "GaussianProcess: kept the best hyperparameters",
+                RuntimeWarning,
+                filename=robomodel.__file__,
+                lineno=1,
+            )
+        if cell == 5:
+            with warnings.catch_warnings():
+                warnings.simplefilter("ignore")
+                warnings.warn("nobody hears this", NumericalNote, stacklevel=1)
+        return super().run_cell(cell)
+
+
+@pytest.mark.parametrize("jobs", [1, 2])
+def test_cells_warnings_are_told_once_per_kind_at_the_end(tmp_path, capfd, jobs):
+    summary = run(NoisyStudy(), tmp_path, jobs=jobs, show_progress=False)
+    captured = capfd.readouterr()
+    assert "jitter" not in captured.err and "jitter" not in captured.out  # not streamed
+    note = f"{__name__}.NumericalNote"
+    assert summary.warnings() == [
+        "RuntimeWarning, raised by robomodel: GaussianProcess: kept the best hyperparameters "
+        "(once, in cell toy/2)",
+        f"{note}: added jitter of 1e-08 (2 times, in 2 cells: toy/1, toy/4)",
+        f"{note}: added jitter of 1e-07 (once, in cell toy/4)",
+    ]
+    kinds = json.loads((tmp_path / "spec.json").read_text())["warnings"]
+    assert [(k["message"], k["count"], k["cells"]) for k in kinds] == [
+        ("GaussianProcess: kept the best hyperparameters", 1, ["toy/2"]),
+        ("added jitter of 1e-08", 2, ["toy/1", "toy/4"]),
+        ("added jitter of 1e-07", 1, ["toy/4"]),
+    ]
+    assert [k["robomodel"] for k in kinds] == [True, False, False]
+    # A resumed run runs nothing, so it has nothing to tell; its spec.json says none.
+    again = run(NoisyStudy(), tmp_path, jobs=jobs, show_progress=False)
+    assert again.warnings() == [] and "warnings" not in json.loads(
+        (tmp_path / "spec.json").read_text()
+    )
+
+
+def test_a_warning_a_filter_makes_an_error_fails_its_cell(tmp_path):
+    import warnings
+
+    with warnings.catch_warnings():
+        warnings.simplefilter("error", NumericalNote)
+        summary = run(NoisyStudy(), tmp_path, show_progress=False)
+    assert sorted(summary.failed) == ["toy/1", "toy/4"]
+    assert "NumericalNote: added jitter" in summary.failed["toy/1"]
+
+
+def test_the_summary_names_the_files_the_study_wrote(tmp_path):
+    (tmp_path / "notes.txt").write_text("the user's")
+    summary = run(ToyStudy(), tmp_path, show_progress=False)
+    assert summary.outputs == ["toy.md"]

@@ -9,6 +9,10 @@ A record is a flat dict: dataset, learner, protocol, fold, target
 ("position" | "velocity" | "operational"), metric ("nmse" | "error_m" |
 "seconds_per_update"), value, and where they apply horizon, n_train and
 joint (records without a joint are the mean over joints).
+
+Two presets name a grid (:data:`PRESETS`, ``--preset``): ``full``, the whole study
+(the committed tables; also what a spec that names no preset runs), and
+``headline``, PC-ESN++ against the baselines and the GP in minutes.
 """
 
 from __future__ import annotations
@@ -16,7 +20,7 @@ from __future__ import annotations
 import csv
 import json
 from collections.abc import Callable, Iterable, Iterator, Mapping, Sequence
-from dataclasses import asdict, dataclass, field
+from dataclasses import asdict, dataclass, field, replace
 from functools import lru_cache
 from pathlib import Path
 from typing import Any
@@ -37,6 +41,7 @@ from robomodel.bench.specs import (
     record,
     string,
 )
+from robomodel.bench.studies.folds import leave_one_out_folds
 from robomodel.data import TrajectorySet, read
 from robomodel.data.rosbag import BAG_SUFFIXES
 from robomodel.errors import ConfigError
@@ -46,7 +51,9 @@ from robomodel.models import ForwardDynamics, Persistence
 
 __all__ = [
     "DEFAULT_LEARNERS",
+    "HEADLINE_LEARNERS",
     "LEARNER_TITLES",
+    "PRESETS",
     "PROTOCOLS",
     "VARIANTS",
     "Cell",
@@ -56,7 +63,9 @@ __all__ = [
     "cells",
     "learners",
     "make_model",
+    "preset_spec",
     "run_cell",
+    "study_data",
 ]
 
 PROTOCOLS = ("one-step", "rollout", "convergence", "horizons", "timing")
@@ -168,6 +177,11 @@ class _Titles(Mapping[str, str]):
 
 LEARNER_TITLES: Mapping[str, str] = _Titles()
 DEFAULT_LEARNERS = tuple(n for n in STUDY_LEARNERS if n in available_learners())
+# The headline comparison: PC-ESN++ against the trivial baselines, ReservoirPy's ESN (the peer
+# learner, where installed) and the GP, in the study's order.
+HEADLINE_LEARNERS = tuple(
+    n for n in STUDY_LEARNERS if n in ("pcesn", "gp", "persistence", "linear", "reservoirpy")
+)
 
 
 def check_learner(name: str) -> None:
@@ -244,8 +258,14 @@ SCHEMA = record(
         "learner_params": mapping(mapping(), nullable=True),  # null: an empty section, none
         "data_rate_hz": {**number(exclusive_minimum=0), "type": ["number", "null"]},
         "tuning": mapping(nullable=True),
+        "preset": string(("headline", "full")),
+        "segments": integer(2),
+        "segment_seconds": number(exclusive_minimum=0),
     }
 )
+# Settings written only when set, so a spec (and the cell keys) of a run that sets none of
+# them is as before they existed.
+_OPTIONAL = ("preset", "segments", "segment_seconds")
 
 
 @dataclass(frozen=True)
@@ -265,11 +285,20 @@ class StudySpec:
     learner_params: dict[str, dict[str, Any]] = field(default_factory=dict)
     data_rate_hz: float | None = None  # sampling rate of a --data file that stores no time
     tuning: dict[str, Any] | None = None  # how `robomodel tune` chose learner_params, if it did
+    # The preset the grid came from (:func:`preset_spec`), a label: the settings above are
+    # what runs. None: none named (the full grid unless the settings say otherwise).
+    preset: str | None = None
+    # Each recording cut into this many contiguous pieces, or pieces of this many seconds
+    # (TrajectorySet.segments): leave-one-segment-out on one long log. None: as recorded.
+    segments: int | None = None
+    segment_seconds: float | None = None
 
     def __post_init__(self) -> None:
         if self.learner_params is None:  # as in a file: an empty section means none
             object.__setattr__(self, "learner_params", {})
         self._check("StudySpec")
+        if self.segments is not None and self.segment_seconds is not None:
+            raise ConfigError("StudySpec: give segments or segment_seconds, not both")
 
     def _check(self, source: str) -> None:
         """Types and ranges by :data:`SCHEMA`, then the names: learners (also those of
@@ -289,7 +318,11 @@ class StudySpec:
                 )
 
     def to_dict(self) -> dict[str, Any]:
-        return asdict(self)
+        out = asdict(self)
+        for key in _OPTIONAL:
+            if out[key] is None:
+                del out[key]
+        return out
 
     @classmethod
     def from_dict(cls, payload: dict[str, Any], source: str = "spec") -> StudySpec:
@@ -324,6 +357,48 @@ class StudySpec:
 
         payload = {"forward-dynamics": json.loads(json.dumps(self.to_dict()))}
         Path(path).write_text(yaml.safe_dump(payload, sort_keys=False))
+
+
+# The grid of each preset, over the spec it starts from (seed, learner_params, data kept).
+# headline: the GP's cells are the study's cost (84 % of the full grid's CPU time, one GP fit
+# 0.5-3 min on these data), so three test folds of each data set (each still trained on the
+# other nine trajectories: the numbers of those folds are the full grid's), refit timings up
+# to 500 samples (the GP's exact refit on 1,000 samples alone takes 2.5-6 min) and online
+# updates timed up to 10,000 samples (ReservoirPy's 100,000 updates take 40 s). The tables
+# say which folds ran; their columns which sizes.
+PRESETS: dict[str, dict[str, Any]] = {
+    "full": {
+        "learners": DEFAULT_LEARNERS,
+        "protocols": PROTOCOLS,
+        "folds": None,
+        "timing_refit_sizes": StudySpec.timing_refit_sizes,
+        "timing_checkpoints": StudySpec.timing_checkpoints,
+    },
+    "headline": {
+        "learners": HEADLINE_LEARNERS,
+        "protocols": ("one-step", "rollout", "timing"),
+        "folds": (0, 1, 2),
+        "timing_refit_sizes": (250, 500),
+        "timing_checkpoints": (1_000, 3_000, 10_000),
+    },
+}
+
+
+def preset_spec(name: str, base: StudySpec | None = None) -> StudySpec:
+    """``base`` (default: the default spec) with the grid of preset ``name``, which the spec
+    records (``preset``).
+
+    ``full`` is the whole study: every learner of the comparison that is installed, every
+    protocol, every fold (the committed tables). ``headline`` is PC-ESN++ against
+    persistence, linear least squares, ReservoirPy's ESN (where installed) and the GP, on
+    one-step prediction, rollout and update timing, on the first three folds, with refits
+    timed up to 500 samples and online updates up to 10,000: a few minutes on two cores.
+    """
+    if name not in PRESETS:
+        raise ConfigError(f"unknown preset {name!r}; choose from {', '.join(PRESETS)}")
+    settings = dict(PRESETS[name])
+    settings["learners"] = tuple(n for n in settings["learners"] if n in available_learners())
+    return replace(base or StudySpec(), preset=name, **settings)
 
 
 @dataclass(frozen=True)
@@ -423,11 +498,22 @@ def _fk_for(data: TrajectorySet) -> Callable[[np.ndarray], np.ndarray]:
     return robots.load(data.robot, tuple(data.joint_names)).position
 
 
+def study_data(spec: StudySpec, name: str) -> TrajectorySet:
+    """Data set ``name`` as the study sees it: loaded (:func:`load_dataset`), then cut into
+    the spec's segments, each a leave-one-out fold.
+
+    Leave-one-out needs two trajectories at least: one recording is refused here, before
+    any cell runs, with what to do instead.
+    """
+    data = load_dataset(name, spec.data_rate_hz)
+    return leave_one_out_folds(data, name, spec.segments, spec.segment_seconds)
+
+
 def cells(spec: StudySpec) -> list[Cell]:
     """The cells of a study, in a stable order."""
     out = []
     for name in spec.datasets:
-        data = load_dataset(name, spec.data_rate_hz)
+        data = study_data(spec, name)
         folds = range(len(data)) if spec.folds is None else spec.folds
         for fold in folds:
             if not 0 <= fold < len(data):
@@ -450,11 +536,20 @@ _FIT_CACHE: dict[tuple, ForwardDynamics] = {}
 def _fitted(spec: StudySpec, dataset: str, learner: str, train: tuple[int, ...]) -> ForwardDynamics:
     """A model fitted on the given training trajectories, shared by a fold's protocols."""
     params = spec.learner_params.get(learner, {})
-    key = (dataset, learner, train, spec.seed, json.dumps(params, sort_keys=True))
+    key = (
+        dataset,
+        spec.data_rate_hz,
+        spec.segments,
+        spec.segment_seconds,
+        learner,
+        train,
+        spec.seed,
+        json.dumps(params, sort_keys=True),
+    )
     if key not in _FIT_CACHE:
         if len(_FIT_CACHE) >= 4:
             _FIT_CACHE.pop(next(iter(_FIT_CACHE)))
-        data = load_dataset(dataset, spec.data_rate_hz)
+        data = study_data(spec, dataset)
         model = make_model(learner, spec.seed, params, data.n_joints, data.robot)
         _FIT_CACHE[key] = model.fit([data[i] for i in train])
     return _FIT_CACHE[key]
@@ -475,7 +570,7 @@ def _nmse_records(base: dict[str, Any], per_target: dict[str, np.ndarray], joint
 
 def run_cell(cell: Cell, spec: StudySpec) -> list[dict[str, Any]]:
     """Run one cell and return its records."""
-    data = load_dataset(cell.dataset, spec.data_rate_hz)
+    data = study_data(spec, cell.dataset)
     test = data[cell.fold]
     train_all = tuple(i for i in range(len(data)) if i != cell.fold)
     base = {
@@ -589,7 +684,8 @@ def _file_digest(path: str) -> str:
     return sha.hexdigest()
 
 
-_GRID_AXES = ("datasets", "learners", "protocols", "folds", "tuning")  # not inputs of a cell
+# Not inputs of a cell: the grid, and the labels of where it came from.
+_GRID_AXES = ("datasets", "learners", "protocols", "folds", "tuning", "preset")
 
 
 class ForwardDynamicsStudy:
@@ -624,7 +720,7 @@ class ForwardDynamicsStudy:
         settings = {k: v for k, v in self.spec.to_dict().items() if k not in _GRID_AXES}
         settings["learner_params"] = self.spec.learner_params.get(cell.learner, {})
         if cell.protocol == "convergence":
-            settings["n_trajectories"] = len(load_dataset(cell.dataset, self.spec.data_rate_hz))
+            settings["n_trajectories"] = len(study_data(self.spec, cell.dataset))
         return settings
 
     def data_checksum(self, cell: Cell) -> str:

@@ -16,13 +16,45 @@ __all__ = ["render_tables", "summarise", "write_tables"]
 
 
 class TableSpec(Protocol):
-    """What the tables read of a study's spec (a forward-dynamics ``StudySpec``)."""
+    """What the tables read of a study's spec (a forward-dynamics ``StudySpec``); also its
+    ``preset``, ``folds``, ``segments`` and ``segment_seconds`` where it has them."""
 
     @property
     def datasets(self) -> Sequence[str]: ...
 
     @property
     def learners(self) -> Sequence[str]: ...
+
+
+def _scope(spec: TableSpec) -> list[str]:
+    """What part of the study ran, where it is not all of it: the preset, the test folds
+    (a subset: the statistics are over those folds only), the segments."""
+    lines = []
+    preset = getattr(spec, "preset", None)
+    if preset == "full":
+        lines.append("Preset: full (`--preset full`, the whole study).")
+    elif preset:
+        lines.append(
+            f"Preset: {preset} (`--preset {preset}`; `--preset full` runs the whole study)."
+        )
+    count, seconds = getattr(spec, "segments", None), getattr(spec, "segment_seconds", None)
+    unit, units = "trajectory", "trajectories"
+    if count is not None or seconds is not None:
+        piece = f"pieces of {seconds:g} s" if count is None else f"{count} pieces of equal length"
+        lines.append(
+            f"Folds are segments: each recording is cut into {piece}, and each piece is "
+            "held out in turn (leave-one-segment-out)."
+        )
+        unit, units = "segment", "segments"
+    folds = getattr(spec, "folds", None)
+    if folds is not None:
+        lines.append(
+            f"Test folds: {units if len(folds) > 1 else unit} {', '.join(map(str, folds))} of "
+            f"each data set only, each trained on all the other {units}; means, standard "
+            f"deviations and medians are over these folds, where the full study tests every "
+            f"{unit}."
+        )
+    return lines
 
 
 def summarise(records: Iterable[dict[str, Any]], **match: Any) -> dict[tuple, list[float]]:
@@ -154,6 +186,9 @@ def render_tables(
     ]
     if machine:
         out += ["", f"Machine: {machine}."]
+    scope = _scope(spec)
+    if scope:
+        out += ["", " ".join(scope)]
     datasets = [d for d in spec.datasets if any(r["dataset"] == d for r in records)]
     for dataset in datasets:
         out += ["", f"## {dataset}"]

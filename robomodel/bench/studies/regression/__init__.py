@@ -46,8 +46,9 @@ from robomodel.bench.specs import (
     string,
 )
 from robomodel.bench.studies.factory import learners, make_learner, make_model
+from robomodel.bench.studies.folds import leave_one_out_folds
 from robomodel.data import TrajectorySet, read
-from robomodel.errors import ConfigError, DataError
+from robomodel.errors import ConfigError
 from robomodel.eval.metrics import nmse
 from robomodel.learners import registry
 
@@ -158,18 +159,14 @@ def study_data(spec: RegressionSpec, name: str) -> TrajectorySet:
     recording is refused here, before any cell runs, with what to do instead.
     """
     data = load_data(name, spec.simulate_trajectories, spec.simulate_duration, spec.seed)
-    if spec.segments is not None or spec.segment_seconds is not None:
-        try:
-            data = data.segments(spec.segments, spec.segment_seconds)
-        except DataError as error:
-            raise ConfigError(f"{name}: {error.reason}") from None
-    if spec.split == "trajectory" and len(data) < 2:
-        raise ConfigError(
-            f"{name} holds one trajectory: leaving it out leaves nothing to train on; cut it "
-            "into pieces (--segments K or --segment SECONDS) or test on random samples "
-            "(--split random)"
-        )
-    return data
+    return leave_one_out_folds(
+        data,
+        name,
+        spec.segments,
+        spec.segment_seconds,
+        leave_one_out=spec.split == "trajectory",
+        alternative=" or test on random samples (--split random)",
+    )
 
 
 @lru_cache(maxsize=8)
