@@ -167,10 +167,10 @@ _FD_HELP = (
     "convergence with the number of training trajectories, end-effector error against the "
     "prediction horizon (Baxter), and seconds per model update. Writes results.json, "
     "results.md (the paper's tables beside ours), spec.json and PNG figures to --out.\n\n"
-    "Presets: --preset headline runs PC-ESN++ against persistence, linear least squares, "
+    "Presets: --preset headline runs PC-ESN++ (and pcesn-sim) against persistence, linear LS, "
     "ReservoirPy's ESN and the GP on one-step prediction, rollout and update timing, on the "
-    "first three folds (a few minutes on 2 cores); --preset full, like no preset, runs the "
-    "whole study (about 40 minutes on 2 cores, most of it the GP's).\n\n"
+    "first three folds (about 4 minutes on 2 cores); --preset full, like no preset, runs the "
+    "whole study (about 36 minutes on 2 cores, most of it the GP's).\n\n"
     "Example: robomodel bench forward-dynamics --dataset baxter --learners pcesn,linear "
     "--out out/fd"
 )
@@ -223,11 +223,12 @@ def forward_dynamics_cmd(
     preset: PresetChoice | None = typer.Option(
         None,
         "--preset",
-        help="The grid to run: headline (PC-ESN++, persistence, linear LS, ReservoirPy's ESN "
-        "and the GP; one-step, rollout and timing; the first three folds; refits timed up to "
-        "500 samples, online updates up to 10,000) or full (the whole study, the committed "
-        "tables). Default: the whole study, or the --spec file's grid. --learners, "
-        "--protocols and --folds given override the preset's; spec.json records it.",
+        help="The grid to run: headline (PC-ESN++ and pcesn-sim, persistence, linear LS, "
+        "ReservoirPy's ESN and the GP; one-step, rollout and timing; the first three folds; "
+        "refits timed up to 500 samples, online updates up to 10,000) or full (the whole "
+        "study, the committed tables). Default: the whole study, or the --spec file's grid. "
+        "--learners, --protocols and --folds given override the preset's; spec.json "
+        "records it.",
     ),
     segments: int | None = typer.Option(
         None,

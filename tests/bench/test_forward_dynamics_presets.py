@@ -28,7 +28,7 @@ runner = CliRunner()
 
 def test_the_headline_is_the_named_comparison_on_three_folds_and_says_so():
     spec = preset_spec("headline")
-    wanted = ("pcesn", "gp", "persistence", "linear", "reservoirpy")
+    wanted = ("pcesn", "pcesn-sim", "gp", "persistence", "linear", "reservoirpy")
     assert spec.learners == tuple(n for n in wanted if n in available_learners())
     assert {"pcesn", "gp", "persistence", "linear"} <= set(spec.learners)
     assert spec.protocols == ("one-step", "rollout", "timing")

@@ -177,10 +177,13 @@ class _Titles(Mapping[str, str]):
 
 LEARNER_TITLES: Mapping[str, str] = _Titles()
 DEFAULT_LEARNERS = tuple(n for n in STUDY_LEARNERS if n in available_learners())
-# The headline comparison: PC-ESN++ against the trivial baselines, ReservoirPy's ESN (the peer
-# learner, where installed) and the GP, in the study's order.
+# The headline comparison: PC-ESN++ (and its simulator variant, whose rollout the README
+# quotes) against the trivial baselines, ReservoirPy's ESN (the peer learner, where
+# installed) and the GP, in the study's order.
 HEADLINE_LEARNERS = tuple(
-    n for n in STUDY_LEARNERS if n in ("pcesn", "gp", "persistence", "linear", "reservoirpy")
+    n
+    for n in STUDY_LEARNERS
+    if n in ("pcesn", "pcesn-sim", "gp", "persistence", "linear", "reservoirpy")
 )
 
 
@@ -389,10 +392,11 @@ def preset_spec(name: str, base: StudySpec | None = None) -> StudySpec:
     records (``preset``).
 
     ``full`` is the whole study: every learner of the comparison that is installed, every
-    protocol, every fold (the committed tables). ``headline`` is PC-ESN++ against
-    persistence, linear least squares, ReservoirPy's ESN (where installed) and the GP, on
-    one-step prediction, rollout and update timing, on the first three folds, with refits
-    timed up to 500 samples and online updates up to 10,000: a few minutes on two cores.
+    protocol, every fold (the committed tables). ``headline`` is PC-ESN++ (and its simulator
+    variant) against persistence, linear least squares, ReservoirPy's ESN (where installed)
+    and the GP, on one-step prediction, rollout and update timing, on the first three
+    folds, with refits timed up to 500 samples and online updates up to 10,000: a few
+    minutes on two cores.
     """
     if name not in PRESETS:
         raise ConfigError(f"unknown preset {name!r}; choose from {', '.join(PRESETS)}")
