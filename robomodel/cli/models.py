@@ -8,7 +8,6 @@ file needs them) or a bundled data set (``--dataset``).
 
 from __future__ import annotations
 
-import json
 import math
 from dataclasses import replace
 from pathlib import Path
@@ -599,10 +598,9 @@ def evaluate_cmd(
                 report["tracking"] = _tracking(model, plant, references, duration, seed)
         _print_scores(model_path, model.task, scores, report)
         if out is not None:
-            from robomodel.files import atomic_write
+            from robomodel.bench.store import write_json_atomic
 
-            with atomic_write(out, binary=False) as fh:
-                json.dump(_finite(report), fh, indent=1, allow_nan=False)
+            write_json_atomic(out, _finite(report))
             console.print(f"[green]wrote[/] {escape(str(out))}", soft_wrap=True)
     except RobomodelError as error:
         fail(error)

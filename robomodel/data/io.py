@@ -19,7 +19,7 @@ import os
 import re
 import struct
 import zlib
-from collections.abc import Iterator, Mapping, Sequence
+from collections.abc import Callable, Iterator, Mapping, Sequence
 from contextlib import contextmanager
 from pathlib import Path
 from typing import IO, Any
@@ -574,22 +574,51 @@ def read_csv(
             field="t",
         )
 
-    if layout["trajectory"] is None:
-        groups: list[tuple[int | None, np.ndarray]] = [(None, np.arange(len(data)))]
-    else:
-        tcol = layout["trajectory"]
-        ids = _parse_column(data, index[tcol], tcol, p)
-        fractional = ids != np.round(ids)
-        if fractional.any():
-            row = int(np.flatnonzero(fractional)[0])
-            raise DataError("trajectory id is not an integer", file=p, field=tcol, row=row)
-        _, first = np.unique(ids, return_index=True)
-        groups = [(int(ids[i]), np.flatnonzero(ids == ids[i])) for i in np.sort(first)]
-
+    tcol = layout["trajectory"]
+    ids = None if tcol is None else _parse_column(data, index[tcol], tcol, p)
     labels = None if "robot" not in index else [r[index["robot"]].strip() for r in data]
+    return _split_log(
+        p,
+        _groups(ids, len(data), p, tcol),
+        t_all,
+        rate_hz,
+        arrays,
+        names,
+        lambda rows: robot if labels is None else _robot_label(labels, rows, robot, p),
+        t_field=tname,
+    )
+
+
+def _groups(
+    ids: np.ndarray | None, n: int, p: Path, field: str | None
+) -> list[tuple[int | None, np.ndarray]]:
+    """The rows of each trajectory of a log, by its trajectory ids (in order of first
+    appearance; None: one trajectory of all ``n`` rows)."""
+    if ids is None:
+        return [(None, np.arange(n))]
+    fractional = ids != np.round(ids)
+    if fractional.any():
+        row = int(np.flatnonzero(fractional)[0])
+        raise DataError("trajectory id is not an integer", file=p, field=field, row=row)
+    _, first = np.unique(ids, return_index=True)
+    return [(int(ids[i]), np.flatnonzero(ids == ids[i])) for i in np.sort(first)]
+
+
+def _split_log(
+    p: Path,
+    groups: list[tuple[int | None, np.ndarray]],
+    t_all: np.ndarray | None,
+    rate_hz: float | None,
+    arrays: dict[str, np.ndarray | None],
+    names: tuple[str, ...],
+    robot_of: Callable[[np.ndarray], str | None],
+    t_field: str | None = None,
+) -> TrajectorySet:
+    """The trajectories of a flat log (a CSV, a plain NumPy archive): one per group of rows,
+    timed by ``t_all`` or ``rate_hz``; an invalid one is a DataError naming the file's row
+    (and ``t_field``, the log's name for the time column)."""
     trajectories = []
     for traj_id, rows in groups:
-        label = robot if labels is None else _robot_label(labels, rows, robot, p)
         if t_all is not None:
             t = t_all[rows]
         else:
@@ -601,16 +630,15 @@ def read_csv(
                 **{key: None if a is None else a[rows] for key, a in arrays.items()},
                 joint_names=names,
                 rate_hz=rate_hz if rate_hz is not None else rate_of(t),
-                robot=label,
+                robot=robot_of(rows),
                 name=p.stem if traj_id is None else f"{p.stem}[{traj_id}]",
                 source=str(p),
                 meta={} if traj_id is None else {"trajectory_id": traj_id},
             )
         except DataError as exc:
             where = "" if traj_id is None else f"trajectory {traj_id}: "
-            # Rows inside the trajectory back to data rows of the file.
-            row = None if exc.row is None else int(rows[exc.row])
-            field = tname if exc.field == "t" and tname else exc.field
+            row = None if exc.row is None else int(rows[exc.row])  # back to the file's rows
+            field = t_field if exc.field == "t" and t_field else exc.field
             raise DataError(where + exc.reason, file=p, field=field, row=row) from exc
         trajectories.append(traj)
     return TrajectorySet(trajectories, name=p.stem, provenance=f"read from {p}")
@@ -979,37 +1007,9 @@ def _read_plain_npz(
             raise ConfigError(f"{p}: joint_names given, and the log names its own joints")
         names = tuple(str(n) for n in stored.tolist())
     names = names or tuple(f"joint_{j}" for j in range(q.shape[1]))
-    if "trajectory" in archive:
-        ids = _plain_array(archive, "trajectory", p, q.shape[0])
-        fractional = ids != np.round(ids)
-        if fractional.any():
-            row = int(np.flatnonzero(fractional)[0])
-            raise DataError("trajectory id is not an integer", file=p, field="trajectory", row=row)
-        _, first = np.unique(ids, return_index=True)
-        groups = [(int(ids[i]), np.flatnonzero(ids == ids[i])) for i in np.sort(first)]
-    else:
-        groups = [(None, np.arange(q.shape[0]))]
-    trajectories = []
-    for traj_id, rows in groups:
-        t = t_all[rows] if t_all is not None else np.arange(rows.size) / rate_hz
-        try:
-            trajectories.append(
-                Trajectory(
-                    t=t,
-                    **{key: a[rows] for key, a in arrays.items()},
-                    joint_names=names,
-                    rate_hz=rate_hz if rate_hz is not None else rate_of(t),
-                    robot=robot,
-                    name=p.stem if traj_id is None else f"{p.stem}[{traj_id}]",
-                    source=str(p),
-                    meta={} if traj_id is None else {"trajectory_id": traj_id},
-                )
-            )
-        except DataError as exc:
-            where = "" if traj_id is None else f"trajectory {traj_id}: "
-            row = None if exc.row is None else int(rows[exc.row])  # back to the file's rows
-            raise DataError(where + exc.reason, file=p, field=exc.field, row=row) from exc
-    return TrajectorySet(trajectories, name=p.stem, provenance=f"read from {p}")
+    ids = _plain_array(archive, "trajectory", p, q.shape[0]) if "trajectory" in archive else None
+    groups = _groups(ids, q.shape[0], p, "trajectory")
+    return _split_log(p, groups, t_all, rate_hz, arrays, names, lambda rows: robot)
 
 
 def _npz_trajectory(archive: Any, i: int, entry: dict[str, Any], p: Path) -> Trajectory:
