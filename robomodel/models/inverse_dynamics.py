@@ -30,6 +30,7 @@ from sklearn.base import clone
 from robomodel.data import Trajectory
 from robomodel.data.filters import acceleration
 from robomodel.errors import ConfigError
+from robomodel.learners.pipeline import predict
 from robomodel.models.base import Model, as_trajectories
 
 # The record of a model's nominal robot lives in models.base; these names, once defined
@@ -111,7 +112,7 @@ class InverseDynamics(_TorqueModel):
         """tau (N, n) from (N, n) arrays, no labels checked."""
         self._require_fitted()
         q, dq, ddq = self._rows(q, dq, ddq)
-        return np.asarray(self.learner_.predict(np.hstack([q, dq, ddq])))
+        return predict(self.learner_, np.hstack([q, dq, ddq]))
 
 
 def nominal_robot(robot: Robot | str, joint_names: tuple[str, ...]) -> Robot:

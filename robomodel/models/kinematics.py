@@ -28,6 +28,7 @@ from sklearn.base import clone
 from robomodel.data import Trajectory
 from robomodel.data.filters import savgol_derivative
 from robomodel.errors import ConfigError, ModelError
+from robomodel.learners.pipeline import predict
 from robomodel.models.base import Model, as_trajectories, keep_robot_record, rebuild_robot
 from robomodel.robots import Robot, resolve
 from robomodel.saving import Saveable
@@ -140,7 +141,7 @@ class ForwardKinematics(_TargetRobot, Saveable, Model):
         """(N, 3) positions for (N, n) joint values, no labels checked."""
         self._require_fitted()
         (q,) = self._rows(q)
-        return np.asarray(self.learner_.predict(q))
+        return predict(self.learner_, q)
 
 
 class VelocityKinematics(_TargetRobot, Saveable, Model):
@@ -216,7 +217,7 @@ class VelocityKinematics(_TargetRobot, Saveable, Model):
         """(N, 3) end-effector velocities for (N, n) q and dq, no labels checked."""
         self._require_fitted()
         q, dq = self._rows(q, dq)
-        return np.asarray(self.learner_.predict(np.hstack([q, dq])))
+        return predict(self.learner_, np.hstack([q, dq]))
 
     def jacobian(self, q: np.ndarray) -> np.ndarray:
         """(3, n) learned Jacobian at q (a batch (N, n) gives (N, 3, n))."""

@@ -27,6 +27,8 @@ from dataclasses import fields
 from typing import Any
 
 from robomodel.errors import ConfigError
+from robomodel.learners.pipeline import learners
+from robomodel.learners.pipeline import make as make_learner
 from robomodel.models.base import Model
 from robomodel.models.tasks import task as task_entry
 from robomodel.robots import Robot
@@ -46,31 +48,6 @@ PHYSICS_TASKS = ("forward-dynamics", "inverse-dynamics")
 # The arguments of InverseKinematics itself; its other parameters are the network's or
 # TrainingConfig's.
 _IK_OWN = ("encoding", "scaler")
-
-
-def learners() -> tuple[str, ...]:
-    """The static regressors: every registered learner but the reservoirs, which take
-    sequences (the learners of inverse dynamics and forward and velocity kinematics)."""
-    from robomodel.learners import registry
-
-    return registry.names(sequence=False)
-
-
-def make_learner(name: str, seed: int = 0, params: dict[str, Any] | None = None) -> Any:
-    """A fresh static regressor ``name`` (registry defaults, then ``params``) behind input and
-    target standardisation, so that its hyperparameters mean the same on every data set."""
-    from sklearn.compose import TransformedTargetRegressor
-    from sklearn.pipeline import make_pipeline
-    from sklearn.preprocessing import StandardScaler
-
-    from robomodel.learners import registry
-
-    if name not in learners():
-        raise ConfigError(f"unknown learner {name!r}; choose from {', '.join(learners())}")
-    core = registry.make(name, seed, **(params or {}))
-    return TransformedTargetRegressor(
-        regressor=make_pipeline(StandardScaler(), core), transformer=StandardScaler()
-    )
 
 
 def learner_names(task: str) -> tuple[str, ...]:
@@ -97,9 +74,7 @@ def check_learner(task: str, learner: str) -> None:
     known = learner_names(task)
     if base not in known:
         extra = ", rbd or residual:NAME" if physics else ""
-        raise ConfigError(
-            f"unknown learner {learner!r} for {task}; choose from {', '.join(known)}{extra}"
-        )
+        raise ConfigError(f"unknown learner {learner!r}; choose from {', '.join(known)}{extra}")
 
 
 def make_model(

@@ -45,7 +45,7 @@ from robomodel.bench.specs import (
     record,
     string,
 )
-from robomodel.bench.studies.factory import learners, make_learner, make_model
+from robomodel.bench.studies.factory import check_learner, learners, make_learner, make_model
 from robomodel.bench.studies.folds import leave_one_out_folds
 from robomodel.data import TrajectorySet, read
 from robomodel.errors import ConfigError
@@ -71,12 +71,7 @@ PHYSICS = ("rbd",)  # and residual:NAME, on inverse dynamics with a robot
 def check_learner_name(name: str, physics: bool = True) -> None:
     """ConfigError unless ``name`` is a learner of :func:`learners` or, with ``physics``, a
     physics model (``rbd``) or ``residual:LEARNER``."""
-    base = name.split(":", 1)[1] if physics and name.startswith("residual:") else name
-    if physics and name in PHYSICS:
-        return
-    if base not in learners():
-        extra = f", {', '.join(PHYSICS)} or residual:NAME" if physics else ""
-        raise ConfigError(f"unknown learner {name!r}; choose from {', '.join(learners())}{extra}")
+    check_learner("inverse-dynamics" if physics else "forward-kinematics", name)
 
 
 # The settings of a regression run, their types and ranges (learner names by name, below).
