@@ -79,6 +79,7 @@ nav:
       - Your robot, your data: your-robot.md
       - Robots, plants and data: robots.md
       - Learners: learners.md
+      - Prediction latency: latency.md
       - Controllers: controllers.md
       - Studies: studies.md
       - Forward dynamics: forward-dynamics.md

@@ -47,3 +47,5 @@ def test_every_command_of_the_tutorial_runs(tmp_path, monkeypatch):
     # The last prediction ran without the URDF: the model carries its robot.
     assert not (tmp_path / "ur10.urdf").exists()
     assert (tmp_path / "torques.csv").read_text().startswith("t,trajectory,tau_shoulder_pan_joint")
+    exported = [out for command, out in outputs if command.startswith("robomodel export")]
+    assert exported and "onnxruntime agrees" in exported[0]

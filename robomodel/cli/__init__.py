@@ -803,6 +803,7 @@ from robomodel.cli.ik import ik_app  # noqa: E402
 app.command("fit", help=_models._FIT_HELP)(_models.fit_cmd)
 app.command("predict")(_models.predict_cmd)
 app.command("evaluate", help=_models._EVALUATE_HELP)(_models.evaluate_cmd)
+app.command("export", help=_models._EXPORT_HELP)(_models.export_cmd)
 app.add_typer(control_app, name="control")
 app.add_typer(ik_app, name="ik")
 

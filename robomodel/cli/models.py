@@ -37,7 +37,7 @@ from robomodel.cli._robot import (
 )
 from robomodel.errors import ConfigError, ModelError, RobomodelError
 
-__all__ = ["evaluate_cmd", "fit_cmd", "predict_cmd"]
+__all__ = ["evaluate_cmd", "export_cmd", "fit_cmd", "predict_cmd"]
 
 RATE_HELP = (
     "Sampling rate (Hz) of a --data file that stores no time: a .mat, or a CSV or a plain "
@@ -712,3 +712,91 @@ def _finite(value: Any) -> Any:
     if isinstance(value, float) and not math.isfinite(value):
         return None if math.isnan(value) else ("inf" if value > 0 else "-inf")
     return value
+
+
+# -- export ---------------------------------------------------------------------------------
+
+_EXPORT_HELP = (
+    "Write a saved model as an ONNX graph, to run it where the controller runs "
+    "(onnxruntime in C++, Python or on a robot's computer).\n\n"
+    "Written: inverse dynamics and forward and velocity kinematics over a linear learner "
+    "(ls, ridge, rls, blr, linear), Gaussian basis functions (rbfn, krr, lwr), random "
+    "Fourier features (issgpr, irfrls) or an MLP. Refused, with the reason: the others "
+    "(a search of the data, a GP, a rigid-body recursion, a sequence model).\n\n"
+    "--data checks the graph against the model with onnxruntime on those trajectories "
+    "(the largest difference, relative to the largest output) and times one prediction of "
+    "one sample by each (median of 1,000 calls, one thread).\n\n"
+    "Example: robomodel export id-ridge.npz --out id-ridge.onnx --data test.npz"
+)
+
+
+@writes(out="file")
+def export_cmd(
+    model_path: Path = typer.Argument(
+        ..., exists=True, dir_okay=False, help="A model written by `robomodel fit`."
+    ),
+    fmt: str = typer.Option("onnx", "--format", help="The format: onnx."),
+    out: Path | None = typer.Option(None, "--out", help="The file (default: MODEL.onnx)."),
+    dataset: str | None = _dataset_option(),
+    data: Path | None = _data_option("Trajectories to check the graph on"),
+    rate: float | None = _rate_option(),
+) -> None:
+    from robomodel.models.onnx import to_onnx
+
+    target = out or model_path.with_suffix(".onnx")
+    try:
+        if fmt != "onnx":
+            raise ConfigError(f"--format {fmt!r}: the format is onnx")
+        model = _load_model(model_path)
+        graph = to_onnx(model)
+        check = None
+        if dataset is not None or data is not None:
+            trajs = _model_data(model, load_data(dataset, data, rate), False)
+            check = _check_graph(model, graph, trajs)
+        from robomodel.files import atomic_write
+
+        with atomic_write(target) as fh:
+            fh.write(graph)
+    except RobomodelError as error:
+        fail(error)
+    console.print(f"[green]wrote[/] {escape(str(target))} ({len(graph):,} bytes)", soft_wrap=True)
+    if check is not None:
+        rel, ours, theirs = check
+        console.print(
+            f"onnxruntime agrees to {rel:.1e} of the largest output; one prediction: "
+            f"{theirs:.0f} us in onnxruntime, {ours:.0f} us in robomodel (median, one thread)",
+            soft_wrap=True,
+        )
+
+
+def _check_graph(model: Any, graph: bytes, trajs: list) -> tuple[float, float, float]:
+    """(largest difference / largest output, our and onnxruntime's median us per sample)."""
+    import time
+
+    import onnxruntime
+
+    options = onnxruntime.SessionOptions()
+    options.intra_op_num_threads = options.inter_op_num_threads = 1
+    session = onnxruntime.InferenceSession(graph, options, providers=["CPUExecutionProvider"])
+    inputs = [model.input_arrays(t) for t in trajs]
+    feeds = {k: np.vstack([a[k] for a in inputs]) for k in model.input_fields}
+    ours = model.predict_arrays(**feeds)
+    theirs = session.run(None, feeds)[0]
+    rel = float(np.max(np.abs(theirs - ours)) / max(float(np.max(np.abs(ours))), 1e-300))
+    if rel > 1e-6:
+        raise ModelError(f"the ONNX graph differs from the model by {rel:.1e} (relative)")
+    rows = [{k: v[i : i + 1] for k, v in feeds.items()} for i in range(min(1000, len(ours)))]
+
+    def median_us(call: Any) -> float:
+        times = []
+        for row in rows * 2:
+            start = time.perf_counter_ns()
+            call(row)
+            times.append(time.perf_counter_ns() - start)
+        return float(np.median(times[len(rows) :])) / 1e3  # the second pass: warm
+
+    return (
+        rel,
+        median_us(lambda row: model.predict_arrays(**row)),
+        median_us(lambda row: session.run(None, row)),
+    )
